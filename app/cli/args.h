@@ -1,0 +1,36 @@
+#pragma once
+// A small argument reader for the surfwrap commands: `--flag value`, `--switch`, positionals.
+// Unknown flags are errors so a typo never silently changes a batch run.
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "surfwrap/core/error.h"
+
+namespace surfwrap::cli {
+
+class Args {
+public:
+  /// `valueFlags` take one value (repeatable: the last wins); `switches` take none.
+  Args(const std::vector<std::string>& argv, std::set<std::string> valueFlags, std::set<std::string> switches);
+
+  bool has(const std::string& flag) const { return values_.count(flag) || switchesSeen_.count(flag); }
+  std::optional<std::string> get(const std::string& flag) const;
+  std::string require(const std::string& flag) const;
+  double getDouble(const std::string& flag, double fallback) const;
+  long getInt(const std::string& flag, long fallback) const;
+  const std::vector<std::string>& positionals() const { return positionals_; }
+
+private:
+  std::map<std::string, std::string> values_;
+  std::set<std::string> switchesSeen_;
+  std::vector<std::string> positionals_;
+};
+
+/// Parses a number or throws ValueError naming the flag.
+double parseDouble(const std::string& text, const std::string& what);
+long parseInt(const std::string& text, const std::string& what);
+
+}  // namespace surfwrap::cli

@@ -1,0 +1,9 @@
+#include "commands.h"
+#include "surfwrap/core/error.h"
+
+namespace surfwrap::cli {
+
+// Placeholder until the issue that owns this command lands: fails loudly, never pretends.
+int cmdDrape(const Argv&, std::ostream&) { throw UnsupportedError("'drape' is not implemented yet"); }
+
+}  // namespace surfwrap::cli

@@ -1,0 +1,9 @@
+#include "commands.h"
+#include "surfwrap/core/error.h"
+
+namespace surfwrap::cli {
+
+// Placeholder until the issue that owns this command lands: fails loudly, never pretends.
+int cmdEval(const Argv&, std::ostream&) { throw UnsupportedError("'eval' is not implemented yet"); }
+
+}  // namespace surfwrap::cli

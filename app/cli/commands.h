@@ -1,0 +1,33 @@
+#pragma once
+// The surfwrap commands (shared/DESIGN.md "Command-line contract"). Each takes the
+// arguments after the command name and returns the process exit code; errors are thrown
+// as surfwrap::Error and turned into one line on stderr by main().
+#include <functional>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace surfwrap::cli {
+
+using Argv = std::vector<std::string>;
+
+int cmdInfo(const Argv& args, std::ostream& out);    // cmd_info.cpp
+int cmdSynth(const Argv& args, std::ostream& out);   // cmd_synth.cpp
+int cmdBasis(const Argv& args, std::ostream& out);   // cmd_basis.cpp
+int cmdWrap(const Argv& args, std::ostream& out);    // cmd_wrap.cpp
+int cmdDrape(const Argv& args, std::ostream& out);   // cmd_drape.cpp
+int cmdInfill(const Argv& args, std::ostream& out);  // cmd_infill.cpp
+int cmdEval(const Argv& args, std::ostream& out);    // cmd_eval.cpp
+
+struct Command {
+  const char* name;
+  const char* usage;
+  int (*run)(const Argv&, std::ostream&);
+};
+const std::vector<Command>& commands();
+
+/// Runs `surfwrap ARGS...` in-process (used by main and by tests). Prints errors as one
+/// line "surfwrap: error: ..." on `err` and returns non-zero.
+int runCli(const Argv& args, std::ostream& out, std::ostream& err);
+
+}  // namespace surfwrap::cli

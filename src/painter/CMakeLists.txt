@@ -1,0 +1,1 @@
+surfwrap_layer(surfwrap_painter PUBLIC_LIBS surfwrap_core)
