@@ -1,0 +1,43 @@
+#pragma once
+// Parameters of the deformation (thesis Table C.1 for Surface Wrapping, Table C.2 for
+// Surface Draping, C.5). Every field's default is the thesis default.
+#include <string>
+
+namespace surfwrap {
+
+enum class DeformationConstraint {
+  None,      ///< move freely (Z Deformation Scale applies to the k component)
+  NoTime,    ///< "No Time Deformation": the k component of the motion is zeroed
+  TimeOnly,  ///< "No Inline and Crossline Deformation": only k moves (draping default)
+};
+
+enum class SnapMode { None, Peak, Trough };
+
+struct DeformParams {
+  bool expand = false;          ///< Expand Mesh: s = +1 (expand) instead of -1 (contract). Default off.
+  double permeability = 0.7;    ///< Surface Permeability, 0..1; 0 disables unfixing (eq. 3.6/3.7).
+  double elasticity = 0.5;      ///< 0 = stiff .. 1 = flexible; centring weight c = 1 - elasticity (C.5.1).
+  DeformationConstraint constraint = DeformationConstraint::None;
+  double zScale = 1.0;          ///< Z Deformation Scale: multiplies the k component (constraint None only).
+  bool solidBoundary = true;    ///< Solid Volume Boundary: outside the volume counts as target.
+  bool preventIntersections = false;  ///< Prevent Intersections (3.6.3).
+  SnapMode snapUp = SnapMode::None;    ///< for vertices whose normal points up (toward smaller k)
+  SnapMode snapDown = SnapMode::None;  ///< for vertices whose normal points down
+  double snapFwd = 8.0;         ///< Snap Fwd Window, voxels along the direction of motion
+  double snapBwd = 2.0;         ///< Snap Bwd Window, voxels against it
+  int maxSteps = 1000;          ///< Run stops after this many iterations at most
+  double convergence = 1e-3;    ///< Run stops once no vertex moves more than this (voxels)
+
+  /// Table C.2 defaults for Surface Draping (constraint TimeOnly).
+  static DeformParams drapingDefaults();
+  /// Throws ValueError naming the first parameter out of its range.
+  void validate() const;
+};
+
+const char* toString(DeformationConstraint c);
+const char* toString(SnapMode m);
+/// Parse the command-line spellings ("none", "no-time", "time-only"; "none", "peak", "trough").
+DeformationConstraint parseConstraint(const std::string& text);
+SnapMode parseSnapMode(const std::string& text);
+
+}  // namespace surfwrap

@@ -1,0 +1,89 @@
+#pragma once
+// The deformation engine (thesis 3.6) and its iteration cache.
+//
+// Deformer computes M_{i+1} from M_i, one step() per iteration (OpenVDB LevelSetFilter
+// style). WrapSession owns a Deformer, runs it to convergence once ("Run"), keeps every
+// iteration so the Wrapping Steps slider shows any M_0..M_n without recomputing, and adds
+// Tighten Mesh passes (C.5.7) on top of the shown step.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "surfwrap/core/classification.h"
+#include "surfwrap/core/progress.h"
+#include "surfwrap/core/trimesh.h"
+#include "surfwrap/core/volume.h"
+#include "surfwrap/deform/params.h"
+
+namespace surfwrap {
+
+/// Per-vertex display state (Highlight Fixed Vertices, C.6.2).
+enum class VertexState : std::uint8_t {
+  Free = 0,
+  Fixed = 1,       ///< fixed on a target voxel
+  FixedSharp = 2,  ///< fixed, and sharp enough that permeability would not unfix it
+};
+
+struct RunSummary {
+  std::size_t stepsComputed = 0;     ///< iterations run (states M_1..M_n)
+  bool converged = false;            ///< stopped because nothing moved more than `convergence`
+  double seconds = 0.0;
+  double fixedFraction = 0.0;        ///< at the last step
+  std::size_t startedInsideTarget = 0;  ///< basis vertices that began on target voxels (a warning)
+};
+
+/// Per-step numbers for the convergence plot above the steps slider.
+struct StepStats {
+  double fixedFraction = 0.0;
+  double meanMotion = 0.0;   ///< mean |displacement| of this step, voxels
+  double maxMotion = 0.0;
+};
+
+class WrapSession {
+public:
+  /// `volume` is the target (kept by reference: it must outlive the session). The basis
+  /// mesh is in the volume's index space. Throws ValueError for an empty basis, invalid
+  /// parameters or a basis that lies entirely outside the volume.
+  WrapSession(TriMesh basis, const Volume& volume, Classifier classifier, DeformParams params);
+  ~WrapSession();
+  WrapSession(const WrapSession&) = delete;
+  WrapSession& operator=(const WrapSession&) = delete;
+
+  /// Precomputes iterations until convergence or params.maxSteps (discarding earlier
+  /// results). Reports progress, throws CancelledError if cancelled (the steps computed
+  /// so far stay available).
+  RunSummary run(Progress* progress = nullptr);
+
+  /// Number of cached states, M_0 (the basis) .. M_{n}: stepCount() = n + 1.
+  std::size_t stepCount() const;
+  /// Positions of state `step` (index space). Throws ValueError if out of range.
+  void positionsAt(std::size_t step, std::vector<glm::vec3>& out) const;
+  TriMesh meshAt(std::size_t step) const;
+  std::vector<VertexState> statesAt(std::size_t step) const;
+  const StepStats& statsAt(std::size_t step) const;
+
+  /// Tighten Mesh on state `fromStep`: `passes` centring-only passes on its unfixed
+  /// vertices. Discards the states after `fromStep`, appends the result and returns its
+  /// index (the new last step).
+  std::size_t tighten(std::size_t fromStep, int passes = 1);
+
+  const TriMesh& basis() const;
+  const MeshTopology& topology() const;
+  const DeformParams& params() const;
+  std::size_t cacheBytes() const;       ///< bytes the cache holds now
+  std::size_t peakCacheBytes() const;   ///< most bytes it ever held
+  std::size_t startedInsideTarget() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Triangles that intersect a non-adjacent triangle of the same mesh (Show
+/// Intersections, C.6.1), exact triangle-triangle tests accelerated by a BVH.
+std::vector<std::uint32_t> findSelfIntersections(const TriMesh& mesh, Progress* progress = nullptr);
+
+}  // namespace surfwrap

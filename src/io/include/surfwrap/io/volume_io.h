@@ -1,0 +1,28 @@
+#pragma once
+// Volume readers and label-map writers. The format is chosen by extension (a folder is a
+// DICOM series). Readers validate headers before allocating and throw FormatError /
+// IoError / ResourceError / UnsupportedError with one clear message.
+#include <string>
+
+#include "surfwrap/core/progress.h"
+#include "surfwrap/core/volume.h"
+
+namespace surfwrap {
+
+struct VolumeReadOptions {
+  int inlineByte = 189;     ///< SEG-Y trace header byte of the inline number
+  int crosslineByte = 193;  ///< SEG-Y trace header byte of the crossline number
+};
+
+/// .nii .nii.gz .nrrd .nhdr .mha .mhd .sgy .segy .vdb, or a DICOM folder.
+Volume readVolume(const std::string& path, const VolumeReadOptions& options = {}, Progress* progress = nullptr);
+
+/// Writes a volume by extension (.nii, .nii.gz, .nrrd, .mha). For label maps pass the
+/// source volume as `reference` so the header (affine, qform/sform codes) is reused and
+/// the labels overlay the source exactly.
+void writeVolume(const std::string& path, const Volume& volume, const Volume* reference = nullptr);
+
+/// Lower-case extension including compound ones: ".nii.gz", ".sgy", "" for none.
+std::string fileExtension(const std::string& path);
+
+}  // namespace surfwrap
