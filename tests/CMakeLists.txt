@@ -26,7 +26,7 @@ endfunction()
 
 surfwrap_test_suite(core_tests core LIBS surfwrap_core LABELS core)
 surfwrap_test_suite(painter_tests painter LIBS surfwrap_painter LABELS painter)
-surfwrap_test_suite(deform_tests deform LIBS surfwrap_deform LABELS deform)
+surfwrap_test_suite(deform_tests deform LIBS surfwrap_deform surfwrap_painter LABELS deform)
 surfwrap_test_suite(io_tests io LIBS surfwrap_io surfwrap_cli LABELS io)
 surfwrap_test_suite(drape_tests drape LIBS surfwrap_io surfwrap_deform surfwrap_cli LABELS drape)
 surfwrap_test_suite(cli_tests cli LIBS surfwrap_cli LABELS cli)
