@@ -31,6 +31,8 @@ surfwrap_test_suite(io_tests io LIBS surfwrap_io surfwrap_cli LABELS io)
 surfwrap_test_suite(drape_tests drape LIBS surfwrap_io surfwrap_deform surfwrap_cli LABELS drape)
 surfwrap_test_suite(cli_tests cli LIBS surfwrap_cli LABELS cli)
 if(SURFWRAP_BUILD_GUI)
+  # Imported Qt targets are directory-scoped: app/gui's find_package is not visible here.
+  find_package(Qt6 REQUIRED COMPONENTS Widgets Test)
   surfwrap_test_suite(gui_tests gui LIBS surfwrap_gui_lib Qt6::Test LABELS gui)
 endif()
 
