@@ -13,7 +13,9 @@ Volume readNrrd(const std::string& path, Progress* progress);       // nrrd.cpp
 Volume readMetaImage(const std::string& path, Progress* progress);  // metaimage.cpp
 Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progress* progress);  // segy.cpp
 Volume readDicomSeries(const std::string& folder, Progress* progress);  // dicom.cpp
+Volume readDicomSeries(const std::string& folder, const VolumeReadOptions& options, Progress* progress);
 Volume readVdb(const std::string& path, Progress* progress);        // vdb.cpp
+Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progress* progress);
 
 void writeNifti(const std::string& path, const Volume& volume, const Volume* reference);
 void writeNrrd(const std::string& path, const Volume& volume);

@@ -12,6 +12,17 @@ namespace surfwrap {
 struct VolumeReadOptions {
   int inlineByte = 189;     ///< SEG-Y trace header byte of the inline number
   int crosslineByte = 193;  ///< SEG-Y trace header byte of the crossline number
+  /// SEG-Y: the vertical axis is depth (m, or ft when the binary header says feet)
+  /// instead of time in ms. SEG-Y rev1 has no reliable flag for this.
+  bool segyDepth = false;
+  /// SEG-Y: refuse grids where fewer than this fraction of the (inline, crossline) bins
+  /// hold a trace; such grids almost always mean wrong inline/crossline byte positions.
+  double segyMinLiveFraction = 0.05;
+  /// DICOM: the SeriesInstanceUID to read from a folder holding several series
+  /// (empty = the folder must hold exactly one).
+  std::string dicomSeriesUid;
+  /// OpenVDB: the grid to read (empty = the first float grid).
+  std::string vdbGridName;
 };
 
 /// .nii .nii.gz .nrrd .nhdr .mha .mhd .sgy .segy .vdb, or a DICOM folder.
