@@ -96,6 +96,8 @@ Volume Volume::clone() const {
   v.format = format;
   v.sourcePath = sourcePath;
   v.isSeismic = isSeismic;
+  v.nativeHeader = nativeHeader;
+  v.nativeHeaderFormat = nativeHeaderFormat;
   return v;
 }
 
@@ -106,6 +108,8 @@ Volume Volume::sameGrid(VoxelType type) const {
   v.columnMask_ = columnMask_;
   v.isSeismic = isSeismic;
   v.format = format;
+  v.nativeHeader = nativeHeader;
+  v.nativeHeaderFormat = nativeHeaderFormat;
   return v;
 }
 

@@ -138,6 +138,11 @@ public:
   std::string sourcePath;
   /// True for seismic data (axis k is time/depth, numbering from the survey).
   bool isSeismic = false;
+  /// The source file's header as read (host byte order), so a writer of the same format can
+  /// reuse it and label maps overlay the source exactly; null when there is none.
+  std::shared_ptr<const std::vector<std::uint8_t>> nativeHeader;
+  /// Which header nativeHeader holds: "NIfTI-1", "NIfTI-2", or "" for none.
+  std::string nativeHeaderFormat;
 
   /// Copies of a Volume share voxel memory (cheap, like a shared_ptr); clone() copies it.
   Volume clone() const;
