@@ -1,0 +1,428 @@
+// PainterModel: slab rules (thesis 3.5.2.1), tools, undo, onion skin, display volume (C.3).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "surfwrap/core/trimesh.h"
+#include "surfwrap/painter/painter_model.h"
+
+using namespace surfwrap;
+using namespace surfwrap::painter;
+
+namespace {
+
+Volume makeVolume(Dims d, std::uint32_t seed = 1) {
+  Volume v(d, VoxelType::Int16);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> val(0, 99);
+  for (std::int64_t i = 0; i < v.voxelCount(); ++i) v.setValue(i, val(rng));
+  return v;
+}
+
+// Paints a closed ring (annulus) of cells on the Time slab by dabbing around a circle.
+void paintRing(PainterModel& m, double cu, double cv, double radius, double width) {
+  m.beginStroke(Tool::Brush);
+  for (int s = 0; s <= 72; ++s) {
+    const double t = 2.0 * M_PI * s / 72.0;
+    m.dab(Orientation::Time, cu + radius * std::cos(t), cv + radius * std::sin(t), width);
+  }
+  m.endStroke();
+}
+
+}  // namespace
+
+TEST(SlabRange, BoundsSnapToTheCellGridWithAPartialLastLayer) {
+  const Volume vol(Dims{8, 8, 10}, VoxelType::UInt8);  // 10 slices at C=4: layers 0-3, 4-7, 8-9
+  PainterModel m(vol, 4);
+  EXPECT_EQ(m.range(Orientation::Time), (SlabRange{0, 9}));  // whole volume at start
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Lower, 5.0), 4);
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Lower, 6.1), 8);
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Upper, 6.0), 7);
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Upper, 8.2), 9);  // the last slice, not 11
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Upper, 50.0), 9);
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Lower, 50.0), 8);
+  EXPECT_EQ(m.snapBound(Orientation::Time, Bound::Lower, -3.0), 0);
+  EXPECT_EQ(m.setRange(Orientation::Time, 5, 8.6), (SlabRange{4, 9}));
+  EXPECT_EQ(m.slabCells(Orientation::Time), (std::pair<std::int64_t, std::int64_t>{1, 2}));
+  // Both bounds in one layer: the range is that whole layer, lower <= upper.
+  EXPECT_EQ(m.setRange(Orientation::Time, 5, 5), (SlabRange{4, 7}));
+  EXPECT_EQ(m.setRange(Orientation::Time, 9, 9), (SlabRange{8, 9}));
+  EXPECT_THROW(m.setRange(Orientation::Time, 8, 2), ValueError);
+  EXPECT_EQ(m.range(Orientation::Time), (SlabRange{8, 9}));  // refused: unchanged
+  // The other orientations have their own ranges (8 slices = two whole layers).
+  EXPECT_EQ(m.range(Orientation::Inline), (SlabRange{0, 7}));
+  EXPECT_EQ(m.setRange(Orientation::Inline, 4, 7), (SlabRange{4, 7}));
+
+  const Volume even(Dims{8, 8, 12}, VoxelType::UInt8);
+  PainterModel e(even, 4);
+  EXPECT_EQ(e.range(Orientation::Time), (SlabRange{0, 11}));
+  EXPECT_EQ(e.snapBound(Orientation::Time, Bound::Upper, 10.4), 11);
+}
+
+TEST(SlabRange, ThumbsCannotCrossAndStepByCells) {
+  const Volume vol(Dims{4, 4, 22}, VoxelType::UInt8);
+  PainterModel m(vol, 4);  // layers 0..5, last one 20-21
+  m.setRange(Orientation::Time, 8, 15);
+  EXPECT_EQ(m.setBound(Orientation::Time, Bound::Lower, 18), (SlabRange{12, 15}));  // stops at upper's layer
+  EXPECT_EQ(m.setBound(Orientation::Time, Bound::Upper, 2), (SlabRange{12, 15}));
+  EXPECT_EQ(m.stepBound(Orientation::Time, Bound::Upper, 1), (SlabRange{12, 19}));
+  EXPECT_EQ(m.stepBound(Orientation::Time, Bound::Upper, 5), (SlabRange{12, 21}));
+  EXPECT_EQ(m.stepBound(Orientation::Time, Bound::Lower, 9), (SlabRange{20, 21}));
+  EXPECT_EQ(m.stepBound(Orientation::Time, Bound::Lower, -2), (SlabRange{12, 21}));
+  EXPECT_EQ(m.shiftRange(Orientation::Time, -1), (SlabRange{8, 19}));
+  EXPECT_EQ(m.shiftRange(Orientation::Time, -10), (SlabRange{0, 11}));  // keeps its width
+  EXPECT_EQ(m.shiftRange(Orientation::Time, 10), (SlabRange{12, 21}));
+}
+
+TEST(SlabRange, SurveyNumbersAndInRange) {
+  Volume vol(Dims{4, 4, 20}, VoxelType::UInt8);
+  vol.axes()[2] = AxisNumbering{1000.0, 2.5, "Time", "ms"};
+  vol.axes()[0] = AxisNumbering{301.0, 1.0, "Inline", ""};
+  PainterModel m(vol, 2);
+  EXPECT_EQ(m.sliceLabel(Orientation::Time, 3), "1007.5 ms");
+  EXPECT_EQ(m.sliceLabel(Orientation::Inline, 2), "303");
+  EXPECT_DOUBLE_EQ(m.surveyNumber(Orientation::Time, 4), 1010.0);
+  EXPECT_DOUBLE_EQ(m.sliceFromSurvey(Orientation::Time, 1010.0), 4.0);
+  m.setRange(Orientation::Time, m.sliceFromSurvey(Orientation::Time, 1010.0), m.sliceFromSurvey(Orientation::Time, 1017.5));
+  EXPECT_EQ(m.range(Orientation::Time), (SlabRange{4, 7}));
+  m.setCurrentSlice(Orientation::Time, 7);
+  EXPECT_TRUE(m.isInRange(Orientation::Time));
+  m.setCurrentSlice(Orientation::Time, 8);
+  EXPECT_FALSE(m.isInRange(Orientation::Time));
+  EXPECT_EQ(m.setCurrentSlice(Orientation::Time, 99), 19);  // clamped
+}
+
+TEST(PainterModel, BrushPaintsTheSlabOnlyWithUVPerOrientation) {
+  const Volume vol(Dims{20, 16, 12}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setRange(Orientation::Time, 3, 5);
+  m.setCurrentSlice(Orientation::Time, 4);
+  const EditResult r = m.dab(Orientation::Time, 10, 7, 0.0);  // tiny brush: the cell under the cursor
+  EXPECT_TRUE(r.applied);
+  EXPECT_EQ(r.cellsChanged, 3);
+  for (int k = 0; k < 12; ++k) EXPECT_EQ(m.cells().get(10, 7, k), k >= 3 && k <= 5) << k;
+  // Inline: u = j, v = k, slab along i.
+  m.setRange(Orientation::Inline, 0, 1);
+  m.setCurrentSlice(Orientation::Inline, 0);
+  m.dab(Orientation::Inline, 2, 9, 0.0);
+  EXPECT_TRUE(m.cells().get(0, 2, 9));
+  EXPECT_TRUE(m.cells().get(1, 2, 9));
+  EXPECT_FALSE(m.cells().get(2, 2, 9));
+  // Crossline: u = i, v = k, slab along j.
+  m.setRange(Orientation::Crossline, 15, 15);
+  m.setCurrentSlice(Orientation::Crossline, 15);
+  m.dab(Orientation::Crossline, 19, 11, 0.0);
+  EXPECT_TRUE(m.cells().get(19, 15, 11));
+  EXPECT_EQ(m.paintedCellCount(), 3 + 2 + 1);
+}
+
+TEST(PainterModel, BrushDiscHasTheRadiusAsked) {
+  const Volume vol(Dims{64, 64, 4}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setRange(Orientation::Time, 0, 0);
+  m.dab(Orientation::Time, 32, 32, 10.0);
+  // Cells whose centre is within 10 voxels: the lattice-point count of a disc of radius 10.
+  std::int64_t expect = 0;
+  for (int a = -10; a <= 10; ++a)
+    for (int b = -10; b <= 10; ++b) expect += a * a + b * b <= 100;
+  EXPECT_EQ(m.paintedCellCount(), expect);
+  const SliceMask s = m.sliceCells(Orientation::Time, 0);
+  EXPECT_EQ(s.countNonZero(), expect);
+  EXPECT_EQ(s.at(42, 32), 1);
+  EXPECT_EQ(s.at(43, 32), 0);
+}
+
+TEST(PainterModel, FastStrokesLeaveNoGaps) {
+  const Volume vol(Dims{100, 20, 2}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.beginStroke(Tool::Brush);
+  m.dab(Orientation::Time, 5, 10, 2.0);
+  m.dab(Orientation::Time, 90, 10, 2.0);  // one mouse event far away
+  m.endStroke();
+  for (int i = 5; i <= 90; ++i) EXPECT_TRUE(m.cells().get(i, 10, 0)) << i;
+  // Separate strokes do not join.
+  PainterModel m2(vol, 1);
+  m2.dab(Orientation::Time, 5, 10, 2.0);
+  m2.dab(Orientation::Time, 90, 10, 2.0);
+  EXPECT_FALSE(m2.cells().get(50, 10, 0));
+}
+
+TEST(PainterModel, EraserRemovesPaint) {
+  const Volume vol(Dims{40, 40, 6}, VoxelType::UInt8);
+  PainterModel m(vol, 2);
+  m.dab(Orientation::Time, 20, 20, 10.0);
+  const std::int64_t painted = m.paintedCellCount();
+  m.beginStroke(Tool::Eraser);
+  const EditResult r = m.dab(Orientation::Time, 20, 20, 4.0);
+  m.endStroke();
+  EXPECT_GT(r.cellsChanged, 0);
+  EXPECT_EQ(m.paintedCellCount(), painted - r.cellsChanged);
+  EXPECT_FALSE(m.cells().get(10, 10, 0));
+  EXPECT_TRUE(m.cells().get(10, 6, 0));
+}
+
+TEST(PainterModel, PaintingOutOfRangeChangesNothing) {
+  const Volume vol(Dims{20, 20, 20}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setRange(Orientation::Time, 5, 9);
+  m.setCurrentSlice(Orientation::Time, 12);
+  int calls = 0;
+  m.addListener([&](const Change& c) { calls += (c.flags & ChangePaint) != 0; });
+  const std::uint64_t version = m.version();
+  const EditResult r = m.dab(Orientation::Time, 10, 10, 5.0);
+  EXPECT_FALSE(r.applied);
+  EXPECT_TRUE(r.outOfRange);
+  EXPECT_NE(r.reason.find("outside the brush range"), std::string::npos);
+  const EditResult f = m.floodFill(Orientation::Time, 10, 10);
+  EXPECT_FALSE(f.applied);
+  EXPECT_TRUE(f.outOfRange);
+  EXPECT_EQ(m.paintedCellCount(), 0);
+  EXPECT_FALSE(m.canUndo());
+  EXPECT_EQ(calls, 0);
+  EXPECT_EQ(m.version(), version);
+}
+
+TEST(PainterModel, FloodFillFillsAClosedRegionInsideTheSlab) {
+  const Volume vol(Dims{40, 40, 10}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setRange(Orientation::Time, 2, 4);
+  m.setCurrentSlice(Orientation::Time, 3);
+  paintRing(m, 20, 20, 10, 1.5);
+  const std::int64_t ring = m.paintedCellCount();
+  ASSERT_FALSE(m.cells().get(20, 20, 3));
+  const EditResult r = m.floodFill(Orientation::Time, 20, 20);
+  ASSERT_TRUE(r.applied) << r.reason;
+  EXPECT_EQ(m.paintedCellCount(), ring + r.cellsChanged);
+  EXPECT_EQ(r.cellsChanged % 3, 0);  // same interior on each of the 3 slab slices
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(m.cells().get(20, 20, k), k >= 2 && k <= 4) << k;
+  EXPECT_FALSE(m.cells().get(1, 1, 3));  // outside the ring stays unpainted
+  // One undo step removes the fill, not the ring.
+  EXPECT_TRUE(m.undo());
+  EXPECT_EQ(m.paintedCellCount(), ring);
+  // Filling on paint is refused.
+  const EditResult onPaint = m.floodFill(Orientation::Time, 30, 20);
+  EXPECT_FALSE(onPaint.applied);
+  EXPECT_FALSE(onPaint.reason.empty());
+}
+
+TEST(PainterModel, FloodFillRefusesAnOpenRegion) {
+  const Volume vol(Dims{40, 40, 6}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  // A ring with a gap: erase a notch through it.
+  paintRing(m, 20, 20, 10, 1.5);
+  m.beginStroke(Tool::Eraser);
+  m.dab(Orientation::Time, 30, 20, 2.5);
+  m.endStroke();
+  const CellGrid before = m.cells();
+  const std::size_t steps = m.undoSteps();
+  const EditResult r = m.floodFill(Orientation::Time, 20, 20);
+  EXPECT_FALSE(r.applied);
+  EXPECT_NE(r.reason.find("open"), std::string::npos);
+  EXPECT_TRUE(m.cells() == before);
+  EXPECT_EQ(m.undoSteps(), steps);
+  // An empty slice is open everywhere.
+  PainterModel e(vol, 2);
+  EXPECT_FALSE(e.floodFill(Orientation::Inline, 10, 3).applied);
+  EXPECT_EQ(e.paintedCellCount(), 0);
+}
+
+TEST(PainterModel, FloodFillIsThreeDimensional) {
+  // A closed box drawn on the Time slab with walls all round, but its lid only on slice 4:
+  // a fill from slice 2 spreads up the slab to slice 3 and stops at the paint on slice 4.
+  const Volume vol(Dims{20, 20, 8}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setRange(Orientation::Time, 1, 4);
+  m.setCurrentSlice(Orientation::Time, 1);
+  const double walls[4][4] = {{5, 5, 15, 5}, {15, 5, 15, 15}, {15, 15, 5, 15}, {5, 15, 5, 5}};
+  for (const auto& w : walls) {  // one stroke per wall: the stroke joins its two dabs
+    m.beginStroke(Tool::Brush);
+    m.dab(Orientation::Time, w[0], w[1], 0);
+    m.dab(Orientation::Time, w[2], w[3], 0);
+    m.endStroke();
+  }
+  EXPECT_TRUE(m.cells().get(10, 5, 4));
+  EXPECT_FALSE(m.cells().get(10, 6, 4));
+  m.setRange(Orientation::Time, 1, 1);
+  m.dab(Orientation::Time, 10, 10, 3.0);  // a plug on slice 1 only
+  m.setRange(Orientation::Time, 1, 4);
+  m.setCurrentSlice(Orientation::Time, 3);
+  const EditResult r = m.floodFill(Orientation::Time, 7, 7);
+  ASSERT_TRUE(r.applied) << r.reason;
+  EXPECT_TRUE(m.cells().get(10, 10, 2));  // reached above the plug through slices 2..4
+  EXPECT_TRUE(m.cells().get(7, 7, 1));    // around the plug on slice 1
+  EXPECT_FALSE(m.cells().get(7, 7, 0));   // not past the slab
+  EXPECT_FALSE(m.cells().get(7, 7, 5));
+}
+
+TEST(PainterModel, UndoRedoRestoresCellsExactly) {
+  const Volume vol(Dims{50, 40, 30}, VoxelType::UInt8);
+  PainterModel m(vol, 2);
+  std::vector<CellGrid> states{m.cells()};
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> pos(0.0, 45.0);
+  for (int s = 0; s < 6; ++s) {
+    m.setCurrentSlice(Orientation(s % 3), 10);
+    m.beginStroke(s % 3 == 2 ? Tool::Eraser : Tool::Brush);
+    for (int d = 0; d < 4; ++d) m.dab(Orientation(s % 3), pos(rng) * 0.8, pos(rng) * 0.6, 5.0);
+    m.endStroke();
+    states.push_back(m.cells());
+  }
+  EXPECT_EQ(m.undoSteps(), 6u);
+  for (int s = 5; s >= 0; --s) {
+    ASSERT_TRUE(m.undo());
+    EXPECT_TRUE(m.cells() == states[std::size_t(s)]) << "after undo to state " << s;
+  }
+  EXPECT_FALSE(m.canUndo());
+  EXPECT_FALSE(m.undo());
+  for (int s = 1; s <= 6; ++s) {
+    ASSERT_TRUE(m.redo());
+    EXPECT_TRUE(m.cells() == states[std::size_t(s)]);
+  }
+  EXPECT_FALSE(m.canRedo());
+  // A new stroke after an undo drops the redo branch.
+  m.undo();
+  m.dab(Orientation::Time, 3, 3, 2.0);
+  EXPECT_FALSE(m.canRedo());
+}
+
+TEST(PainterModel, UndoHistoryIsCompressedAndCapped) {
+  const Volume vol(Dims{200, 200, 100}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setCurrentSlice(Orientation::Time, 50);
+  m.dab(Orientation::Time, 100, 100, 20.0);  // ~1250 cells x 100 slices painted
+  const std::size_t oneStep = m.undoMemoryBytes();
+  EXPECT_GT(oneStep, 0u);
+  EXPECT_LT(oneStep, 200u * 200 * 100 / 8 / 4);  // far below a full bit copy of the grid
+  m.setUndoMemoryLimit(oneStep * 3 + oneStep / 2);
+  for (int s = 0; s < 8; ++s) m.dab(Orientation::Time, 20.0 + 20 * s, 30, 20.0);
+  EXPECT_LE(m.undoMemoryBytes(), oneStep * 3 + oneStep / 2);
+  EXPECT_LT(m.undoSteps(), 9u);
+  EXPECT_GT(m.undoSteps(), 0u);
+}
+
+TEST(PainterModel, ChangingTheCellSizeErasesThePaint) {
+  const Volume vol(Dims{30, 30, 30}, VoxelType::UInt8);
+  PainterModel m(vol, 1);
+  m.setRange(Orientation::Time, 3, 12);
+  m.setCurrentSlice(Orientation::Time, 5);
+  m.dab(Orientation::Time, 10, 10, 4.0);
+  EXPECT_GT(m.paintedCellCount(), 0);  // what the caller checks before warning
+  std::uint32_t flags = 0;
+  m.addListener([&](const Change& c) { flags |= c.flags; });
+  m.setCellSize(4);
+  EXPECT_EQ(m.paintedCellCount(), 0);
+  EXPECT_FALSE(m.canUndo());
+  EXPECT_EQ(m.cells().dims(), (Dims{8, 8, 8}));
+  EXPECT_EQ(m.range(Orientation::Time), (SlabRange{4, 11}));  // re-snapped to the new grid
+  EXPECT_TRUE(flags & ChangeCellSize);
+  EXPECT_THROW(m.setCellSize(0), ValueError);
+  EXPECT_EQ(m.cellSize(), 4);
+}
+
+TEST(PainterModel, OnionSkinIncrementalEqualsRecomputed) {
+  const Volume vol = makeVolume(Dims{23, 17, 31}, 5);
+  PainterModel m(vol, 1);
+  m.setClassifier(Classifier(TargetRange{0, 4}, TargetRange{97, 99}));
+  for (Orientation o : {Orientation::Inline, Orientation::Crossline, Orientation::Time}) {
+    m.setRange(o, 2, 6);
+    EXPECT_EQ(m.onionSkin(o), m.onionSkinRecomputed(o));
+    std::mt19937 rng(int(o) + 11);
+    std::uniform_int_distribution<int> step(-2, 2), which(0, 2);
+    for (int s = 0; s < 40; ++s) {
+      const int w = which(rng);
+      if (w == 0) m.stepBound(o, Bound::Lower, step(rng));
+      else if (w == 1) m.stepBound(o, Bound::Upper, step(rng));
+      else m.shiftRange(o, step(rng));
+      ASSERT_EQ(m.onionSkin(o), m.onionSkinRecomputed(o)) << orientationName(o) << " step " << s;
+    }
+  }
+  // The composite is the union over the slab: check one pixel by hand.
+  m.setRange(Orientation::Time, 0, 30);
+  const SliceMask& skin = m.onionSkin(Orientation::Time);
+  bool any = false;
+  for (int k = 0; k < 31; ++k) {
+    const double v = vol.value(5, 6, k);
+    any |= v <= 4 || v >= 97;
+  }
+  EXPECT_EQ(skin.at(5, 6), any ? 1 : 0);
+  m.clearClassifier();
+  EXPECT_EQ(m.onionSkin(Orientation::Time).countNonZero(), 0);
+}
+
+TEST(PainterModel, SliceTargetsUseBothRanges) {
+  Volume vol(Dims{3, 2, 2}, VoxelType::Float32);
+  vol.setValue(0, 0, 1, 1.0);
+  vol.setValue(1, 0, 1, 5.0);
+  vol.setValue(2, 0, 1, std::nan(""));
+  PainterModel m(vol, 1);
+  EXPECT_EQ(m.sliceTargets(Orientation::Time, 1).countNonZero(), 0);  // no classifier yet
+  m.setClassifier(Classifier(TargetRange{0.5, 1.5}, TargetRange{4, 6}));
+  const SliceMask t = m.sliceTargets(Orientation::Time, 1);
+  EXPECT_EQ(t.width, 3);
+  EXPECT_EQ(t.at(0, 0), 1);
+  EXPECT_EQ(t.at(1, 0), 2);
+  EXPECT_EQ(t.at(2, 0), 0);
+  EXPECT_THROW(m.sliceTargets(Orientation::Time, 2), ValueError);
+}
+
+TEST(PainterModel, DisplayVolumeMustMatchTheTarget) {
+  const Volume vol = makeVolume(Dims{10, 8, 6});
+  PainterModel m(vol, 1);
+  const Volume other = makeVolume(Dims{10, 8, 7}, 2);
+  try {
+    m.setDisplayVolume(other);
+    FAIL() << "expected ValueError";
+  } catch (const ValueError& e) {
+    EXPECT_NE(std::string(e.what()).find("same dimensions"), std::string::npos);
+  }
+  EXPECT_EQ(m.displayVolume().dims(), vol.dims());
+  EXPECT_EQ(m.displaySlice(Orientation::Crossline, 3)[2 + 10 * 4], float(vol.value(2, 3, 4)));
+  const Volume same = makeVolume(Dims{10, 8, 6}, 9);
+  m.setDisplayVolume(same);
+  EXPECT_EQ(m.displaySlice(Orientation::Inline, 1)[3 + 8 * 2], float(same.value(1, 3, 2)));
+  m.resetDisplayVolume();
+  EXPECT_EQ(m.displaySlice(Orientation::Inline, 1)[3 + 8 * 2], float(vol.value(1, 3, 2)));
+}
+
+TEST(PainterModel, CellsToMaskAndBasisMeshAgree) {
+  const Volume vol(Dims{21, 18, 15}, VoxelType::UInt8);
+  PainterModel m(vol, 4);  // partial last cells on every axis
+  m.setRange(Orientation::Time, 8, 14);
+  m.setCurrentSlice(Orientation::Time, 10);
+  m.dab(Orientation::Time, 17, 14, 6.0);
+  const Volume mask = m.cellsToMask();
+  std::int64_t voxels = 0;
+  for (std::int64_t i = 0; i < mask.voxelCount(); ++i) voxels += mask.value(i) != 0;
+  BasisMeshReport rep;
+  const TriMesh mesh = m.buildBasisMesh(&rep);
+  const MeshStats s = computeMeshStats(mesh);
+  EXPECT_EQ(s.borderEdges, 0u);
+  EXPECT_EQ(s.nonManifoldEdges, 0u);
+  EXPECT_NEAR(s.signedVolume, double(voxels), 1e-6);
+  EXPECT_LE(s.boundsMax.x, 20.5);
+  EXPECT_DOUBLE_EQ(s.boundsMax.z, 14.5);
+  // Mask -> cells reproduces the paint.
+  EXPECT_TRUE(cellsFromMask(mask, 4) == m.cells());
+  PainterModel empty(vol, 4);
+  EXPECT_THROW(empty.buildBasisMesh(), ValueError);
+}
+
+TEST(PainterModel, SetCellsIsUndoable) {
+  const Volume vol(Dims{16, 16, 16}, VoxelType::UInt8);
+  PainterModel m(vol, 2);
+  m.dab(Orientation::Time, 4, 4, 2.0);
+  const CellGrid before = m.cells();
+  CellGrid g(m.cells().dims());
+  g.set(7, 7, 7, true);
+  m.setCells(g);
+  EXPECT_TRUE(m.cells() == g);
+  m.undo();
+  EXPECT_TRUE(m.cells() == before);
+  EXPECT_THROW(m.setCells(CellGrid({3, 3, 3})), ValueError);
+}
+
+TEST(PainterModel, RefusesEmptyTargetAndBadCellSize) {
+  EXPECT_THROW(PainterModel(Volume(), 1), ValueError);
+  EXPECT_THROW(PainterModel(Volume(Dims{2, 2, 2}, VoxelType::UInt8), 0), ValueError);
+}
