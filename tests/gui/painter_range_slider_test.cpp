@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "painter/range_slider.h"
+#include "painter/slab_binding.h"
+#include "surfwrap/painter/painter_model.h"
 
 namespace {
 
@@ -26,103 +28,107 @@ void drag(QWidget* w, QPointF from, QPointF to) {
   sendMouse(w, QEvent::MouseButtonRelease, to, Qt::NoButton);
 }
 
+// The slider as the Mesh Painter uses it: bound to the painter model (the slab rules live
+// there). Time slices: 101 slices, cell size 4 -> layers 0-3, ..., 96-99 and a partial 100.
 class RangeSliderTest : public ::testing::Test {
 protected:
+  RangeSliderTest() : volume(makeVolume()), model(volume, 4) {}
+  static surfwrap::Volume makeVolume() {
+    surfwrap::Volume v(surfwrap::Dims{8, 8, 101}, surfwrap::VoxelType::UInt8);
+    v.axes()[2] = surfwrap::AxisNumbering{1000.0, 2.0, "Time", "ms"};
+    return v;
+  }
   void SetUp() override {
-    surfwrap::AxisNumbering n{1000.0, 2.0, "Inline", ""};
-    slider.setAxis(101, 4, n);  // 101 slices: the last slice (100) is also a multiple of 4
+    model.setOrientation(surfwrap::painter::Orientation::Time);
+    painter_gui::bindRangeSlider(slider, model);
     slider.resize(900, slider.sizeHint().height());
     slider.show();
     ASSERT_TRUE(QTest::qWaitForWindowExposed(&slider));
   }
+  void setRange(int lo, int hi) {
+    model.setRange(surfwrap::painter::Orientation::Time, lo, hi);
+    painter_gui::syncRangeSlider(slider, model);
+  }
+  void click(QPointF p) {
+    sendMouse(&slider, QEvent::MouseButtonPress, p, Qt::LeftButton);
+    sendMouse(&slider, QEvent::MouseButtonRelease, p, Qt::NoButton);
+  }
   double sliceStep() const { return slider.sliceX(1) - slider.sliceX(0); }
+  surfwrap::Volume volume;
+  surfwrap::painter::PainterModel model;
   RangeSlider slider;
 };
 
 }  // namespace
 
-TEST_F(RangeSliderTest, BoundsSnapToTheCellGrid) {
-  slider.setRange(5, 13);
-  EXPECT_EQ(slider.lower(), 4);
-  EXPECT_EQ(slider.upper(), 12);
-  slider.setRange(7, 26);
-  EXPECT_EQ(slider.lower(), 8);
-  EXPECT_EQ(slider.upper(), 24);
-  EXPECT_EQ(slider.lower() % 4, 0);
+TEST_F(RangeSliderTest, StartsOnTheWholeVolume) {
+  EXPECT_EQ(slider.lower(), 0);
+  EXPECT_EQ(slider.upper(), 100);
+  EXPECT_EQ(slider.sliceCount(), 101);
 }
 
-TEST(RangeSliderRule, UpperEndOfTheVolumeIsAllowedOffTheGrid) {
-  // 103 slices: indices 0..102, 102 is not a multiple of 4 but is the volume's end.
-  auto r = RangeSlider::defaultRangeRule(96, 102, RangeSlider::Part::Upper, 103, 4);
-  EXPECT_EQ(r, std::make_pair(96, 102));
-  // Near the end, the end wins over the grid point 100 when it is closer.
-  r = RangeSlider::defaultRangeRule(96, 102, RangeSlider::Part::Upper, 103, 4);
-  EXPECT_EQ(r.second, 102);
-  r = RangeSlider::defaultRangeRule(96, 101, RangeSlider::Part::Upper, 103, 4);
-  EXPECT_EQ(r.second, 100);
-  // Off-grid values elsewhere are never kept.
-  r = RangeSlider::defaultRangeRule(51, 70, RangeSlider::Part::Upper, 103, 4);
-  EXPECT_EQ(r, std::make_pair(52, 68));
-  // Beyond the volume clamps to its end.
-  r = RangeSlider::defaultRangeRule(-5, 500, RangeSlider::Part::Upper, 103, 4);
-  EXPECT_EQ(r, std::make_pair(0, 102));
-}
-
-TEST(RangeSliderRule, LowerNeverAboveUpper) {
-  auto r = RangeSlider::defaultRangeRule(40, 20, RangeSlider::Part::Lower, 101, 4);
-  EXPECT_LE(r.first, r.second);
-  EXPECT_EQ(r, std::make_pair(20, 20));  // the moved lower bound stops at the upper one
-  r = RangeSlider::defaultRangeRule(40, 20, RangeSlider::Part::Upper, 101, 4);
-  EXPECT_EQ(r, std::make_pair(40, 40));  // the moved upper bound stops at the lower one
-}
-
-TEST_F(RangeSliderTest, UpperEndKeyboardStepsReachTheLastSlice) {
-  RangeSlider s;
-  s.setAxis(103, 4, {});
-  s.setRange(92, 100);
-  s.selectPart(RangeSlider::Part::Upper);
-  s.stepSelected(+1);
-  EXPECT_EQ(s.upper(), 102);  // last slice, off the grid
-  s.stepSelected(+1);
-  EXPECT_EQ(s.upper(), 102);
-  s.stepSelected(-1);
-  EXPECT_EQ(s.upper(), 100);  // back onto the grid
-}
-
-TEST_F(RangeSliderTest, DraggingTheLowerThumbSnapsAndCannotPassTheUpper) {
-  slider.setRange(20, 60);
+TEST_F(RangeSliderTest, DraggedBoundsSnapToTheCellGrid) {
+  setRange(20, 59);
   QSignalSpy spy(&slider, &RangeSlider::rangeChanged);
-  const QPointF start = slider.lowerThumbRect().center();
-  drag(&slider, start, start + QPointF(sliceStep() * 9.0, 0));  // +9 slices -> nearest cell bound 28
+  const QPointF lo = slider.lowerThumbRect().center();
+  drag(&slider, lo, lo + QPointF(sliceStep() * 9.0, 0));  // 29 -> first slice of a layer: 28
   EXPECT_EQ(slider.lower(), 28);
-  EXPECT_EQ(slider.upper(), 60);
-  EXPECT_GE(spy.count(), 1);
-  // Far past the upper thumb: stops at it.
-  const QPointF s2 = slider.lowerThumbRect().center();
-  drag(&slider, s2, s2 + QPointF(sliceStep() * 70.0, 0));
-  EXPECT_EQ(slider.lower(), 60);
-  EXPECT_EQ(slider.upper(), 60);
+  EXPECT_EQ(slider.lower() % 4, 0);
+  const QPointF up = slider.upperThumbRect().center();
+  drag(&slider, up, up - QPointF(sliceStep() * 14.0, 0));  // 45 -> last slice of a layer: 43 or 47
+  EXPECT_EQ(slider.upper() % 4, 3);
+  EXPECT_NEAR(slider.upper(), 45, 2);
+  EXPECT_GE(spy.count(), 2);
+  // The widget shows exactly what the model holds.
+  EXPECT_EQ(model.range(surfwrap::painter::Orientation::Time).lower, slider.lower());
+  EXPECT_EQ(model.range(surfwrap::painter::Orientation::Time).upper, slider.upper());
 }
 
-TEST_F(RangeSliderTest, DraggingTheUpperThumb) {
-  slider.setRange(20, 60);
-  const QPointF start = slider.upperThumbRect().center();
-  drag(&slider, start, start - QPointF(sliceStep() * 15.0, 0));  // 45 -> 44
-  EXPECT_EQ(slider.lower(), 20);
-  EXPECT_EQ(slider.upper(), 44);
+TEST_F(RangeSliderTest, UpperEndOfTheVolumeIsAllowedOffTheGrid) {
+  setRange(60, 91);
+  click(slider.upperThumbRect().center());
+  ASSERT_EQ(slider.selectedPart(), RangeSlider::Part::Upper);
+  for (int i = 0; i < 5; ++i) QTest::keyClick(&slider, Qt::Key_Right);
+  EXPECT_EQ(slider.upper(), 100);  // the last slice, though 100 is not 4b+3
+  QTest::keyClick(&slider, Qt::Key_Left);
+  EXPECT_EQ(slider.upper(), 99);  // back onto the grid
+  // Dragging to the far end lands on the last slice as well.
+  const QPointF up = slider.upperThumbRect().center();
+  drag(&slider, up, up + QPointF(sliceStep() * 30.0, 0));
+  EXPECT_EQ(slider.upper(), 100);
+}
+
+TEST_F(RangeSliderTest, LowerNeverAboveUpper) {
+  setRange(20, 59);
+  const QPointF lo = slider.lowerThumbRect().center();
+  drag(&slider, lo, lo + QPointF(sliceStep() * 70.0, 0));
+  EXPECT_LE(slider.lower(), slider.upper());
+  EXPECT_EQ(slider.lower(), 56);  // stops at the upper bound's layer
+  const QPointF up = slider.upperThumbRect().center();
+  drag(&slider, up, up - QPointF(sliceStep() * 90.0, 0));
+  EXPECT_LE(slider.lower(), slider.upper());
+  EXPECT_EQ(slider.upper(), 59);
+  // Keys cannot cross either.
+  click(slider.lowerThumbRect().center());
+  QTest::keyClick(&slider, Qt::Key_Right);
+  EXPECT_LE(slider.lower(), slider.upper());
 }
 
 TEST_F(RangeSliderTest, DraggingTheBandMovesBothBounds) {
-  slider.setRange(20, 40);
+  setRange(20, 39);
   const QPointF start = slider.bandRect().center();
   drag(&slider, start, start + QPointF(sliceStep() * 16.0, 0));
   EXPECT_EQ(slider.lower(), 36);
-  EXPECT_EQ(slider.upper(), 56);
-  // Into the end of the volume: the width is kept, the band stops.
+  EXPECT_EQ(slider.upper(), 55);
+  // Into the end of the volume: the band keeps its five layers and stops.
   const QPointF s2 = slider.bandRect().center();
   drag(&slider, s2, s2 + QPointF(sliceStep() * 200.0, 0));
   EXPECT_EQ(slider.upper(), 100);
-  EXPECT_EQ(slider.upper() - slider.lower(), 20);
+  EXPECT_EQ(slider.lower(), 84);
+  const QPointF s3 = slider.bandRect().center();
+  drag(&slider, s3, s3 - QPointF(sliceStep() * 300.0, 0));
+  EXPECT_EQ(slider.lower(), 0);
+  EXPECT_EQ(slider.upper(), 19);
 }
 
 TEST_F(RangeSliderTest, DraggingTheCurrentThumbSetsTheSlice) {
@@ -136,40 +142,38 @@ TEST_F(RangeSliderTest, DraggingTheCurrentThumbSetsTheSlice) {
 }
 
 TEST_F(RangeSliderTest, ClickAThumbThenArrowKeys) {
-  slider.setRange(20, 40);
+  setRange(20, 39);
   slider.setCurrent(30);
   // Click (press + release without moving) selects the upper thumb.
-  const QPointF up = slider.upperThumbRect().center();
-  sendMouse(&slider, QEvent::MouseButtonPress, up, Qt::LeftButton);
-  sendMouse(&slider, QEvent::MouseButtonRelease, up, Qt::NoButton);
+  click(slider.upperThumbRect().center());
   EXPECT_EQ(slider.selectedPart(), RangeSlider::Part::Upper);
-  slider.setFocus();
   QTest::keyClick(&slider, Qt::Key_Right);
-  EXPECT_EQ(slider.upper(), 44);  // by one cell
+  EXPECT_EQ(slider.upper(), 43);  // by one cell
   QTest::keyClick(&slider, Qt::Key_Left);
   QTest::keyClick(&slider, Qt::Key_Left);
-  EXPECT_EQ(slider.upper(), 36);
+  EXPECT_EQ(slider.upper(), 35);
   EXPECT_EQ(slider.lower(), 20);
 
-  const QPointF lo = slider.lowerThumbRect().center();
-  sendMouse(&slider, QEvent::MouseButtonPress, lo, Qt::LeftButton);
-  sendMouse(&slider, QEvent::MouseButtonRelease, lo, Qt::NoButton);
+  click(slider.lowerThumbRect().center());
   QTest::keyClick(&slider, Qt::Key_Left);
   EXPECT_EQ(slider.lower(), 16);
 
-  const QPointF cur = slider.currentThumbRect().center();
-  sendMouse(&slider, QEvent::MouseButtonPress, cur, Qt::LeftButton);
-  sendMouse(&slider, QEvent::MouseButtonRelease, cur, Qt::NoButton);
+  click(slider.bandRect().center());
+  QTest::keyClick(&slider, Qt::Key_Right);  // the band moves by one cell layer
+  EXPECT_EQ(slider.lower(), 20);
+  EXPECT_EQ(slider.upper(), 39);
+
+  click(slider.currentThumbRect().center());
   QTest::keyClick(&slider, Qt::Key_Right);
   QTest::keyClick(&slider, Qt::Key_Right);
   EXPECT_EQ(slider.current(), 32);  // the current slice steps by one
-  EXPECT_EQ(slider.lower(), 16);
-  EXPECT_EQ(slider.upper(), 36);
+  EXPECT_EQ(slider.lower(), 20);
+  EXPECT_EQ(slider.upper(), 39);
 }
 
 TEST_F(RangeSliderTest, ThumbsShowSurveyNumbers) {
-  EXPECT_EQ(slider.label(0), "1000");
-  EXPECT_EQ(slider.label(5), "1010");
+  EXPECT_NE(slider.label(0).indexOf("1000"), -1);
+  EXPECT_NE(slider.label(5).indexOf("1010"), -1);
   RangeSlider t;
   t.setAxis(10, 1, surfwrap::AxisNumbering{4.0, 0.004, "Time", "s"});
   EXPECT_EQ(t.label(1), "4.004");
@@ -179,15 +183,15 @@ TEST_F(RangeSliderTest, ThumbsShowSurveyNumbers) {
 }
 
 TEST_F(RangeSliderTest, InRangeFollowsTheSlab) {
-  slider.setRange(20, 40);
-  slider.setCurrent(40);
+  setRange(20, 43);
+  slider.setCurrent(43);
   EXPECT_TRUE(slider.currentInRange());  // inclusive (C.3.1.2)
-  slider.setCurrent(41);
+  slider.setCurrent(44);
   EXPECT_FALSE(slider.currentInRange());
 }
 
 TEST_F(RangeSliderTest, RendersWithTheBandColour) {
-  slider.setRange(20, 60);
+  setRange(20, 60);
   const QImage img = slider.grab().toImage();
   const QPointF c = slider.bandRect().center() + QPointF(0, slider.bandRect().height() * 0.3);
   const QColor px = img.pixelColor((c * img.devicePixelRatio()).toPoint());

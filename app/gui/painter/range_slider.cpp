@@ -10,46 +10,12 @@
 
 namespace {
 
-// Nearest allowed bound: a multiple of the cell size, or the volume's last slice.
-int snapBound(int v, int count, int cell) {
-  const int last = count - 1;
-  v = std::clamp(v, 0, last);
-  int down = (v / cell) * cell;
-  int up = std::min(down + cell, last);
-  if (v - down <= up - v) return down;
-  return up;
-}
-
 const QColor kBand(255, 170, 40);        // orange band (Fig. 3.3)
 const QColor kBandLight(255, 224, 110);  // yellow top of the band (Fig. C.5)
 const QColor kThumb(205, 30, 30);        // red thumbs
 const QColor kSelected(255, 255, 255);
 
 }  // namespace
-
-std::pair<int, int> RangeSlider::defaultRangeRule(int lo, int hi, Part moved, int count, int cell) {
-  count = std::max(count, 1);
-  cell = std::max(cell, 1);
-  const int last = count - 1;
-  if (moved == Part::Band) {
-    // Keep the width while the band slides; it stops at either end of the volume.
-    const int width = std::max(0, hi - lo);
-    if (lo < 0) lo = 0;
-    if (lo + width > last) lo = last - width;
-    lo = std::max(lo, 0);
-    hi = lo + width;
-  }
-  int l = snapBound(lo, count, cell);
-  int h = snapBound(hi, count, cell);
-  if (l > h) {
-    // Lower never above upper: the bound that did not move wins.
-    if (moved == Part::Upper)
-      h = l;
-    else
-      l = h;
-  }
-  return {l, h};
-}
 
 RangeSlider::RangeSlider(QWidget* parent) : QWidget(parent) {
   setFocusPolicy(Qt::StrongFocus);
@@ -62,21 +28,37 @@ void RangeSlider::setAxis(int sliceCount, int cellSize, const surfwrap::AxisNumb
   count_ = std::max(sliceCount, 1);
   cell_ = std::max(cellSize, 1);
   numbering_ = numbering;
-  const int oldCurrent = current_;
-  current_ = std::clamp(current_, 0, count_ - 1);
-  applyRange(lo_, hi_, Part::Band);
-  if (current_ != oldCurrent) emit currentChanged(current_);
+  setValues(lo_, hi_, current_);
+  updateGeometry();
+}
+
+void RangeSlider::setLabelFunction(std::function<QString(int)> f) {
+  labelFn_ = std::move(f);
   updateGeometry();
   update();
 }
 
-void RangeSlider::setRangeRule(RangeRule rule) {
-  rule_ = std::move(rule);
-  applyRange(lo_, hi_, Part::Band);
+void RangeSlider::setValues(int lo, int hi, int current) {
+  lo_ = std::clamp(lo, 0, count_ - 1);
+  hi_ = std::clamp(hi, lo_, count_ - 1);
+  current_ = std::clamp(current, 0, count_ - 1);
+  update();
 }
 
 void RangeSlider::applyRange(int lo, int hi, Part moved) {
-  auto r = rule_ ? rule_(lo, hi, moved) : defaultRangeRule(lo, hi, moved, count_, cell_);
+  std::pair<int, int> r;
+  if (rule_) {
+    r = rule_(lo, hi, moved);
+  } else {
+    if (moved == Part::Band) {  // keep the width; stop at the ends
+      const int w = std::max(0, hi - lo);
+      lo = std::clamp(lo, 0, std::max(0, count_ - 1 - w));
+      hi = lo + w;
+    }
+    r.first = std::clamp(lo, 0, count_ - 1);
+    r.second = std::clamp(hi, 0, count_ - 1);
+    if (r.first > r.second) (moved == Part::Upper ? r.second : r.first) = (moved == Part::Upper ? r.first : r.second);
+  }
   if (r.first == lo_ && r.second == hi_) return;
   lo_ = r.first;
   hi_ = r.second;
@@ -101,24 +83,26 @@ void RangeSlider::selectPart(Part part) {
 
 void RangeSlider::stepSelected(int dir) {
   switch (selected_) {
-    case Part::Lower: {
-      // Step to the next allowed bound in that direction (cell size, or the last slice).
-      int target = lo_ + dir * cell_;
-      if (dir > 0 && lo_ % cell_ != 0) target = (lo_ / cell_ + 1) * cell_;
-      applyRange(target, hi_, Part::Lower);
+    case Part::Lower:
+    case Part::Upper:
+    case Part::Band: {
+      if (step_) {
+        auto r = step_(selected_, dir);
+        if (r.first != lo_ || r.second != hi_) {
+          lo_ = r.first;
+          hi_ = r.second;
+          update();
+          emit rangeChanged(lo_, hi_);
+        }
+      } else if (selected_ == Part::Lower) {
+        applyRange(lo_ + dir * cell_, hi_, Part::Lower);
+      } else if (selected_ == Part::Upper) {
+        applyRange(lo_, hi_ + dir * cell_, Part::Upper);
+      } else {
+        applyRange(lo_ + dir * cell_, hi_ + dir * cell_, Part::Band);
+      }
       break;
     }
-    case Part::Upper: {
-      int target = hi_ + dir * cell_;
-      // From the volume's end (not on the grid) one step down lands on the grid below it.
-      if (dir < 0 && hi_ % cell_ != 0) target = (hi_ / cell_) * cell_;
-      if (dir > 0 && target > count_ - 1) target = count_ - 1;
-      applyRange(lo_, target, Part::Upper);
-      break;
-    }
-    case Part::Band:
-      applyRange(lo_ + dir * cell_, hi_ + dir * cell_, Part::Band);
-      break;
     case Part::Current:
     case Part::None:
       setCurrent(current_ + dir);
@@ -127,6 +111,7 @@ void RangeSlider::stepSelected(int dir) {
 }
 
 QString RangeSlider::label(int s) const {
+  if (labelFn_) return labelFn_(s);
   const double v = numbering_.toSurvey(double(s));
   // 'g' with 10 significant digits prints 1234, 1234.5 or 4.004 exactly as the survey has them.
   return QString::number(v, 'g', 10);

@@ -4,9 +4,10 @@
 // (dragging the band moves both); the current-slice thumb sits below with a red line
 // through the band. Every thumb shows the exact survey number of its slice.
 //
-// The widget works in slice indices 0..sliceCount-1. Where a range may lie is decided by a
-// RangeRule; the Mesh Painter installs the painter model's slab rule, so the rule lives in
-// one place (the model). The default rule (defaultRangeRule) is the thesis rule.
+// The widget works in slice indices 0..sliceCount-1. Where a range may lie (the cell-grid
+// snapping of thesis 3.5.2.1) is NOT decided here: the Mesh Painter installs rules that call
+// the painter model (bindRangeSlider in slab_binding.h), so the rule lives in one place.
+// Without rules the widget only clamps to the axis and keeps lower <= upper.
 #include <QWidget>
 
 #include <functional>
@@ -19,19 +20,25 @@ class RangeSlider : public QWidget {
 public:
   enum class Part { None, Lower, Upper, Band, Current };
 
-  /// Returns the allowed (lo, hi) closest to the requested one. `moved` says which part
-  /// the user moved, so a rule can keep the other bound fixed.
+  /// Applies a requested (lo, hi) and returns the range actually set. `moved` says which
+  /// part the user moved (Lower, Upper, or Band = both by the same amount).
   using RangeRule = std::function<std::pair<int, int>(int lo, int hi, Part moved)>;
-  /// Thesis 3.5.2.1: bounds on multiples of the cell size, except that the last slice of
-  /// the volume is always allowed; lo <= hi; both inside [0, sliceCount-1].
-  static std::pair<int, int> defaultRangeRule(int lo, int hi, Part moved, int sliceCount, int cellSize);
+  /// One arrow-key step of a range part (Lower, Upper, Band) by `dir` cell layers; returns
+  /// the range set.
+  using StepRule = std::function<std::pair<int, int>(Part part, int dir)>;
 
   explicit RangeSlider(QWidget* parent = nullptr);
 
-  /// Resets the axis: slice count, cell size and survey numbering. Keeps the range and
-  /// current slice where still valid.
+  /// Resets the axis: slice count, cell size (the band drags in whole cells) and survey
+  /// numbering. Values are clamped to the new axis; rules are not called.
   void setAxis(int sliceCount, int cellSize, const surfwrap::AxisNumbering& numbering);
-  void setRangeRule(RangeRule rule);
+  /// Optional: how thumbs print a slice (default: the survey number from the numbering).
+  void setLabelFunction(std::function<QString(int)> f);
+  void setRangeRule(RangeRule rule) { rule_ = std::move(rule); }
+  void setStepRule(StepRule rule) { step_ = std::move(rule); }
+  /// Shows the given state (synchronising from the model) without calling any rule and
+  /// without emitting signals.
+  void setValues(int lo, int hi, int current);
 
   int sliceCount() const { return count_; }
   int cellSize() const { return cell_; }
@@ -92,6 +99,8 @@ private:
   int lo_ = 0, hi_ = 0, current_ = 0;
   surfwrap::AxisNumbering numbering_;
   RangeRule rule_;
+  StepRule step_;
+  std::function<QString(int)> labelFn_;
   Part selected_ = Part::Current;
   Part dragging_ = Part::None;
   double dragOffset_ = 0.0;  // slices between the press point and the dragged part's anchor
