@@ -1,10 +1,112 @@
+// surfwrap-gui [VOLUME|PROJECT.swproj] [--demo NAME] [--screenshot FILE] [--size WxH] [--run] [--step N]
+// Without arguments the built-in demo (a synthetic seismic salt dome) opens, so the
+// README's run command shows the product working.
+#include <cstdio>
+
 #include <QApplication>
-#include <QMainWindow>
+#include <QCommandLineParser>
+#include <QTimer>
+
+#include "main_window.h"
+#include "process_panel.h"
+
+using surfwrap::gui::MainWindow;
+
+namespace {
+int fail(const QString& msg) {
+  std::fprintf(stderr, "surfwrap-gui: %s\n", msg.toLocal8Bit().constData());
+  return 2;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   QApplication app(argc, argv);
-  QMainWindow w;
-  w.setWindowTitle("Surface Wrapping");
+  QApplication::setOrganizationName("SurfaceWrapping");
+  QApplication::setApplicationName("surfwrap-gui");
+  QApplication::setApplicationVersion("0.1.0");
+
+  QCommandLineParser cli;
+  cli.setApplicationDescription("Surface Wrapping: semi-automatic 3D segmentation by deformable meshes.");
+  cli.addHelpOption();
+  cli.addVersionOption();
+  cli.addPositionalArgument("input", "A volume (.nii .nii.gz .nrrd .mha .sgy .vdb, DICOM folder) or a .swproj project.");
+  QCommandLineOption screenshot("screenshot", "Render the window after loading (and --run), write PNG FILE, exit.", "FILE");
+  QCommandLineOption size("size", "Window size, e.g. 1600x1000.", "WxH");
+  QCommandLineOption run("run", "Create a basis (volume box) if there is none and run the process.");
+  QCommandLineOption step("step", "Show step N after --run (default: the last).", "N");
+  QCommandLineOption demo("demo", "Open a built-in demo volume: salt-dome (default), mr-phantom, faulted-horizon.", "NAME");
+  QCommandLineOption drape("drape", "Use Surface Draping instead of Surface Wrapping.");
+  QCommandLineOption fixed("highlight-fixed", "Turn on Highlight Fixed Vertices for the result.");
+  cli.addOptions({screenshot, size, run, step, demo, drape, fixed});
+  cli.process(app);
+
+  MainWindow w;
+  const bool batch = cli.isSet(screenshot);
+  w.setInteractive(!batch);
+  if (cli.isSet(size)) {
+    const QStringList wh = cli.value(size).split('x');
+    bool okW = false, okH = false;
+    const int width = wh.size() == 2 ? wh[0].toInt(&okW) : 0, height = wh.size() == 2 ? wh[1].toInt(&okH) : 0;
+    if (!okW || !okH || width < 200 || height < 200 || width > 10000 || height > 10000)
+      return fail("--size expects WxH between 200x200 and 10000x10000, got '" + cli.value(size) + "'");
+    w.resize(width, height);
+  }
+  int wantStep = -1;
+  if (cli.isSet(step)) {
+    bool ok = false;
+    wantStep = cli.value(step).toInt(&ok);
+    if (!ok || wantStep < 0) return fail("--step expects a non-negative integer, got '" + cli.value(step) + "'");
+  }
   w.show();
+
+  const QStringList inputs = cli.positionalArguments();
+  bool loaded = false;
+  if (!inputs.isEmpty()) {
+    const QString in = inputs.first();
+    loaded = in.endsWith(".swproj", Qt::CaseInsensitive) ? w.openProject(in) : w.openVolume(in);
+    if (!loaded && batch) return fail(w.lastError());
+  } else {
+    loaded = w.loadDemo(cli.isSet(demo) ? cli.value(demo) : QString("salt-dome"));
+    if (!loaded && batch) return fail(w.lastError());
+  }
+  if (cli.isSet(drape)) w.processPanel()->setMode(surfwrap::gui::ProcessMode::Draping);
+
+  auto finish = [&] {
+    if (!batch) return;
+    // Let layouts settle and the 3D view render once before composing the picture.
+    QTimer::singleShot(300, &w, [&] {
+      QApplication::processEvents();
+      const QImage img = w.composeScreenshot();
+      if (!img.save(cli.value(screenshot))) {
+        fail("cannot write " + cli.value(screenshot));
+        QApplication::exit(3);
+        return;
+      }
+      std::printf("wrote %s (%dx%d)\n", cli.value(screenshot).toLocal8Bit().constData(), img.width(), img.height());
+      QApplication::exit(0);
+    });
+  };
+
+  if (cli.isSet(run) && loaded) {
+    QObject::connect(&w, &MainWindow::runFinished, &w, [&](bool ok) {
+      if (!ok && batch) {
+        fail(w.lastError());
+        QApplication::exit(4);
+        return;
+      }
+      if (wantStep >= 0) w.processPanel()->setCurrentStep(wantStep);
+      if (cli.isSet(fixed)) w.setHighlightFixed(true);
+      finish();
+    });
+    QTimer::singleShot(0, &w, [&] {
+      if (w.basisMeshViewId() == 0 && !w.basisFromBox()) {
+        if (batch) QApplication::exit(fail(w.lastError()));
+        return;
+      }
+      if (!w.startRun() && batch) QApplication::exit(fail(w.lastError()));
+    });
+  } else {
+    finish();
+  }
   return app.exec();
 }

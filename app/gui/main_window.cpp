@@ -1,0 +1,1280 @@
+#include "main_window.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include <QAction>
+#include <QApplication>
+#include <QCheckBox>
+#include <QCloseEvent>
+#include <QColorDialog>
+#include <QComboBox>
+#include <QDockWidget>
+#include <QDoubleSpinBox>
+#include <QDragEnterEvent>
+#include <QDropEvent>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QFormLayout>
+#include <QLabel>
+#include <QMenuBar>
+#include <QMessageBox>
+#include <QMimeData>
+#include <QPainter>
+#include <QPointer>
+#include <QPushButton>
+#include <QScrollArea>
+#include <QSettings>
+#include <QSignalBlocker>
+#include <QSlider>
+#include <QStackedWidget>
+#include <QStatusBar>
+#include <QThread>
+#include <QTreeWidget>
+#include <QVBoxLayout>
+
+#include "surfwrap/core/synth.h"
+#include "surfwrap/io/mesh_io.h"
+#include "surfwrap/io/volume_io.h"
+#include "surfwrap/io/zgrid_io.h"
+
+#include "mesh_tools.h"
+#include "plots.h"
+#include "project_params.h"
+
+#if __has_include("painter/mesh_painter_window.h")
+#include "painter/mesh_painter_window.h"
+#define SURFWRAP_HAVE_PAINTER 1
+#endif
+
+namespace surfwrap::gui {
+
+// Work handed to the run thread; the UI thread reads it back once the thread finished.
+struct RunJob {
+  TriMesh basis;
+  Classifier classifier;
+  DeformParams params;
+  const Volume* volume = nullptr;
+  std::unique_ptr<WrapSession> session;
+  RunSummary summary;
+  QString error;
+  bool cancelled = false;
+  double seconds = 0.0;
+
+  // Progress that forwards (throttled) to the panel through queued calls.
+  struct Reporter : CancellableProgress {
+    QPointer<ProcessPanel> panel;
+    std::chrono::steady_clock::time_point last{};
+    void report(double fraction, std::string_view stage) override {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last < std::chrono::milliseconds(40) && fraction < 1.0) return;
+      last = now;
+      QString s = QString::fromUtf8(stage.data(), qsizetype(stage.size()));
+      QPointer<ProcessPanel> p = panel;
+      QMetaObject::invokeMethod(
+          p.data(), [p, fraction, s] { if (p) p->setProgress(fraction, s); }, Qt::QueuedConnection);
+    }
+  } progress;
+};
+
+namespace {
+constexpr int kKindRole = Qt::UserRole + 1;  // 1 = volume, 2 = mesh
+constexpr int kIdRole = Qt::UserRole + 2;    // volume index or mesh uid
+const char* kProjectFilter = "Surface Wrapping project (*.swproj)";
+const char* kVolumeFilter =
+    "Volumes (*.nii *.nii.gz *.nrrd *.nhdr *.mha *.mhd *.sgy *.segy *.vdb);;All files (*)";
+const char* kMeshFilter = "Meshes (*.ply *.obj *.stl *.vtp *.ts)";
+
+QString qs(const std::string& s) { return QString::fromStdString(s); }
+
+bool isMeshPath(const QString& p) {
+  const QString l = p.toLower();
+  return l.endsWith(".ply") || l.endsWith(".obj") || l.endsWith(".stl") || l.endsWith(".vtp") || l.endsWith(".ts");
+}
+
+QColor nextMeshColor(int n) {
+  static const QColor colors[] = {QColor(240, 200, 80), QColor(120, 200, 120), QColor(200, 140, 230),
+                                  QColor(90, 200, 220), QColor(230, 150, 90)};
+  return colors[n % 5];
+}
+}  // namespace
+
+MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
+  setWindowTitle("Surface Wrapping");
+  setAcceptDrops(true);
+  view_ = new SceneView(this);
+  view_->setObjectName("sceneView");
+  setCentralWidget(view_);
+  connect(view_, &SceneView::frameRendered, this, [this](double ms) {
+    lastScrubMs_ = ms;
+    const auto* w = meshByKind(MeshKind::Wrapped);
+    qInfo("scrub: step %d shown in %.1f ms (slider change to rendered frame, %zu vertices)", panel_->currentStep(), ms,
+          w ? w->mesh.vertexCount() : std::size_t(0));
+  });
+  buildDocks();
+  buildMenus();
+  statusBar()->showMessage("Open a volume (Ctrl+O), or use the demo: Basis from Volume Box, then Run (Ctrl+R).");
+  restoreSettings();
+}
+
+MainWindow::~MainWindow() {
+  if (runThread_) {
+    job_->progress.cancel();
+    runThread_->wait();
+  }
+  session_.reset();
+}
+
+// ---------------------------------------------------------------- layout
+void MainWindow::buildDocks() {
+  // Data List (C.1 pane 1) and the display options of the selected item.
+  auto* left = new QWidget;
+  auto* leftLayout = new QVBoxLayout(left);
+  leftLayout->setContentsMargins(4, 4, 4, 4);
+  dataList_ = new QTreeWidget;
+  dataList_->setObjectName("dataList");
+  dataList_->setHeaderHidden(true);
+  dataList_->setToolTip("Data List: tick an item to show it in the 3D Display; select it to edit its display options.");
+  auto root = [&](const char* name) {
+    auto* it = new QTreeWidgetItem(dataList_, QStringList(name));
+    it->setFlags(Qt::ItemIsEnabled);
+    it->setExpanded(true);
+    QFont f = it->font(0);
+    f.setBold(true);
+    it->setFont(0, f);
+    return it;
+  };
+  volumesRoot_ = root("Volumes");
+  paintRoot_ = root("Painted Regions");
+  meshesRoot_ = root("Meshes");
+  zgridsRoot_ = root("Z-grids");
+  leftLayout->addWidget(dataList_, 2);
+
+  optionsStack_ = new QStackedWidget;
+  auto* none = new QLabel("Select an item in the Data List to see its display options.");
+  none->setWordWrap(true);
+  optionsStack_->addWidget(none);
+
+  auto* volPage = new QWidget;
+  auto* vf = new QFormLayout(volPage);
+  cmapCombo_ = new QComboBox;
+  cmapCombo_->setObjectName("colormap");
+  cmapCombo_->addItems({"Gray", "Seismic", "Hot"});
+  cmapCombo_->setToolTip("Colour map of the slices.");
+  vf->addRow("Colour map", cmapCombo_);
+  clipLo_ = new QDoubleSpinBox;
+  clipHi_ = new QDoubleSpinBox;
+  for (auto* s : {clipLo_, clipHi_}) {
+    s->setRange(-1e12, 1e12);
+    s->setDecimals(3);
+    s->setKeyboardTracking(false);
+  }
+  clipLo_->setToolTip("Histogram clip range, low end: values below show in the first colour.");
+  clipHi_->setToolTip("Histogram clip range, high end: values above show in the last colour.");
+  vf->addRow("Clip low", clipLo_);
+  vf->addRow("Clip high", clipHi_);
+  for (int a = 0; a < 3; ++a) {
+    sliceChecks_[a] = new QCheckBox;
+    sliceChecks_[a]->setChecked(true);
+    sliceChecks_[a]->setToolTip("Show this slice");
+    sliceSliders_[a] = new QSlider(Qt::Horizontal);
+    sliceSliders_[a]->setObjectName(QString("slice%1").arg(a));
+    sliceSliders_[a]->setToolTip("Slice position");
+    sliceLabels_[a] = new QLabel;
+    sliceLabels_[a]->setMinimumWidth(110);
+    auto* row = new QHBoxLayout;
+    row->addWidget(sliceChecks_[a]);
+    row->addWidget(sliceSliders_[a], 1);
+    row->addWidget(sliceLabels_[a]);
+    vf->addRow(row);
+    connect(sliceSliders_[a], &QSlider::valueChanged, this, [this, a](int v) {
+      if (auto* vol = selectedVolume()) {
+        vol->slice[std::size_t(a)] = v;
+        applyVolumeDisplay(*vol);
+      }
+    });
+    connect(sliceChecks_[a], &QCheckBox::toggled, this, [this, a](bool on) {
+      if (auto* vol = selectedVolume()) {
+        vol->sliceOn[std::size_t(a)] = on;
+        applyVolumeDisplay(*vol);
+      }
+    });
+  }
+  connect(cmapCombo_, &QComboBox::currentIndexChanged, this, [this](int i) {
+    if (auto* vol = selectedVolume()) {
+      vol->cmap = Colormap(i);
+      applyVolumeDisplay(*vol);
+    }
+  });
+  for (auto* s : {clipLo_, clipHi_})
+    connect(s, &QDoubleSpinBox::valueChanged, this, [this] {
+      if (auto* vol = selectedVolume()) {
+        vol->clipLo = clipLo_->value();
+        vol->clipHi = clipHi_->value();
+        applyVolumeDisplay(*vol);
+      }
+    });
+  optionsStack_->addWidget(volPage);
+
+  auto* meshPage = new QWidget;
+  auto* mf = new QFormLayout(meshPage);
+  meshInfo_ = new QLabel;
+  meshInfo_->setWordWrap(true);
+  mf->addRow(meshInfo_);
+  colorButton_ = new QPushButton("Colour...");
+  colorButton_->setToolTip("Mesh colour");
+  mf->addRow("Colour", colorButton_);
+  wireframeCheck_ = new QCheckBox("Wireframe");
+  wireframeCheck_->setToolTip("Draw the mesh edges instead of a surface.");
+  mf->addRow(wireframeCheck_);
+  fixedCheck_ = new QCheckBox("Highlight Fixed Vertices");
+  fixedCheck_->setObjectName("highlightFixed");
+  fixedCheck_->setToolTip("Vertices fixed on target voxels in light red; those sharp enough for Surface "
+                          "Permeability in dark red (C.6.2).");
+  mf->addRow(fixedCheck_);
+  intersectCheck_ = new QCheckBox("Show Intersections");
+  intersectCheck_->setObjectName("showIntersections");
+  intersectCheck_->setToolTip("Highlight in blue where the mesh intersects itself (C.6.1).");
+  mf->addRow(intersectCheck_);
+  distanceCombo_ = new QComboBox;
+  distanceCombo_->setObjectName("distanceTo");
+  distanceCombo_->setToolTip("Colour the mesh by its distance to another mesh or Z-grid, with a colour bar.");
+  mf->addRow("Distance to", distanceCombo_);
+  connect(colorButton_, &QPushButton::clicked, this, [this] {
+    auto* m = selectedMesh();
+    if (!m) return;
+    QColor c = QColorDialog::getColor(m->color, this, "Mesh colour");
+    if (!c.isValid()) return;
+    m->color = c;
+    view_->setMeshColor(m->viewId, c);
+    refreshMeshColours(*m);
+  });
+  connect(wireframeCheck_, &QCheckBox::toggled, this, [this](bool on) {
+    if (auto* m = selectedMesh()) {
+      m->wireframe = on;
+      view_->setMeshWireframe(m->viewId, on);
+    }
+  });
+  connect(fixedCheck_, &QCheckBox::toggled, this, [this](bool on) {
+    if (auto* m = selectedMesh()) {
+      m->highlightFixed = on;
+      refreshMeshColours(*m);
+    }
+  });
+  connect(intersectCheck_, &QCheckBox::toggled, this, [this](bool on) {
+    if (auto* m = selectedMesh()) {
+      m->showIntersections = on;
+      refreshMeshColours(*m);
+    }
+  });
+  connect(distanceCombo_, &QComboBox::activated, this, [this](int i) {
+    if (auto* m = selectedMesh()) {
+      m->distanceTo = distanceCombo_->itemData(i).toInt();
+      refreshMeshColours(*m);
+    }
+  });
+  optionsStack_->addWidget(meshPage);
+  leftLayout->addWidget(optionsStack_, 3);
+
+  auto* leftDock = new QDockWidget("Data List", this);
+  leftDock->setObjectName("dataDock");
+  leftDock->setWidget(left);
+  leftDock->setFeatures(QDockWidget::DockWidgetMovable | QDockWidget::DockWidgetFloatable);
+  addDockWidget(Qt::LeftDockWidgetArea, leftDock);
+
+  // Properties Inspector of the process (C.1 pane 3).
+  panel_ = new ProcessPanel;
+  panel_->setObjectName("processPanel");
+  auto* scroll = new QScrollArea;
+  scroll->setWidget(panel_);
+  scroll->setWidgetResizable(true);
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  scroll->setMinimumWidth(panel_->sizeHint().width() + 24);
+  auto* rightDock = new QDockWidget("Surface Wrapping", this);
+  rightDock->setObjectName("processDock");
+  rightDock->setWidget(scroll);
+  rightDock->setFeatures(QDockWidget::DockWidgetMovable | QDockWidget::DockWidgetFloatable);
+  addDockWidget(Qt::RightDockWidgetArea, rightDock);
+
+  connect(panel_, &ProcessPanel::modeChanged, this, [this, rightDock](ProcessMode m) {
+    rightDock->setWindowTitle(m == ProcessMode::Wrapping ? "Surface Wrapping" : "Surface Draping");
+    resetSession();
+    if (auto* b = meshByKind(MeshKind::Basis)) removeMeshEntry(b->uid);
+    panel_->setBasisAvailable(false, m == ProcessMode::Wrapping ? "No bounding mesh" : "No initial surface");
+    markDirty();
+  });
+  connect(panel_, &ProcessPanel::basisFromBoxRequested, this, [this] { basisFromBox(); });
+  connect(panel_, &ProcessPanel::runRequested, this, [this] { startRun(); });
+  connect(panel_, &ProcessPanel::cancelRequested, this, [this] { cancelRun(); });
+  connect(panel_, &ProcessPanel::tightenRequested, this, [this] { tighten(); });
+  connect(panel_, &ProcessPanel::stepChanged, this, &MainWindow::onStepChanged);
+  connect(panel_, &ProcessPanel::parametersChanged, this, [this] { markDirty(); });
+  connect(panel_, &ProcessPanel::rangesChanged, this, [this] { markDirty(); });
+  connect(panel_, &ProcessPanel::paintRequested, this, [this] {
+    const Volume* t = targetVolume();
+    if (!t) return reportError("Open a target volume first.");
+#ifdef SURFWRAP_HAVE_PAINTER
+    try {
+      auto* w = new MeshPainterWindow(*t, panel_->classifier(), this);
+      w->setAttribute(Qt::WA_DeleteOnClose);
+      connect(w, &MeshPainterWindow::basisMeshReady, this, [this](const TriMesh& mesh, int cellSize) {
+        setBasis(mesh, cellSize, QString("Painted basis: cell size %1").arg(cellSize));
+      });
+      w->show();
+    } catch (const Error& e) {
+      reportError(e.what());
+    }
+#else
+    reportError("The Mesh Painter is not part of this build; use Basis from Volume Box.");
+#endif
+  });
+
+  connect(dataList_, &QTreeWidget::itemSelectionChanged, this, &MainWindow::onSelectionChanged);
+  connect(dataList_, &QTreeWidget::itemChanged, this, &MainWindow::onItemChanged);
+}
+
+void MainWindow::buildMenus() {
+  auto* file = menuBar()->addMenu("&File");
+  auto add = [this](QMenu* menu, const QString& text, QKeySequence key, auto slot, const QString& tip = {}) {
+    auto* a = menu->addAction(text);
+    if (!key.isEmpty()) a->setShortcut(key);
+    if (!tip.isEmpty()) a->setStatusTip(tip);
+    connect(a, &QAction::triggered, this, slot);
+    return a;
+  };
+  add(file, "&Open Volume...", QKeySequence::Open, [this] {
+    const QString p = QFileDialog::getOpenFileName(this, "Open volume", dialogFolder(), kVolumeFilter);
+    if (!p.isEmpty()) openVolume(p);
+  });
+  add(file, "Open DICOM &Folder...", QKeySequence(), [this] {
+    const QString p = QFileDialog::getExistingDirectory(this, "Open DICOM series folder", dialogFolder());
+    if (!p.isEmpty()) openVolume(p);
+  });
+  recentMenu_ = file->addMenu("Open &Recent");
+  rebuildRecentMenu();
+  auto* demos = file->addMenu("&Demo Data");
+  add(demos, "Seismic &Salt Dome", QKeySequence(), [this] { loadDemo("salt-dome"); });
+  add(demos, "&MR Phantom", QKeySequence(), [this] { loadDemo("mr-phantom"); });
+  add(demos, "Faulted &Horizon (draping)", QKeySequence(), [this] { loadDemo("faulted-horizon"); });
+  file->addSeparator();
+  add(file, "Import &Mesh...", QKeySequence("Ctrl+M"), [this] {
+    const QString p = QFileDialog::getOpenFileName(this, "Import mesh", dialogFolder(), kMeshFilter);
+    if (!p.isEmpty()) importMesh(p);
+  });
+  add(file, "Import &Z-grid...", QKeySequence(), [this] {
+    const QString p = QFileDialog::getOpenFileName(this, "Import Z-grid", dialogFolder(), "Z-grids (*.xyz *.zmap *.txt *.dat)");
+    if (!p.isEmpty()) importZGrid(p);
+  });
+  file->addSeparator();
+  add(file, "Open &Project...", QKeySequence("Ctrl+Shift+O"), [this] {
+    if (!maybeSave()) return;
+    const QString p = QFileDialog::getOpenFileName(this, "Open project", dialogFolder(), kProjectFilter);
+    if (!p.isEmpty()) openProject(p);
+  });
+  add(file, "&Save Project", QKeySequence::Save, [this] {
+    QString p = projectPath_;
+    if (p.isEmpty()) p = QFileDialog::getSaveFileName(this, "Save project", dialogFolder(), kProjectFilter);
+    if (!p.isEmpty()) saveProjectTo(p);
+  });
+  add(file, "Save Project &As...", QKeySequence::SaveAs, [this] {
+    const QString p = QFileDialog::getSaveFileName(this, "Save project", dialogFolder(), kProjectFilter);
+    if (!p.isEmpty()) saveProjectTo(p);
+  });
+  file->addSeparator();
+  add(file, "&Export Mesh...", QKeySequence("Ctrl+E"), [this] {
+    const QString p = QFileDialog::getSaveFileName(this, "Export mesh (world coordinates)", dialogFolder(), kMeshFilter);
+    if (!p.isEmpty()) exportMesh(p);
+  });
+  add(file, "Export &Labels...", QKeySequence("Ctrl+L"), [this] {
+    const QString p = QFileDialog::getSaveFileName(this, "Export label map", dialogFolder(), "Label maps (*.nii.gz *.nii *.nrrd *.mha)");
+    if (!p.isEmpty()) exportLabels(p);
+  });
+  add(file, "Export Z-&grid...", QKeySequence(), [this] {
+    const QString p = QFileDialog::getSaveFileName(this, "Export Z-grid", dialogFolder(), "Z-grids (*.xyz *.zmap)");
+    if (!p.isEmpty()) exportZGrid(p);
+  });
+  add(file, "Save Screens&hot...", QKeySequence("Ctrl+Shift+P"), [this] {
+    const QString p = QFileDialog::getSaveFileName(this, "Save screenshot", dialogFolder(), "PNG (*.png)");
+    if (!p.isEmpty() && !composeScreenshot().save(p)) reportError("cannot write " + p);
+  });
+  file->addSeparator();
+  add(file, "&Quit", QKeySequence::Quit, [this] { close(); });
+
+  auto* proc = menuBar()->addMenu("&Process");
+  add(proc, "&Paint Initial Bounding Mesh...", QKeySequence("Ctrl+P"), [this] { emit panel_->paintRequested(); });
+  add(proc, "&Basis from Volume Box", QKeySequence("Ctrl+B"), [this] { basisFromBox(); });
+  add(proc, "&Run", QKeySequence("Ctrl+R"), [this] { startRun(); });
+  add(proc, "&Cancel Run", QKeySequence(Qt::Key_Escape), [this] { cancelRun(); });
+  add(proc, "&Tighten Mesh", QKeySequence("Ctrl+T"), [this] { tighten(); });
+  add(proc, "&Next Step", QKeySequence("Ctrl+Right"), [this] { panel_->setCurrentStep(panel_->currentStep() + 1); });
+  add(proc, "Pre&vious Step", QKeySequence("Ctrl+Left"), [this] { panel_->setCurrentStep(panel_->currentStep() - 1); });
+  add(proc, "&Last Step", QKeySequence("Ctrl+End"), [this] { panel_->setCurrentStep(panel_->stepCount() - 1); });
+  add(proc, "&First Step", QKeySequence("Ctrl+Home"), [this] { panel_->setCurrentStep(0); });
+  proc->addSeparator();
+  add(proc, "Surface &Wrapping", QKeySequence("Ctrl+1"), [this] { panel_->setMode(ProcessMode::Wrapping); });
+  add(proc, "Surface &Draping", QKeySequence("Ctrl+2"), [this] { panel_->setMode(ProcessMode::Draping); });
+
+  auto* viewMenu = menuBar()->addMenu("&View");
+  add(viewMenu, "&Reset Camera", QKeySequence("Ctrl+0"), [this] { view_->resetCamera(); });
+  auto* axes = viewMenu->addAction("Show &Axes");
+  axes->setCheckable(true);
+  axes->setChecked(true);
+  connect(axes, &QAction::toggled, view_, &SceneView::setAxesVisible);
+  auto* slices = viewMenu->addAction("Show &Slices");
+  slices->setCheckable(true);
+  slices->setChecked(true);
+  slices->setShortcut(QKeySequence("Ctrl+Shift+L"));
+  connect(slices, &QAction::toggled, view_, &SceneView::setSlicesVisible);
+
+  auto* help = menuBar()->addMenu("&Help");
+  add(help, "&Keyboard Shortcuts", QKeySequence::HelpContents, [this] {
+    QMessageBox::information(this, "Keyboard shortcuts",
+                             "Ctrl+O open volume, Ctrl+Shift+O open project, Ctrl+S save project, Ctrl+E export "
+                             "mesh, Ctrl+L export labels\nCtrl+P paint, Ctrl+B basis from volume box, Ctrl+R run, "
+                             "Esc cancel, Ctrl+T tighten\nCtrl+Left/Right previous/next step, Ctrl+Home/End first/"
+                             "last step\nCtrl+1 / Ctrl+2 wrapping / draping, Ctrl+0 or R reset camera, W/S "
+                             "wireframe/surface\nMouse: left rotate, middle/Shift+left pan, right/wheel zoom.");
+  });
+  add(help, "&About", QKeySequence(), [this] {
+    QMessageBox::about(this, "About Surface Wrapping",
+                       "Surface Wrapping: semi-automatic 3D segmentation by deformable meshes, after "
+                       "J. A. Carlson's thesis.");
+  });
+}
+
+// ---------------------------------------------------------------- settings
+void MainWindow::restoreSettings() {
+  QSettings s;
+  if (s.contains("window/geometry")) restoreGeometry(s.value("window/geometry").toByteArray());
+  else resize(1500, 900);
+  if (s.contains("window/state")) restoreState(s.value("window/state").toByteArray());
+  const QString mode = s.value("process/mode", "wrapping").toString();
+  panel_->setMode(mode == "draping" ? ProcessMode::Draping : ProcessMode::Wrapping, true);
+  s.beginGroup("params");
+  ParamWords words;
+  for (const QString& k : s.childKeys()) words.emplace_back(k.toStdString(), s.value(k).toString().toStdString());
+  s.endGroup();
+  if (!words.empty()) {
+    try {
+      panel_->setParams(paramsFromWords(words, panel_->params()));
+    } catch (const Error&) {
+      // Stale or hand-edited settings: keep the thesis defaults.
+    }
+  }
+  dirty_ = false;
+  updateTitle();
+}
+
+void MainWindow::saveSettings() {
+  QSettings s;
+  s.setValue("window/geometry", saveGeometry());
+  s.setValue("window/state", saveState());
+  s.setValue("process/mode", panel_->mode() == ProcessMode::Draping ? "draping" : "wrapping");
+  s.remove("params");
+  s.beginGroup("params");
+  for (const auto& [k, v] : paramsToWords(panel_->params())) s.setValue(qs(k), qs(v));
+  s.endGroup();
+}
+
+QString MainWindow::dialogFolder() const { return QSettings().value("files/lastFolder").toString(); }
+
+void MainWindow::addRecent(const QString& path) {
+  QSettings s;
+  QStringList list = s.value("files/recent").toStringList();
+  list.removeAll(path);
+  list.prepend(path);
+  while (list.size() > 8) list.removeLast();
+  s.setValue("files/recent", list);
+  s.setValue("files/lastFolder", QFileInfo(path).absolutePath());
+  rebuildRecentMenu();
+}
+
+void MainWindow::rebuildRecentMenu() {
+  if (!recentMenu_) return;
+  recentMenu_->clear();
+  const QStringList list = QSettings().value("files/recent").toStringList();
+  for (const QString& p : list) {
+    auto* a = recentMenu_->addAction(QFileInfo(p).fileName());
+    a->setToolTip(p);
+    connect(a, &QAction::triggered, this, [this, p] { openAny(p); });
+  }
+  recentMenu_->setEnabled(!list.isEmpty());
+}
+
+void MainWindow::openAny(const QString& path) {
+  if (path.endsWith(".swproj", Qt::CaseInsensitive)) {
+    if (maybeSave()) openProject(path);
+  } else if (isMeshPath(path)) {
+    importMesh(path);
+  } else if (path.endsWith(".xyz", Qt::CaseInsensitive) || path.endsWith(".zmap", Qt::CaseInsensitive)) {
+    importZGrid(path);
+  } else {
+    openVolume(path);
+  }
+}
+
+void MainWindow::reportError(const QString& what) {
+  lastError_ = what;
+  statusBar()->showMessage(what, 10000);
+  if (interactive_) QMessageBox::warning(this, "Surface Wrapping", what);
+  else std::fprintf(stderr, "surfwrap-gui: %s\n", what.toLocal8Bit().constData());
+}
+
+void MainWindow::updateTitle() {
+  QString name = projectPath_.isEmpty() ? QString("untitled") : QFileInfo(projectPath_).fileName();
+  setWindowTitle(QString("%1%2 - Surface Wrapping").arg(name, dirty_ ? "*" : ""));
+}
+
+// ---------------------------------------------------------------- volumes
+bool MainWindow::loadDemo(const QString& name) {
+  try {
+    SynthVolume s = makeSynthetic(name.toStdString());
+    clearAll();
+    addVolume(s.volume, "demo:" + name, "Demo: " + name);
+    panel_->setTargetRanges(s.range, s.range2);
+    if (name == "faulted-horizon") panel_->setMode(ProcessMode::Draping);
+    statusBar()->showMessage(qs(s.description), 8000);
+    dirty_ = false;
+    updateTitle();
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot create demo %1: %2").arg(name, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::openVolume(const QString& path) {
+  try {
+    QApplication::setOverrideCursor(Qt::WaitCursor);
+    Volume v = readVolume(path.toStdString());
+    QApplication::restoreOverrideCursor();
+    addVolume(std::move(v), path, QFileInfo(path).fileName());
+    addRecent(path);
+    markDirty();
+    return true;
+  } catch (const Error& e) {
+    QApplication::restoreOverrideCursor();
+    reportError(QString("Cannot open %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+void MainWindow::addVolume(Volume volume, const QString& path, const QString& name) {
+  auto e = std::make_unique<VolumeEntry>();
+  e->volume = std::move(volume);
+  e->path = path;
+  e->name = name;
+  e->hist = computeHistogram(e->volume, 256);
+  // Default display: seismic amplitudes blue-white-red symmetric about 0, else grey 1-99%.
+  const double q01 = e->hist.quantile(0.01), q99 = e->hist.quantile(0.99);
+  if (e->volume.isSeismic) {
+    const double a = std::max(std::abs(q01), std::abs(q99));
+    e->cmap = Colormap::Seismic;
+    e->clipLo = -a;
+    e->clipHi = a;
+  } else {
+    e->cmap = Colormap::Gray;
+    e->clipLo = q01;
+    e->clipHi = q99 > q01 ? q99 : e->hist.hi;
+  }
+  e->slice = {int(e->volume.nx() / 2), int(e->volume.ny() / 2), int(e->volume.nz() / 2)};
+  {
+    QSignalBlocker b(dataList_);
+    e->item = new QTreeWidgetItem(volumesRoot_, QStringList(name));
+    e->item->setFlags(Qt::ItemIsEnabled | Qt::ItemIsSelectable | Qt::ItemIsUserCheckable);
+    e->item->setCheckState(0, Qt::Checked);
+    e->item->setData(0, kKindRole, 1);
+    e->item->setData(0, kIdRole, int(volumes_.size()));
+    const auto& d = e->volume.dims();
+    e->item->setToolTip(0, QString("%1\n%2 x %3 x %4 %5 voxels, %6").arg(path).arg(d.nx).arg(d.ny).arg(d.nz)
+                               .arg(voxelTypeName(e->volume.type()), qs(e->volume.format)));
+  }
+  volumes_.push_back(std::move(e));
+  setTarget(int(volumes_.size()) - 1);
+  dataList_->setCurrentItem(volumes_.back()->item);
+  view_->resetCamera();
+  emit volumeLoaded();
+}
+
+void MainWindow::setTarget(int index) {
+  if (index < 0 || index >= int(volumes_.size())) return;
+  if (index == target_) return;
+  resetSession();
+  if (auto* b = meshByKind(MeshKind::Basis)) removeMeshEntry(b->uid);
+  panel_->setBasisAvailable(false, "No bounding mesh");
+  target_ = index;
+  auto& v = *volumes_[std::size_t(index)];
+  for (auto& other : volumes_) {
+    QFont f = other->item->font(0);
+    f.setItalic(other.get() == &v);
+    other->item->setFont(0, f);
+  }
+  view_->setVolume(v.volume);
+  applyVolumeDisplay(v);
+  panel_->setHistogram(v.hist);
+}
+
+const Volume* MainWindow::targetVolume() const {
+  return target_ >= 0 ? &volumes_[std::size_t(target_)]->volume : nullptr;
+}
+
+void MainWindow::applyVolumeDisplay(VolumeEntry& v) {
+  if (&v != volumes_[std::size_t(target_)].get()) return;  // slices show the target volume
+  view_->setColormap(v.cmap, v.clipLo, v.clipHi);
+  for (int a = 0; a < 3; ++a) {
+    view_->setSliceIndex(a, v.slice[std::size_t(a)]);
+    view_->setSliceVisible(a, v.visible && v.sliceOn[std::size_t(a)]);
+    const auto& ax = v.volume.axes()[std::size_t(a)];
+    if (sliceLabels_[a] && selectedVolume() == &v)
+      sliceLabels_[a]->setText(QString("%1 %2%3").arg(qs(ax.name)).arg(ax.toSurvey(v.slice[std::size_t(a)]), 0, 'g', 6)
+                                   .arg(ax.unit.empty() ? QString() : " " + qs(ax.unit)));
+  }
+}
+
+MainWindow::VolumeEntry* MainWindow::selectedVolume() const {
+  auto* it = dataList_->currentItem();
+  if (!it || it->data(0, kKindRole).toInt() != 1) return nullptr;
+  const int i = it->data(0, kIdRole).toInt();
+  return i >= 0 && i < int(volumes_.size()) ? volumes_[std::size_t(i)].get() : nullptr;
+}
+
+void MainWindow::showVolumeOptions(VolumeEntry& v) {
+  QSignalBlocker b1(cmapCombo_), b2(clipLo_), b3(clipHi_);
+  cmapCombo_->setCurrentIndex(int(v.cmap));
+  const double span = std::max(1e-9, v.hist.hi - v.hist.lo);
+  const double step = std::pow(10.0, std::floor(std::log10(span)) - 2);
+  for (auto* s : {clipLo_, clipHi_}) s->setSingleStep(step);
+  clipLo_->setValue(v.clipLo);
+  clipHi_->setValue(v.clipHi);
+  const std::int64_t n[3] = {v.volume.nx(), v.volume.ny(), v.volume.nz()};
+  for (int a = 0; a < 3; ++a) {
+    QSignalBlocker bs(sliceSliders_[a]), bc(sliceChecks_[a]);
+    sliceSliders_[a]->setRange(0, int(n[a] - 1));
+    sliceSliders_[a]->setValue(v.slice[std::size_t(a)]);
+    sliceChecks_[a]->setChecked(v.sliceOn[std::size_t(a)]);
+  }
+  optionsStack_->setCurrentIndex(1);
+  applyVolumeDisplay(v);
+}
+
+// ---------------------------------------------------------------- meshes
+MainWindow::MeshEntry* MainWindow::addMeshEntry(MeshKind kind, TriMesh mesh, const glm::dmat4& toWorld,
+                                                const QString& name, const QString& path, QColor color) {
+  auto e = std::make_unique<MeshEntry>();
+  e->kind = kind;
+  e->uid = nextUid_++;
+  e->name = name;
+  e->path = path;
+  e->mesh = std::move(mesh);
+  e->toWorld = toWorld;
+  e->color = color;
+  e->viewId = view_->addMesh(e->mesh, toWorld, color);
+  {
+    QSignalBlocker b(dataList_);
+    QTreeWidgetItem* root = kind == MeshKind::ZGrid ? zgridsRoot_ : kind == MeshKind::Basis && basisCellSize_ > 0 ? paintRoot_ : meshesRoot_;
+    e->item = new QTreeWidgetItem(root, QStringList(name));
+    e->item->setFlags(Qt::ItemIsEnabled | Qt::ItemIsSelectable | Qt::ItemIsUserCheckable);
+    e->item->setCheckState(0, Qt::Checked);
+    e->item->setData(0, kKindRole, 2);
+    e->item->setData(0, kIdRole, e->uid);
+    e->item->setToolTip(0, QString("%1 vertices, %2 triangles").arg(e->mesh.vertexCount()).arg(e->mesh.triangleCount()));
+  }
+  meshes_.push_back(std::move(e));
+  refreshDistanceTargets();
+  return meshes_.back().get();
+}
+
+void MainWindow::removeMeshEntry(int uid) {
+  for (auto it = meshes_.begin(); it != meshes_.end(); ++it) {
+    if ((*it)->uid != uid) continue;
+    view_->removeMesh((*it)->viewId);
+    {
+      QSignalBlocker b(dataList_);
+      delete (*it)->item;
+    }
+    meshes_.erase(it);
+    for (auto& m : meshes_)
+      if (m->distanceTo == uid) {
+        m->distanceTo = 0;
+        refreshMeshColours(*m);
+      }
+    refreshDistanceTargets();
+    onSelectionChanged();
+    return;
+  }
+}
+
+MainWindow::MeshEntry* MainWindow::meshByKind(MeshKind kind) const {
+  for (auto& m : meshes_)
+    if (m->kind == kind) return m.get();
+  return nullptr;
+}
+
+MainWindow::MeshEntry* MainWindow::meshByUid(int uid) const {
+  for (auto& m : meshes_)
+    if (m->uid == uid) return m.get();
+  return nullptr;
+}
+
+MainWindow::MeshEntry* MainWindow::selectedMesh() const {
+  auto* it = dataList_->currentItem();
+  if (!it || it->data(0, kKindRole).toInt() != 2) return nullptr;
+  return meshByUid(it->data(0, kIdRole).toInt());
+}
+
+int MainWindow::wrappedMeshViewId() const {
+  auto* m = meshByKind(MeshKind::Wrapped);
+  return m ? m->viewId : 0;
+}
+
+int MainWindow::basisMeshViewId() const {
+  auto* m = meshByKind(MeshKind::Basis);
+  return m ? m->viewId : 0;
+}
+
+std::optional<glm::dvec3> MainWindow::shownMeshCentre() const {
+  const MeshEntry* m = meshByKind(MeshKind::Wrapped);
+  if (!m) m = meshByKind(MeshKind::Basis);
+  if (!m || m->mesh.positions.empty()) return std::nullopt;
+  glm::dvec3 lo(1e300), hi(-1e300);
+  for (const auto& p : m->mesh.positions) {
+    const glm::dvec3 w(m->toWorld * glm::dvec4(glm::dvec3(p), 1.0));
+    lo = glm::min(lo, w);
+    hi = glm::max(hi, w);
+  }
+  return (lo + hi) * 0.5;
+}
+
+void MainWindow::setHighlightFixed(bool on) {
+  if (auto* m = meshByKind(MeshKind::Wrapped)) {
+    m->highlightFixed = on;
+    refreshMeshColours(*m);
+  }
+}
+
+void MainWindow::setShowIntersections(bool on) {
+  if (auto* m = meshByKind(MeshKind::Wrapped)) {
+    m->showIntersections = on;
+    refreshMeshColours(*m);
+  }
+}
+
+void MainWindow::refreshDistanceTargets() {
+  auto* m = selectedMesh();
+  QSignalBlocker b(distanceCombo_);
+  distanceCombo_->clear();
+  distanceCombo_->addItem("(none)", 0);
+  for (auto& other : meshes_)
+    if (!m || other->uid != m->uid) distanceCombo_->addItem(other->name, other->uid);
+  if (m) distanceCombo_->setCurrentIndex(std::max(0, distanceCombo_->findData(m->distanceTo)));
+}
+
+// Vertex colours by priority: distance colouring, else fixed-vertex highlighting (C.6.2).
+void MainWindow::refreshMeshColours(MeshEntry& m) {
+  if (MeshEntry* ref = m.distanceTo ? meshByUid(m.distanceTo) : nullptr) {
+    std::vector<float> d = meshDistance(m.mesh, m.toWorld, ref->mesh, ref->toWorld);
+    float hi = 0.0f;
+    for (float x : d) hi = std::max(hi, x);
+    view_->setMeshScalars(m.viewId, d, 0.0, std::max(1e-6f, hi), "Distance to " + ref->name.toStdString());
+  } else if (m.highlightFixed && m.kind == MeshKind::Wrapped && session_) {
+    const auto states = session_->statesAt(std::size_t(std::clamp(panel_->currentStep(), 0, int(session_->stepCount()) - 1)));
+    std::vector<std::uint8_t> rgb(states.size() * 3);
+    const QColor base = m.color;
+    for (std::size_t i = 0; i < states.size(); ++i) {
+      QColor c = states[i] == VertexState::Fixed ? QColor(255, 150, 150)  // light red: fixed
+                 : states[i] == VertexState::FixedSharp ? QColor(150, 0, 0)  // dark red: sharp
+                                                        : base;
+      rgb[3 * i] = std::uint8_t(c.red());
+      rgb[3 * i + 1] = std::uint8_t(c.green());
+      rgb[3 * i + 2] = std::uint8_t(c.blue());
+    }
+    view_->setMeshVertexColors(m.viewId, rgb);
+  } else {
+    view_->setMeshVertexColors(m.viewId, {});
+    view_->setMeshScalars(m.viewId, {}, 0, 0, "");
+  }
+  if (m.showIntersections) {
+    try {
+      const auto tris = findSelfIntersections(m.mesh);
+      view_->setMeshHighlightedTriangles(m.viewId, tris);
+      statusBar()->showMessage(QString("%1: %2 self-intersecting triangles").arg(m.name).arg(tris.size()), 5000);
+    } catch (const Error& e) {
+      reportError(e.what());
+    }
+  } else {
+    view_->setMeshHighlightedTriangles(m.viewId, {});
+  }
+}
+
+void MainWindow::onSelectionChanged() {
+  if (auto* v = selectedVolume()) {
+    showVolumeOptions(*v);
+    const int idx = int(std::find_if(volumes_.begin(), volumes_.end(), [v](auto& p) { return p.get() == v; }) - volumes_.begin());
+    if (idx != target_ && !isRunning()) {
+      setTarget(idx);
+      showVolumeOptions(*v);
+    }
+  } else if (auto* m = selectedMesh()) {
+    QSignalBlocker b1(wireframeCheck_), b2(fixedCheck_), b3(intersectCheck_);
+    wireframeCheck_->setChecked(m->wireframe);
+    fixedCheck_->setChecked(m->highlightFixed);
+    fixedCheck_->setEnabled(m->kind == MeshKind::Wrapped);
+    intersectCheck_->setChecked(m->showIntersections);
+    meshInfo_->setText(QString("<b>%1</b><br>%2 vertices, %3 triangles").arg(m->name.toHtmlEscaped())
+                           .arg(m->mesh.vertexCount()).arg(m->mesh.triangleCount()));
+    refreshDistanceTargets();
+    optionsStack_->setCurrentIndex(2);
+  } else {
+    optionsStack_->setCurrentIndex(0);
+  }
+}
+
+void MainWindow::onItemChanged(QTreeWidgetItem* item, int) {
+  const bool on = item->checkState(0) == Qt::Checked;
+  if (item->data(0, kKindRole).toInt() == 1) {
+    const int i = item->data(0, kIdRole).toInt();
+    if (i >= 0 && i < int(volumes_.size())) {
+      volumes_[std::size_t(i)]->visible = on;
+      if (i == target_) applyVolumeDisplay(*volumes_[std::size_t(i)]);
+    }
+  } else if (auto* m = meshByUid(item->data(0, kIdRole).toInt())) {
+    m->visible = on;
+    view_->setMeshVisible(m->viewId, on);
+  }
+}
+
+bool MainWindow::importMesh(const QString& path) {
+  const Volume* t = targetVolume();
+  if (!t) {
+    reportError("Open a target volume first: meshes are placed in its space.");
+    return false;
+  }
+  try {
+    TriMesh m = readMesh(path.toStdString(), t->indexToWorld());
+    addMeshEntry(MeshKind::Imported, std::move(m), t->indexToWorld(), QFileInfo(path).fileName(), path,
+                 nextMeshColor(int(meshes_.size())));
+    addRecent(path);
+    // An imported mesh can serve as the bounding mesh / initial surface.
+    if (!meshByKind(MeshKind::Basis)) setBasis(meshes_.back()->mesh, 0, "Basis: " + QFileInfo(path).fileName());
+    markDirty();
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot import %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::importZGrid(const QString& path) {
+  const Volume* t = targetVolume();
+  if (!t) {
+    reportError("Open a target volume first: Z-grids are read onto its columns.");
+    return false;
+  }
+  try {
+    ZGrid z = readZGrid(path.toStdString(), *t);
+    TriMesh m = zgridToMesh(z);
+    addMeshEntry(MeshKind::ZGrid, m, t->indexToWorld(), QFileInfo(path).fileName(), path, QColor(120, 200, 120));
+    addRecent(path);
+    if (panel_->mode() == ProcessMode::Draping) setBasis(m, 0, "Initial surface: " + QFileInfo(path).fileName());
+    markDirty();
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot import %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+// ---------------------------------------------------------------- process
+void MainWindow::resetSession() {
+  if (isRunning()) return;
+  session_.reset();
+  tightenFrom_.clear();
+  if (auto* w = meshByKind(MeshKind::Wrapped)) removeMeshEntry(w->uid);
+  panel_->clearSteps();
+}
+
+void MainWindow::setBasis(const TriMesh& mesh, int cellSize, const QString& description) {
+  if (isRunning()) return;
+  resetSession();
+  if (auto* b = meshByKind(MeshKind::Basis)) removeMeshEntry(b->uid);
+  const Volume* t = targetVolume();
+  basisCellSize_ = cellSize;
+  const bool wrap = panel_->mode() == ProcessMode::Wrapping;
+  auto* e = addMeshEntry(MeshKind::Basis, mesh, t ? t->indexToWorld() : glm::dmat4(1.0),
+                         wrap ? "Bounding Mesh" : "Initial Surface", {}, QColor(120, 170, 255));
+  e->wireframe = true;
+  view_->setMeshWireframe(e->viewId, true);
+  panel_->setBasisAvailable(true, QString("%1\n%2 vertices, %3 triangles").arg(description)
+                                      .arg(mesh.vertexCount()).arg(mesh.triangleCount()));
+  markDirty();
+}
+
+bool MainWindow::basisFromBox() {
+  const Volume* t = targetVolume();
+  if (!t) {
+    reportError("Open a target volume first.");
+    return false;
+  }
+  try {
+    if (panel_->mode() == ProcessMode::Wrapping) {
+      float spacing = 0;
+      TriMesh m = volumeBoxBasis(*t, &spacing);
+      setBasis(m, 0, QString("Volume box, vertex spacing %1 voxels").arg(spacing));
+    } else {
+      const int stride = int(std::max<std::int64_t>(1, std::int64_t(std::ceil(std::sqrt(double(t->nx() * t->ny()) / 40000.0)))));
+      TriMesh m = flatDrapeSurface(*t, 1.0f, stride);
+      setBasis(m, 0, QString("Flat surface at the volume top, every %1 column(s)").arg(stride));
+    }
+    return true;
+  } catch (const Error& e) {
+    reportError(e.what());
+    return false;
+  }
+}
+
+bool MainWindow::startRun() {
+  if (isRunning()) return false;
+  const Volume* t = targetVolume();
+  const MeshEntry* basis = meshByKind(MeshKind::Basis);
+  if (!t || !basis) {
+    reportError(!t ? "Open a target volume first." : "Create a bounding mesh first (Paint, or Basis from Volume Box).");
+    return false;
+  }
+  auto job = std::make_shared<RunJob>();
+  try {
+    job->classifier = panel_->classifier();
+    job->params = panel_->params();
+    job->params.validate();
+  } catch (const Error& e) {
+    reportError(e.what());
+    return false;
+  }
+  resetSession();
+  sessionVolume_ = *t;  // shares the voxels; the session references this member
+  job->basis = basis->mesh;
+  job->volume = &sessionVolume_;
+  job->progress.panel = panel_;
+  job_ = job;
+  panel_->setRunning(true);
+  statusBar()->showMessage("Pre-processing...");
+  RunJob* raw = job.get();
+  runThread_ = QThread::create([raw] {
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      raw->session = std::make_unique<WrapSession>(raw->basis, *raw->volume, raw->classifier, raw->params);
+      raw->summary = raw->session->run(&raw->progress);
+    } catch (const CancelledError&) {
+      raw->cancelled = true;  // the steps computed so far stay in the session
+    } catch (const std::exception& e) {
+      raw->error = QString::fromUtf8(e.what());
+      raw->session.reset();
+    }
+    raw->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  });
+  connect(runThread_, &QThread::finished, this, &MainWindow::onRunThreadFinished);
+  runThread_->start();
+  return true;
+}
+
+void MainWindow::cancelRun() {
+  if (job_ && isRunning()) job_->progress.cancel();
+}
+
+void MainWindow::onRunThreadFinished() {
+  runThread_->deleteLater();
+  runThread_ = nullptr;
+  auto job = std::move(job_);
+  panel_->setRunning(false);
+  if (!job->error.isEmpty() || !job->session || job->session->stepCount() == 0) {
+    reportError("Run failed: " + (job->error.isEmpty() ? QString("no steps computed") : job->error));
+    pendingStep_ = -1;
+    emit runFinished(false);
+    return;
+  }
+  session_ = std::move(job->session);
+  const int count = int(session_->stepCount());
+  std::vector<StepStats> stats;
+  stats.reserve(std::size_t(count));
+  for (int i = 0; i < count; ++i) stats.push_back(session_->statsAt(std::size_t(i)));
+  TriMesh shown = session_->meshAt(std::size_t(count - 1));
+  const Volume* t = targetVolume();
+  auto* w = addMeshEntry(MeshKind::Wrapped, std::move(shown), t->indexToWorld(),
+                         panel_->mode() == ProcessMode::Wrapping ? "Wrapped Mesh" : "Draped Surface", {},
+                         QColor(240, 200, 80));
+  if (auto* b = meshByKind(MeshKind::Basis)) {  // the result replaces the basis in the view
+    b->item->setCheckState(0, Qt::Unchecked);
+  }
+  int step = count - 1;
+  // Project restore: replay Tighten Mesh clicks, then show the saved step.
+  for (auto from : pendingTighten_) {
+    if (from < 0 || from >= std::int64_t(session_->stepCount())) break;
+    session_->tighten(std::size_t(from));
+    tightenFrom_.push_back(from);
+  }
+  pendingTighten_.clear();
+  if (!tightenFrom_.empty()) {
+    stats.clear();
+    for (std::size_t i = 0; i < session_->stepCount(); ++i) stats.push_back(session_->statsAt(i));
+    step = int(session_->stepCount()) - 1;
+  }
+  if (pendingStep_ >= 0) step = int(std::min<std::int64_t>(pendingStep_, std::int64_t(session_->stepCount()) - 1));
+  pendingStep_ = -1;
+  panel_->setSteps(int(session_->stepCount()), step, std::move(stats));
+  onStepChanged(step);
+  dataList_->setCurrentItem(w->item);
+  QString msg = job->cancelled ? QString("Cancelled: %1 steps kept").arg(count - 1)
+                               : QString("Run: %1 steps in %2 s, %3% vertices fixed%4")
+                                     .arg(job->summary.stepsComputed)
+                                     .arg(job->seconds, 0, 'f', 2)
+                                     .arg(job->summary.fixedFraction * 100.0, 0, 'f', 1)
+                                     .arg(job->summary.converged ? ", converged" : "");
+  if (session_->startedInsideTarget() > 0)
+    msg += QString("; warning: %1 basis vertices started on target voxels").arg(session_->startedInsideTarget());
+  statusBar()->showMessage(msg, 15000);
+  markDirty();
+  emit runFinished(!job->cancelled);
+}
+
+void MainWindow::onStepChanged(int step) {
+  auto* w = meshByKind(MeshKind::Wrapped);
+  if (!session_ || !w || step < 0 || step >= int(session_->stepCount())) return;
+  // Scrubbing shows cached states only: copy positions into the VTK points, no recomputation.
+  view_->requestTimedFrame();
+  session_->positionsAt(std::size_t(step), w->mesh.positions);
+  view_->setMeshPositions(w->viewId, w->mesh.positions);
+  if (w->highlightFixed || w->showIntersections || w->distanceTo) refreshMeshColours(*w);
+  for (auto& m : meshes_)  // meshes coloured by distance to the wrapped mesh follow it
+    if (m.get() != w && m->distanceTo == w->uid) refreshMeshColours(*m);
+}
+
+bool MainWindow::tighten() {
+  if (!session_ || isRunning()) return false;
+  try {
+    const int from = panel_->currentStep();
+    const std::size_t idx = session_->tighten(std::size_t(from));
+    tightenFrom_.push_back(from);
+    std::vector<StepStats> stats;
+    for (std::size_t i = 0; i < session_->stepCount(); ++i) stats.push_back(session_->statsAt(i));
+    panel_->setSteps(int(session_->stepCount()), int(idx), std::move(stats));
+    onStepChanged(int(idx));
+    markDirty();
+    return true;
+  } catch (const Error& e) {
+    reportError(e.what());
+    return false;
+  }
+}
+
+// ---------------------------------------------------------------- export
+bool MainWindow::exportMesh(const QString& path) {
+  const MeshEntry* m = selectedMesh();
+  if (!m) m = meshByKind(MeshKind::Wrapped);
+  if (!m) m = meshByKind(MeshKind::Basis);
+  if (!m) {
+    reportError("There is no mesh to export.");
+    return false;
+  }
+  try {
+    writeMesh(path.toStdString(), m->mesh, m->toWorld);
+    addRecent(path);
+    statusBar()->showMessage("Exported " + m->name + " to " + path, 8000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot export %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::exportLabels(const QString& path) {
+  const MeshEntry* m = meshByKind(MeshKind::Wrapped);
+  const Volume* t = targetVolume();
+  if (!m || !t) {
+    reportError("Run Surface Wrapping first: labels are the inside of the wrapped mesh.");
+    return false;
+  }
+  try {
+    Volume labels = voxelizeMesh(m->mesh, *t);
+    writeVolume(path.toStdString(), labels, t);
+    statusBar()->showMessage(QString("Exported %1 labelled voxels to %2").arg(countTargets(labels)).arg(path), 8000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot export %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::exportZGrid(const QString& path) {
+  const MeshEntry* m = meshByKind(MeshKind::Wrapped);
+  if (!m) m = selectedMesh();
+  const Volume* t = targetVolume();
+  if (!m || !t) {
+    reportError("There is no surface to export as a Z-grid.");
+    return false;
+  }
+  try {
+    writeZGrid(path.toStdString(), meshToZGrid(m->mesh, *t), *t);
+    statusBar()->showMessage("Exported Z-grid to " + path, 8000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot export %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+// ---------------------------------------------------------------- projects
+ProjectFile MainWindow::currentProject() const {
+  ProjectFile p;
+  for (auto& v : volumes_) p.volumePaths.push_back(v->path.toStdString());
+  p.targetVolume = std::max(0, target_);
+  for (auto& m : meshes_) {
+    if (m->kind == MeshKind::Imported) p.meshPaths.push_back(m->path.toStdString());
+    if (m->kind == MeshKind::ZGrid) p.zgridPaths.push_back(m->path.toStdString());
+  }
+  try {
+    Classifier c = panel_->classifier();
+    p.range = c.first();
+    p.range2 = c.second();
+  } catch (const Error&) {
+    p.range = TargetRange{0, 0};  // an inverted range in the spin boxes is not saved
+  }
+  p.process = panel_->mode() == ProcessMode::Wrapping ? "wrapping" : "draping";
+  p.parameters = paramsToWords(panel_->params());
+  p.cellSize = basisCellSize_;
+  p.paintedCells = paintedCells_;
+  if (auto* b = meshByKind(MeshKind::Basis)) p.basis = b->mesh;
+  p.step = session_ ? panel_->currentStep() : -1;
+  p.tightenFrom = tightenFrom_;
+  return p;
+}
+
+bool MainWindow::saveProjectTo(const QString& path) {
+  try {
+    saveProject(path.toStdString(), currentProject());
+    projectPath_ = path;
+    dirty_ = false;
+    updateTitle();
+    addRecent(path);
+    statusBar()->showMessage("Saved " + path, 5000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot save %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::openProject(const QString& path) {
+  if (isRunning()) {
+    reportError("Wait for the run to finish (or cancel it) before opening a project.");
+    return false;
+  }
+  // Everything is read and checked before the current state is touched.
+  ProjectFile p;
+  DeformParams params;
+  std::vector<std::pair<Volume, QString>> vols;
+  try {
+    p = loadProject(path.toStdString());
+    const bool wrap = p.process == "wrapping";
+    params = paramsFromWords(p.parameters, wrap ? DeformParams{} : DeformParams::drapingDefaults());
+    if (p.volumePaths.empty()) throw FormatError(path.toStdString() + ": the project names no volume");
+    for (const auto& vp : p.volumePaths) {
+      const QString q = qs(vp);
+      if (q.startsWith("demo:")) vols.emplace_back(makeSynthetic(q.mid(5).toStdString()).volume, q);
+      else vols.emplace_back(readVolume(vp), q);
+    }
+    const Volume& t = vols[std::size_t(p.targetVolume)].first;
+    for (const auto& v : p.basis.positions)
+      if (!(v.x > -2 && v.y > -2 && v.z > -2 && v.x < t.nx() + 1 && v.y < t.ny() + 1 && v.z < t.nz() + 1))
+        throw FormatError(path.toStdString() + ": the basis mesh lies outside the target volume");
+  } catch (const Error& e) {
+    reportError(QString("Cannot open project %1: %2").arg(path, e.what()));
+    return false;
+  }
+  clearAll();
+  for (auto& [v, q] : vols) addVolume(std::move(v), q, q.startsWith("demo:") ? "Demo: " + q.mid(5) : QFileInfo(q).fileName());
+  target_ = -1;
+  setTarget(p.targetVolume);
+  panel_->setMode(p.process == "wrapping" ? ProcessMode::Wrapping : ProcessMode::Draping, false);
+  panel_->setParams(params);
+  panel_->setTargetRanges(p.range, p.range2);
+  for (const auto& m : p.meshPaths) importMesh(qs(m));
+  for (const auto& z : p.zgridPaths) importZGrid(qs(z));
+  paintedCells_ = p.paintedCells;
+  if (!p.basis.empty()) setBasis(p.basis, p.cellSize, p.cellSize > 0 ? QString("Painted basis: cell size %1").arg(p.cellSize) : QString("Basis from project"));
+  projectPath_ = path;
+  addRecent(path);
+  dirty_ = false;
+  updateTitle();
+  if (p.step >= 0 && !p.basis.empty()) {
+    // Cached steps are not stored: re-run, then replay Tighten Mesh and show the saved step.
+    pendingStep_ = p.step;
+    pendingTighten_ = p.tightenFrom;
+    startRun();
+  }
+  return true;
+}
+
+void MainWindow::clearAll() {
+  if (isRunning()) return;
+  resetSession();
+  while (!meshes_.empty()) removeMeshEntry(meshes_.back()->uid);
+  {
+    QSignalBlocker b(dataList_);
+    for (auto& v : volumes_) delete v->item;
+  }
+  volumes_.clear();
+  target_ = -1;
+  view_->setVolume(Volume{});
+  paintedCells_.clear();
+  basisCellSize_ = 0;
+  panel_->setBasisAvailable(false, "No bounding mesh");
+  projectPath_.clear();
+  optionsStack_->setCurrentIndex(0);
+}
+
+bool MainWindow::maybeSave() {
+  if (!dirty_ || !interactive_) return true;
+  const auto answer = QMessageBox::question(this, "Unsaved changes",
+                                            "The project has unsaved changes (paint, parameters, wrapping). Save them?",
+                                            QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel);
+  if (answer == QMessageBox::Cancel) return false;
+  if (answer == QMessageBox::Discard) return true;
+  QString p = projectPath_;
+  if (p.isEmpty()) p = QFileDialog::getSaveFileName(this, "Save project", dialogFolder(), kProjectFilter);
+  return !p.isEmpty() && saveProjectTo(p);
+}
+
+void MainWindow::closeEvent(QCloseEvent* e) {
+  if (!maybeSave()) {
+    e->ignore();
+    return;
+  }
+  if (isRunning()) {
+    job_->progress.cancel();
+    runThread_->wait();
+  }
+  saveSettings();
+  e->accept();
+}
+
+void MainWindow::dragEnterEvent(QDragEnterEvent* e) {
+  if (e->mimeData()->hasUrls()) e->acceptProposedAction();
+}
+
+void MainWindow::dropEvent(QDropEvent* e) {
+  for (const QUrl& u : e->mimeData()->urls())
+    if (u.isLocalFile()) openAny(u.toLocalFile());
+  e->acceptProposedAction();
+}
+
+QImage MainWindow::composeScreenshot() {
+  QImage img = grab().toImage().convertToFormat(QImage::Format_RGB32);
+  const QImage frame = view_->renderToImage();
+  QPainter p(&img);
+  const QPoint at = view_->mapTo(this, QPoint(0, 0));
+  p.drawImage(QRect(at, view_->size()), frame);
+  return img;
+}
+
+}  // namespace surfwrap::gui

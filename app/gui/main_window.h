@@ -1,0 +1,211 @@
+#pragma once
+// The surfwrap-gui main window (thesis C.1/C.2): Data List with visibility toggles and the
+// display options of the selected item, the VTK 3D Display, and the process panel of
+// Surface Wrapping / Surface Draping. It only translates user actions into library calls
+// (WrapSession, readers/writers, project files); the deformation runs on a worker thread.
+#include <array>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <QColor>
+#include <QElapsedTimer>
+#include <QImage>
+#include <QMainWindow>
+#include <QString>
+#include <QStringList>
+
+#include <glm/glm.hpp>
+
+#include "surfwrap/core/histogram.h"
+#include "surfwrap/core/trimesh.h"
+#include "surfwrap/core/volume.h"
+#include "surfwrap/deform/wrap_session.h"
+#include "surfwrap/io/project_io.h"
+
+#include "process_panel.h"
+#include "scene_view.h"
+
+class QCheckBox;
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QMenu;
+class QPushButton;
+class QSlider;
+class QStackedWidget;
+class QThread;
+class QTreeWidget;
+class QTreeWidgetItem;
+
+namespace surfwrap::gui {
+
+struct RunJob;
+
+class MainWindow : public QMainWindow {
+  Q_OBJECT
+public:
+  explicit MainWindow(QWidget* parent = nullptr);
+  ~MainWindow() override;
+
+  /// When false (tests, --screenshot), errors go to stderr and lastError() instead of
+  /// dialogs, and quitting never asks about unsaved changes.
+  void setInteractive(bool interactive) { interactive_ = interactive; }
+
+  // ---- actions (each returns false and reports the error on failure) ----
+  bool loadDemo(const QString& name);  ///< "salt-dome", "mr-phantom", ... (makeSynthetic)
+  bool openVolume(const QString& path);
+  bool importMesh(const QString& path);
+  bool importZGrid(const QString& path);
+  bool basisFromBox();
+  void setBasis(const TriMesh& mesh, int cellSize, const QString& description);
+  bool startRun();
+  void cancelRun();
+  bool isRunning() const { return runThread_ != nullptr; }
+  bool tighten();
+  bool saveProjectTo(const QString& path);
+  bool openProject(const QString& path);
+  bool exportMesh(const QString& path);
+  bool exportLabels(const QString& path);
+  bool exportZGrid(const QString& path);
+  /// The window as shown, with the 3D view (a native GL child that grab() misses) composed in.
+  QImage composeScreenshot();
+
+  // ---- state, for tests ----
+  ProcessPanel* processPanel() const { return panel_; }
+  SceneView* sceneView() const { return view_; }
+  const WrapSession* session() const { return session_.get(); }
+  int wrappedMeshViewId() const;
+  int basisMeshViewId() const;
+  const Volume* targetVolume() const;
+  const QString& lastError() const { return lastError_; }
+  bool isDirty() const { return dirty_; }
+  QTreeWidget* dataList() const { return dataList_; }
+  /// Milliseconds from the last steps-slider change to its rendered frame (-1 = none yet).
+  double lastScrubMs() const { return lastScrubMs_; }
+  /// World-space centre of the wrapped (else basis) mesh's bounding box.
+  std::optional<glm::dvec3> shownMeshCentre() const;
+  void setHighlightFixed(bool on);
+  void setShowIntersections(bool on);
+
+signals:
+  void runFinished(bool ok);
+  void volumeLoaded();
+
+protected:
+  void closeEvent(QCloseEvent* e) override;
+  void dragEnterEvent(QDragEnterEvent* e) override;
+  void dropEvent(QDropEvent* e) override;
+
+private:
+  struct VolumeEntry {
+    Volume volume;
+    QString path;   // file path or "demo:NAME"
+    QString name;
+    Histogram hist;
+    Colormap cmap = Colormap::Gray;
+    double clipLo = 0, clipHi = 1;
+    std::array<bool, 3> sliceOn{true, true, true};
+    std::array<int, 3> slice{0, 0, 0};
+    bool visible = true;
+    QTreeWidgetItem* item = nullptr;
+  };
+  enum class MeshKind { Basis, Wrapped, Imported, ZGrid };
+  struct MeshEntry {
+    MeshKind kind = MeshKind::Imported;
+    int uid = 0;
+    QString name, path;
+    TriMesh mesh;
+    glm::dmat4 toWorld{1.0};
+    int viewId = 0;
+    QColor color;
+    bool visible = true, wireframe = false, highlightFixed = false, showIntersections = false;
+    int distanceTo = 0;  // uid of the reference mesh, 0 = none
+    QTreeWidgetItem* item = nullptr;
+  };
+
+  void buildMenus();
+  void buildDocks();
+  void restoreSettings();
+  void saveSettings();
+  void reportError(const QString& what);
+  void addVolume(Volume volume, const QString& path, const QString& name);
+  void clearAll();
+  void setTarget(int index);
+  MeshEntry* addMeshEntry(MeshKind kind, TriMesh mesh, const glm::dmat4& toWorld, const QString& name,
+                          const QString& path, QColor color);
+  void removeMeshEntry(int uid);
+  MeshEntry* meshByKind(MeshKind kind) const;
+  MeshEntry* meshByUid(int uid) const;
+  MeshEntry* selectedMesh() const;
+  VolumeEntry* selectedVolume() const;
+  void refreshMeshColours(MeshEntry& m);
+  void refreshDistanceTargets();
+  void onSelectionChanged();
+  void onItemChanged(QTreeWidgetItem* item, int column);
+  void onStepChanged(int step);
+  void onRunThreadFinished();
+  void showVolumeOptions(VolumeEntry& v);
+  void applyVolumeDisplay(VolumeEntry& v);
+  void resetSession();
+  void markDirty() { dirty_ = true; updateTitle(); }
+  void updateTitle();
+  void addRecent(const QString& path);
+  void rebuildRecentMenu();
+  void openAny(const QString& path);
+  bool maybeSave();
+  ProjectFile currentProject() const;
+  QString dialogFolder() const;
+
+  bool interactive_ = true;
+  bool dirty_ = false;
+  QString lastError_;
+  QString projectPath_;
+
+  SceneView* view_ = nullptr;
+  ProcessPanel* panel_ = nullptr;
+  QTreeWidget* dataList_ = nullptr;
+  QTreeWidgetItem* volumesRoot_ = nullptr;
+  QTreeWidgetItem* paintRoot_ = nullptr;
+  QTreeWidgetItem* meshesRoot_ = nullptr;
+  QTreeWidgetItem* zgridsRoot_ = nullptr;
+  QStackedWidget* optionsStack_ = nullptr;
+  // volume options
+  QComboBox* cmapCombo_ = nullptr;
+  QDoubleSpinBox* clipLo_ = nullptr;
+  QDoubleSpinBox* clipHi_ = nullptr;
+  std::array<QSlider*, 3> sliceSliders_{};
+  std::array<QLabel*, 3> sliceLabels_{};
+  std::array<QCheckBox*, 3> sliceChecks_{};
+  // mesh options
+  QPushButton* colorButton_ = nullptr;
+  QCheckBox* wireframeCheck_ = nullptr;
+  QCheckBox* fixedCheck_ = nullptr;
+  QCheckBox* intersectCheck_ = nullptr;
+  QComboBox* distanceCombo_ = nullptr;
+  QLabel* meshInfo_ = nullptr;
+  QMenu* recentMenu_ = nullptr;
+
+  std::vector<std::unique_ptr<VolumeEntry>> volumes_;
+  int target_ = -1;
+  std::vector<std::unique_ptr<MeshEntry>> meshes_;
+  int nextUid_ = 1;
+  int basisCellSize_ = 0;
+  std::vector<std::array<std::int32_t, 3>> paintedCells_;
+
+  // The session references sessionVolume_, which must outlive it (declared first).
+  Volume sessionVolume_;
+  std::unique_ptr<WrapSession> session_;
+  std::vector<std::int64_t> tightenFrom_;
+  QThread* runThread_ = nullptr;
+  std::shared_ptr<RunJob> job_;
+  // Project restore: after the rerun, replay these and show `pendingStep_`.
+  std::int64_t pendingStep_ = -1;
+  std::vector<std::int64_t> pendingTighten_;
+
+  std::vector<glm::vec3> scratch_;
+  QElapsedTimer scrubTimer_;
+  double lastScrubMs_ = -1.0;
+};
+
+}  // namespace surfwrap::gui

@@ -1,0 +1,252 @@
+#include "mesh_tools.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <unordered_map>
+
+namespace surfwrap::gui {
+
+TriMesh makeBoxMesh(const glm::vec3& lo, const glm::vec3& hi, float spacing) {
+  if (!(spacing > 0.0f)) throw ValueError("box mesh spacing must be positive");
+  for (int a = 0; a < 3; ++a)
+    if (!(hi[a] > lo[a])) throw ValueError("box mesh needs hi > lo on every axis");
+  int n[3];
+  for (int a = 0; a < 3; ++a) n[a] = std::max(1, int(std::lround((hi[a] - lo[a]) / spacing)));
+  TriMesh mesh;
+  std::unordered_map<std::int64_t, std::uint32_t> index;
+  auto vertex = [&](int g0, int g1, int g2) {
+    const std::int64_t key = g0 + std::int64_t(n[0] + 1) * (g1 + std::int64_t(n[1] + 1) * g2);
+    auto [it, inserted] = index.try_emplace(key, std::uint32_t(mesh.positions.size()));
+    if (inserted) {
+      const int g[3] = {g0, g1, g2};
+      glm::vec3 p;
+      for (int a = 0; a < 3; ++a) p[a] = lo[a] + (hi[a] - lo[a]) * float(g[a]) / float(n[a]);
+      mesh.positions.push_back(p);
+    }
+    return it->second;
+  };
+  for (int a = 0; a < 3; ++a) {
+    const int u = (a + 1) % 3, v = (a + 2) % 3;  // cyclic, so u x v = +a
+    for (int side = 0; side < 2; ++side) {
+      for (int iu = 0; iu < n[u]; ++iu)
+        for (int iv = 0; iv < n[v]; ++iv) {
+          auto corner = [&](int du, int dv) {
+            int g[3];
+            g[a] = side ? n[a] : 0;
+            g[u] = iu + du;
+            g[v] = iv + dv;
+            return vertex(g[0], g[1], g[2]);
+          };
+          std::uint32_t c00 = corner(0, 0), c10 = corner(1, 0), c11 = corner(1, 1), c01 = corner(0, 1);
+          glm::uvec3 t1, t2;
+          if ((iu + iv) % 2 == 0) {
+            t1 = {c00, c10, c11};
+            t2 = {c00, c11, c01};
+          } else {
+            t1 = {c00, c10, c01};
+            t2 = {c10, c11, c01};
+          }
+          if (side == 0) {  // the low face looks along -a: flip the winding
+            std::swap(t1[1], t1[2]);
+            std::swap(t2[1], t2[2]);
+          }
+          mesh.triangles.push_back(t1);
+          mesh.triangles.push_back(t2);
+        }
+    }
+  }
+  return mesh;
+}
+
+TriMesh volumeBoxBasis(const Volume& volume, float* spacingOut) {
+  if (volume.empty()) throw ValueError("no target volume");
+  const glm::vec3 lo(1.0f);
+  const glm::vec3 hi(float(volume.nx() - 2), float(volume.ny() - 2), float(volume.nz() - 2));
+  for (int a = 0; a < 3; ++a)
+    if (!(hi[a] > lo[a])) throw ValueError("the volume is too thin for a box basis (needs 4 voxels per axis)");
+  const float longest = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+  const float spacing = std::max(1.0f, std::round(longest / 24.0f));
+  if (spacingOut) *spacingOut = spacing;
+  return makeBoxMesh(lo, hi, spacing);
+}
+
+namespace {
+// Grid mesh over (i,j) nodes with per-node k (NaN = missing); normals toward -k.
+TriMesh gridMesh(std::int64_t cols, std::int64_t rows, const std::function<glm::vec3(std::int64_t, std::int64_t)>& at) {
+  TriMesh mesh;
+  std::vector<std::uint32_t> id(std::size_t(cols * rows), std::numeric_limits<std::uint32_t>::max());
+  for (std::int64_t r = 0; r < rows; ++r)
+    for (std::int64_t c = 0; c < cols; ++c) {
+      glm::vec3 p = at(c, r);
+      if (std::isnan(p.z)) continue;
+      id[std::size_t(c + cols * r)] = std::uint32_t(mesh.positions.size());
+      mesh.positions.push_back(p);
+    }
+  constexpr auto none = std::numeric_limits<std::uint32_t>::max();
+  for (std::int64_t r = 0; r + 1 < rows; ++r)
+    for (std::int64_t c = 0; c + 1 < cols; ++c) {
+      const std::uint32_t p00 = id[std::size_t(c + cols * r)], p10 = id[std::size_t(c + 1 + cols * r)];
+      const std::uint32_t p01 = id[std::size_t(c + cols * (r + 1))], p11 = id[std::size_t(c + 1 + cols * (r + 1))];
+      // (p00, p01, p10): (0,1,0) x (1,0,0) = -k, i.e. the normal points up.
+      if (p00 != none && p01 != none && p10 != none) mesh.triangles.push_back({p00, p01, p10});
+      if (p10 != none && p01 != none && p11 != none) mesh.triangles.push_back({p10, p01, p11});
+    }
+  return mesh;
+}
+}  // namespace
+
+TriMesh flatDrapeSurface(const Volume& volume, float k, int stride) {
+  if (volume.empty()) throw ValueError("no target volume");
+  stride = std::max(1, stride);
+  const std::int64_t cols = (volume.nx() - 1) / stride + 1, rows = (volume.ny() - 1) / stride + 1;
+  return gridMesh(cols, rows, [&](std::int64_t c, std::int64_t r) {
+    return glm::vec3(float(std::min<std::int64_t>(c * stride, volume.nx() - 1)),
+                     float(std::min<std::int64_t>(r * stride, volume.ny() - 1)), k);
+  });
+}
+
+TriMesh zgridToMesh(const ZGrid& grid) {
+  TriMesh mesh = gridMesh(grid.nx(), grid.ny(), [&](std::int64_t i, std::int64_t j) {
+    return glm::vec3(float(i), float(j), grid.at(i, j));
+  });
+  if (mesh.positions.size() < 3 || mesh.triangles.empty()) throw ValueError("the Z-grid has too few defined nodes");
+  return mesh;
+}
+
+namespace {
+// Calls f(i, j, k) for every column centre (offset by a tiny epsilon so rays never hit an
+// edge or vertex exactly) that the xy projection of triangle t covers.
+template <class F> void rasterize(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c, std::int64_t nx,
+                                  std::int64_t ny, F&& f) {
+  constexpr double ex = 1.37e-4, ey = 2.11e-4;
+  const double minx = std::min({a.x, b.x, c.x}), maxx = std::max({a.x, b.x, c.x});
+  const double miny = std::min({a.y, b.y, c.y}), maxy = std::max({a.y, b.y, c.y});
+  const std::int64_t i0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(minx - ex)));
+  const std::int64_t i1 = std::min<std::int64_t>(nx - 1, std::int64_t(std::floor(maxx - ex)));
+  const std::int64_t j0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(miny - ey)));
+  const std::int64_t j1 = std::min<std::int64_t>(ny - 1, std::int64_t(std::floor(maxy - ey)));
+  const double det = (double(b.x) - a.x) * (double(c.y) - a.y) - (double(c.x) - a.x) * (double(b.y) - a.y);
+  if (std::abs(det) < 1e-12) return;  // vertical triangle: no column crosses it
+  for (std::int64_t j = j0; j <= j1; ++j)
+    for (std::int64_t i = i0; i <= i1; ++i) {
+      const double px = double(i) + ex, py = double(j) + ey;
+      const double w1 = ((px - a.x) * (double(c.y) - a.y) - (double(c.x) - a.x) * (py - a.y)) / det;
+      const double w2 = ((double(b.x) - a.x) * (py - a.y) - (px - a.x) * (double(b.y) - a.y)) / det;
+      const double w0 = 1.0 - w1 - w2;
+      if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+      f(i, j, w0 * a.z + w1 * b.z + w2 * c.z);
+    }
+}
+}  // namespace
+
+ZGrid meshToZGrid(const TriMesh& mesh, const Volume& volume) {
+  ZGrid grid(volume.nx(), volume.ny());
+  for (const auto& t : mesh.triangles)
+    rasterize(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]], volume.nx(), volume.ny(),
+              [&](std::int64_t i, std::int64_t j, double k) {
+                const float old = grid.at(i, j);
+                if (std::isnan(old) || k < old) grid.set(i, j, float(k));
+              });
+  return grid;
+}
+
+Volume voxelizeMesh(const TriMesh& mesh, const Volume& grid) {
+  Volume labels = grid.sameGrid(VoxelType::UInt8);
+  std::vector<std::vector<float>> hits(std::size_t(grid.nx() * grid.ny()));
+  for (const auto& t : mesh.triangles)
+    rasterize(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]], grid.nx(), grid.ny(),
+              [&](std::int64_t i, std::int64_t j, double k) { hits[std::size_t(i + grid.nx() * j)].push_back(float(k)); });
+  auto* out = labels.data<std::uint8_t>();
+  for (std::int64_t j = 0; j < grid.ny(); ++j)
+    for (std::int64_t i = 0; i < grid.nx(); ++i) {
+      auto& h = hits[std::size_t(i + grid.nx() * j)];
+      std::sort(h.begin(), h.end());
+      for (std::size_t p = 0; p + 1 < h.size(); p += 2) {  // even-odd: inside between pairs
+        const std::int64_t k0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(h[p])));
+        const std::int64_t k1 = std::min<std::int64_t>(grid.nz() - 1, std::int64_t(std::floor(h[p + 1])));
+        for (std::int64_t k = k0; k <= k1; ++k) out[labels.linearIndex(i, j, k)] = 1;
+      }
+    }
+  return labels;
+}
+
+namespace {
+// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5).
+glm::dvec3 closestOnTriangle(const glm::dvec3& p, const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
+  const glm::dvec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const glm::dvec3 bp = p - b;
+  const double d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  const glm::dvec3 cp = p - c;
+  const double d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+}  // namespace
+
+std::vector<float> meshDistance(const TriMesh& a, const glm::dmat4& aToWorld, const TriMesh& b,
+                                const glm::dmat4& bToWorld) {
+  std::vector<float> out(a.vertexCount(), 0.0f);
+  if (b.triangles.empty() || a.positions.empty()) return out;
+  std::vector<glm::dvec3> bw(b.positions.size());
+  glm::dvec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+  for (std::size_t i = 0; i < bw.size(); ++i) {
+    bw[i] = glm::dvec3(bToWorld * glm::dvec4(glm::dvec3(b.positions[i]), 1.0));
+    lo = glm::min(lo, bw[i]);
+    hi = glm::max(hi, bw[i]);
+  }
+  // Uniform grid with about one triangle per cell on average.
+  const glm::dvec3 ext = glm::max(hi - lo, glm::dvec3(1e-9));
+  const double cell = std::max(std::cbrt(ext.x * ext.y * ext.z / double(b.triangleCount())),
+                               std::max({ext.x, ext.y, ext.z}) / 256.0);
+  const glm::ivec3 n = glm::max(glm::ivec3(glm::ceil(ext / cell)), glm::ivec3(1));
+  auto cellOf = [&](const glm::dvec3& p) {
+    return glm::clamp(glm::ivec3(glm::floor((p - lo) / cell)), glm::ivec3(0), n - 1);
+  };
+  std::vector<std::vector<std::uint32_t>> bins(std::size_t(n.x) * n.y * n.z);
+  for (std::uint32_t t = 0; t < b.triangleCount(); ++t) {
+    const auto& tri = b.triangles[t];
+    glm::ivec3 c0 = cellOf(glm::min(glm::min(bw[tri[0]], bw[tri[1]]), bw[tri[2]]));
+    glm::ivec3 c1 = cellOf(glm::max(glm::max(bw[tri[0]], bw[tri[1]]), bw[tri[2]]));
+    for (int z = c0.z; z <= c1.z; ++z)
+      for (int y = c0.y; y <= c1.y; ++y)
+        for (int x = c0.x; x <= c1.x; ++x) bins[std::size_t(x + n.x * (y + n.y * z))].push_back(t);
+  }
+  const int maxRing = std::max({n.x, n.y, n.z});
+  for (std::size_t v = 0; v < a.positions.size(); ++v) {
+    const glm::dvec3 p(aToWorld * glm::dvec4(glm::dvec3(a.positions[v]), 1.0));
+    const glm::ivec3 c = cellOf(p);
+    // Distance from p to the grid box (points outside need a head start).
+    const double outside = glm::length(glm::max(glm::max(lo - p, p - hi), glm::dvec3(0.0)));
+    double best = std::numeric_limits<double>::max();
+    for (int r = 0; r <= maxRing; ++r) {
+      for (int z = std::max(0, c.z - r); z <= std::min(n.z - 1, c.z + r); ++z)
+        for (int y = std::max(0, c.y - r); y <= std::min(n.y - 1, c.y + r); ++y)
+          for (int x = std::max(0, c.x - r); x <= std::min(n.x - 1, c.x + r); ++x) {
+            if (std::max({std::abs(x - c.x), std::abs(y - c.y), std::abs(z - c.z)}) != r) continue;  // shell only
+            for (std::uint32_t t : bins[std::size_t(x + n.x * (y + n.y * z))]) {
+              const auto& tri = b.triangles[t];
+              const double d = glm::length(p - closestOnTriangle(p, bw[tri[0]], bw[tri[1]], bw[tri[2]]));
+              best = std::min(best, d);
+            }
+          }
+      // Everything beyond ring r is at least r*cell (+ the outside gap) away.
+      if (best <= double(r) * cell + outside) break;
+    }
+    out[v] = float(best);
+  }
+  return out;
+}
+
+}  // namespace surfwrap::gui

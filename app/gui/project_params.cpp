@@ -1,0 +1,76 @@
+#include "project_params.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+#include "surfwrap/core/error.h"
+
+namespace surfwrap::gui {
+namespace {
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+double toDouble(const std::string& name, const std::string& v) {
+  double out = 0.0;
+  auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
+  if (ec != std::errc() || p != v.data() + v.size() || !std::isfinite(out))
+    throw ValueError("parameter " + name + ": bad number '" + v + "'");
+  return out;
+}
+bool toBool(const std::string& name, const std::string& v) {
+  if (v == "1" || v == "true" || v == "on") return true;
+  if (v == "0" || v == "false" || v == "off") return false;
+  throw ValueError("parameter " + name + ": expected on/off, got '" + v + "'");
+}
+}  // namespace
+
+ParamWords paramsToWords(const DeformParams& p) {
+  return {{"expand", p.expand ? "on" : "off"},
+          {"permeability", num(p.permeability)},
+          {"elasticity", num(p.elasticity)},
+          {"constraint", toString(p.constraint)},
+          {"z-scale", num(p.zScale)},
+          {"solid-boundary", p.solidBoundary ? "on" : "off"},
+          {"prevent-intersections", p.preventIntersections ? "on" : "off"},
+          {"snap-up", toString(p.snapUp)},
+          {"snap-down", toString(p.snapDown)},
+          {"snap-fwd", num(p.snapFwd)},
+          {"snap-bwd", num(p.snapBwd)},
+          {"max-steps", std::to_string(p.maxSteps)},
+          {"convergence", num(p.convergence)}};
+}
+
+DeformParams paramsFromWords(const ParamWords& words, DeformParams p) {
+  for (const auto& [k, v] : words) {
+    if (k == "expand") p.expand = toBool(k, v);
+    else if (k == "permeability") p.permeability = toDouble(k, v);
+    else if (k == "elasticity") p.elasticity = toDouble(k, v);
+    else if (k == "constraint") {
+      try { p.constraint = parseConstraint(v); } catch (const Error&) { throw ValueError("parameter constraint: unknown value '" + v + "'"); }
+    }
+    else if (k == "z-scale") p.zScale = toDouble(k, v);
+    else if (k == "solid-boundary") p.solidBoundary = toBool(k, v);
+    else if (k == "prevent-intersections") p.preventIntersections = toBool(k, v);
+    else if (k == "snap-up" || k == "snap-down") {
+      SnapMode m;
+      try { m = parseSnapMode(v); } catch (const Error&) { throw ValueError("parameter " + k + ": unknown value '" + v + "'"); }
+      (k == "snap-up" ? p.snapUp : p.snapDown) = m;
+    }
+    else if (k == "snap-fwd") p.snapFwd = toDouble(k, v);
+    else if (k == "snap-bwd") p.snapBwd = toDouble(k, v);
+    else if (k == "max-steps") {
+      const double d = toDouble(k, v);
+      if (d != std::floor(d) || d < 0 || d > 1e6) throw ValueError("parameter max-steps: bad count '" + v + "'");
+      p.maxSteps = int(d);
+    }
+    else if (k == "convergence") p.convergence = toDouble(k, v);
+    else throw ValueError("unknown parameter '" + k + "'");
+  }
+  p.validate();
+  return p;
+}
+
+}  // namespace surfwrap::gui
