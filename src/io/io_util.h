@@ -111,6 +111,13 @@ struct SampleLayout {
 Volume readSamples(const SampleLayout& layout, const std::function<void(void*, std::size_t)>& read,
                    std::string& note, const std::string& path, Progress* progress);
 
+/// Reads the voxel payload of a header+data format (NRRD, MetaImage) from `dataPath`:
+/// raw at `offset` (kFromEnd = the last claimed bytes of the file) or a zlib/gzip stream
+/// starting there. Checks the claim against the file before allocating.
+constexpr std::uint64_t kFromEnd = ~std::uint64_t(0);
+Volume readPayload(const std::string& dataPath, std::uint64_t offset, bool compressed, const SampleLayout& layout,
+                   std::string& note, Progress* progress);
+
 /// Byte-swaps `count` elements of `size` bytes in place.
 void swapBytes(void* data, std::size_t count, std::size_t size);
 inline bool hostIsLittleEndian() {

@@ -255,4 +255,22 @@ Dims checkedDims(std::int64_t nx, std::int64_t ny, std::int64_t nz, const std::s
   return {nx, ny, nz};
 }
 
+Volume readPayload(const std::string& dataPath, std::uint64_t offset, bool compressed, const SampleLayout& layout,
+                   std::string& note, Progress* progress) {
+  InputFile f(dataPath);
+  const std::uint64_t claimed = std::uint64_t(layout.dims.count()) * sampleSize(layout.type);
+  if (!compressed) {
+    if (offset == kFromEnd) offset = f.size() >= claimed ? f.size() - claimed : 0;
+    checkRawClaim(claimed, f.size() > offset ? f.size() - offset : 0, dataPath);
+    f.seek(offset);
+    return readSamples(layout, [&](void* dst, std::size_t n) { f.readExact(dst, n, "voxels"); }, note, dataPath, progress);
+  }
+  if (offset == kFromEnd) throw UnsupportedError("a header size of -1 with compressed data is not supported (" + dataPath + ")");
+  f.seek(offset);
+  checkCompressedClaim(claimed, f.size() - offset, dataPath);
+  const std::vector<std::uint8_t> packed = f.readRest();
+  return readSamples(layout, [&](void* dst, std::size_t n) { inflateInto(packed.data(), packed.size(), dst, n, dataPath); },
+                     note, dataPath, progress);
+}
+
 }  // namespace surfwrap::detail
