@@ -303,7 +303,8 @@ QWidget* MeshPainterWindow::buildControlPanel() {
   targetHistWindow_->setWindowTitle(tr("Target Voxel Range"));
   targetHist_ = new HistogramPalette(targetHistWindow_);
   (new QVBoxLayout(targetHistWindow_))->addWidget(targetHist_);
-  targetHist_->setHistogram(surfwrap::computeHistogram(target_, 256));
+  const surfwrap::Histogram targetHistogram = surfwrap::computeHistogram(target_, 256);
+  targetHist_->setHistogram(targetHistogram);
   targetHist_->setBandColor(QColor(230, 30, 30));
   connect(targetHist_, &HistogramPalette::rangeChanged, this, [this](double lo, double hi) {
     lo1_->setText(number(lo));
@@ -353,11 +354,8 @@ QWidget* MeshPainterWindow::buildControlPanel() {
   displayHist_ = new HistogramPalette(displayHistWindow_);
   displayHist_->setBandColor(QColor(120, 120, 120));
   (new QVBoxLayout(displayHistWindow_))->addWidget(displayHist_);
-  {
-    const auto h = surfwrap::computeHistogram(target_, 256);
-    displayHist_->setHistogram(h);
-    displayHist_->setRange(h.lo, h.hi);
-  }
+  displayHist_->setHistogram(targetHistogram);
+  displayHist_->setRange(targetHistogram.lo, targetHistogram.hi);
   connect(displayHist_, &HistogramPalette::rangeChanged, view_, &SliceView::setClipRange);
   connect(showDispHist, &QPushButton::clicked, this, [this] {
     displayHistWindow_->show();

@@ -276,7 +276,14 @@ void SliceView::composite() {
         c = blend(c, target2Color_, targetAlpha);
       else if (haveOnion && onion->values[off + std::size_t(x)])
         c = blend(c, targetColor_, targetAlpha / 3);  // onion skin: targets elsewhere in the slab
-      if (showPaint && havePaint && paint_.values[off + std::size_t(x)]) c = blend(c, paintColor_, paintAlpha);
+      if (showPaint && havePaint && paint_.values[off + std::size_t(x)]) {
+        // The rim of the paint is drawn stronger so its border reads over busy targets.
+        const auto& pv = paint_.values;
+        const bool rim = x == 0 || y == 0 || x == w - 1 || y == h - 1 || !pv[off + std::size_t(x) - 1] ||
+                         !pv[off + std::size_t(x) + 1] || !pv[off + std::size_t(x) - std::size_t(w)] ||
+                         !pv[off + std::size_t(x) + std::size_t(w)];
+        c = blend(c, paintColor_, rim ? 230 : paintAlpha);
+      }
       row[x] = c;
     }
   }
