@@ -5,6 +5,7 @@
 // style). WrapSession owns a Deformer, runs it to convergence once ("Run"), keeps every
 // iteration so the Wrapping Steps slider shows any M_0..M_n without recomputing, and adds
 // Tighten Mesh passes (C.5.7) on top of the shown step.
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -16,16 +17,10 @@
 #include "surfwrap/core/progress.h"
 #include "surfwrap/core/trimesh.h"
 #include "surfwrap/core/volume.h"
+#include "surfwrap/deform/deformer.h"  // VertexState, StepStats
 #include "surfwrap/deform/params.h"
 
 namespace surfwrap {
-
-/// Per-vertex display state (Highlight Fixed Vertices, C.6.2).
-enum class VertexState : std::uint8_t {
-  Free = 0,
-  Fixed = 1,       ///< fixed on a target voxel
-  FixedSharp = 2,  ///< fixed, and sharp enough that permeability would not unfix it
-};
 
 struct RunSummary {
   std::size_t stepsComputed = 0;     ///< iterations run (states M_1..M_n)
@@ -33,13 +28,6 @@ struct RunSummary {
   double seconds = 0.0;
   double fixedFraction = 0.0;        ///< at the last step
   std::size_t startedInsideTarget = 0;  ///< basis vertices that began on target voxels (a warning)
-};
-
-/// Per-step numbers for the convergence plot above the steps slider.
-struct StepStats {
-  double fixedFraction = 0.0;
-  double meanMotion = 0.0;   ///< mean |displacement| of this step, voxels
-  double maxMotion = 0.0;
 };
 
 class WrapSession {
@@ -76,6 +64,10 @@ public:
   std::size_t cacheBytes() const;       ///< bytes the cache holds now
   std::size_t peakCacheBytes() const;   ///< most bytes it ever held
   std::size_t startedInsideTarget() const;
+  /// The classified target (0 background, 1/2 = range), computed once by the constructor.
+  const Volume& targetLabels() const;
+  /// Summary of the last run() (zeros before the first).
+  const RunSummary& lastRun() const;
 
 private:
   struct Impl;
@@ -85,5 +77,8 @@ private:
 /// Triangles that intersect a non-adjacent triangle of the same mesh (Show
 /// Intersections, C.6.1), exact triangle-triangle tests accelerated by a BVH.
 std::vector<std::uint32_t> findSelfIntersections(const TriMesh& mesh, Progress* progress = nullptr);
+
+/// Exact test of two triangles (touching counts as intersecting; coplanar handled).
+bool trianglesIntersect(const std::array<glm::dvec3, 3>& a, const std::array<glm::dvec3, 3>& b);
 
 }  // namespace surfwrap

@@ -1,0 +1,365 @@
+#include "surfwrap/deform/deformer.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <string>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "spatial_hash.h"
+#include "surfwrap/core/error.h"
+
+namespace surfwrap {
+
+namespace {
+
+constexpr std::size_t kGrain = 2048;
+
+// Bits of the per-vertex event flags of one pass.
+constexpr std::uint8_t kMoved = 1, kSnapped = 2, kStateChanged = 4, kReverted = 8, kReleased = 16;
+
+template <class F> void parallelVertices(std::size_t n, F&& f) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t v = r.begin(); v < r.end(); ++v) f(v);
+  });
+}
+
+bool sameBits(const glm::vec3& a, const glm::vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+}  // namespace
+
+Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, DeformParams params)
+    : mesh_(std::move(basis)), volume_(volume), labels_(labels), params_(params) {
+  params_.validate();
+  if (mesh_.empty() || mesh_.positions.empty()) throw ValueError("the basis mesh is empty (no triangles)");
+  if (mesh_.positions.size() >= std::size_t(INT32_MAX)) throw ValueError("the basis mesh has too many vertices");
+  if (volume_.empty() || labels_.empty()) throw ValueError("the target volume is empty");
+  if (!(labels_.dims() == volume_.dims()) || labels_.type() != VoxelType::UInt8)
+    throw ValueError("the target labels must be a uint8 volume on the target's grid");
+  for (const auto& p : mesh_.positions)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw ValueError("the basis mesh has a vertex with a non-finite coordinate");
+  topo_ = MeshTopology::build(mesh_);  // validates the triangles
+  guardRadius_ = 1.1 * meanEdgeLength(mesh_, topo_);
+  positions_ = mesh_.positions;
+  states_.assign(positions_.size(), VertexState::Free);
+}
+
+void Deformer::setState(std::span<const glm::vec3> positions, std::span<const VertexState> states) {
+  if (positions.size() != mesh_.positions.size() || states.size() != mesh_.positions.size())
+    throw ValueError("mesh state has " + std::to_string(positions.size()) + " vertices, the mesh " +
+                     std::to_string(mesh_.positions.size()));
+  positions_.assign(positions.begin(), positions.end());
+  states_.assign(states.begin(), states.end());
+  normalsValid_ = false;
+  moved_.clear();
+  restated_.clear();
+}
+
+void Deformer::computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out) {
+  // Unit face normals, then per vertex the plain mean (its length is eq. 3.6's m).
+  const std::size_t nt = mesh_.triangles.size();
+  faceNormals_.resize(nt);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t < r.end(); ++t) {
+      const auto& tri = mesh_.triangles[t];
+      const glm::vec3 n = glm::cross(positions[tri.y] - positions[tri.x], positions[tri.z] - positions[tri.x]);
+      const float len = glm::length(n);
+      faceNormals_[t] = len > 0.0f ? n / len : glm::vec3(0.0f);
+    }
+  });
+  out.resize(positions.size());
+  parallelVertices(positions.size(), [&](std::size_t v) {
+    glm::vec3 sum(0.0f);
+    const auto row = topo_.vertexTriangles.row(v);
+    for (auto t : row) sum += faceNormals_[t];
+    out[v] = row.empty() ? glm::vec3(0.0f) : sum / float(row.size());
+  });
+}
+
+void Deformer::ensureNormals() {
+  if (normalsValid_) return;
+  computeMeanNormals(positions_, meanNormals_);
+  normalsValid_ = true;
+}
+
+bool Deformer::snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const {
+  // thesis 3.6.2: the trace is the k column under the vertex; "up" = toward smaller k.
+  if (params_.constraint == DeformationConstraint::NoTime) return false;  // snapping moves along k
+  const SnapMode mode = normal.z < 0.0f ? params_.snapUp : params_.snapDown;
+  if (mode == SnapMode::None) return false;
+  const std::int64_t i = std::int64_t(std::floor(q.x + 0.5f)), j = std::int64_t(std::floor(q.y + 0.5f));
+  const std::int64_t nz = volume_.nz();
+  if (i < 0 || j < 0 || i >= volume_.nx() || j >= volume_.ny() || !volume_.columnValid(i, j)) return false;
+  const std::int64_t k0 = std::int64_t(std::floor(q.z + 0.5f));
+  const float sgn = params_.expand ? 1.0f : -1.0f;
+  const int dir = motionZ > 0.0f ? 1 : motionZ < 0.0f ? -1 : (sgn * normal.z < 0.0f ? -1 : 1);
+  const int fwd = int(std::floor(params_.snapFwd)), bwd = int(std::floor(params_.snapBwd));
+  const double want = mode == SnapMode::Peak ? 1.0 : -1.0;  // compare want*value: peaks of +v or -v
+  auto extremum = [&](std::int64_t k, double& offset) {
+    if (k < 1 || k > nz - 2) return false;
+    const double a = want * volume_.value(i, j, k - 1), b = want * volume_.value(i, j, k),
+                 c = want * volume_.value(i, j, k + 1);
+    if (!(b > a && b >= c)) return false;  // false for NaN too
+    // Parabola through the three samples (sub-voxel refinement).
+    const double denom = a - 2.0 * b + c;
+    offset = denom < 0.0 ? std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) : 0.0;
+    return true;
+  };
+  for (int t = 0; t <= std::max(fwd, bwd); ++t)
+    for (int side : {1, -1}) {
+      if ((t == 0 && side < 0) || (side > 0 && t > fwd) || (side < 0 && t > bwd)) continue;
+      const std::int64_t k = k0 + std::int64_t(side * dir * t);
+      double offset = 0.0;
+      if (extremum(k, offset)) {
+        q.z = float(double(k) + offset);
+        return true;
+      }
+    }
+  return false;
+}
+
+StepStats Deformer::step() {
+  return pass({1.0 - params_.elasticity, true, true, params_.permeability > 0.0});
+}
+
+StepStats Deformer::tighten(int passes) {
+  if (passes < 1 || passes > 100000) throw ValueError("tighten passes must be in 1..100000");
+  const std::vector<glm::vec3> before = positions_;
+  const std::vector<VertexState> beforeStates = states_;
+  StepStats total;
+  double motionSum = 0.0;
+  for (int p = 0; p < passes; ++p) pass({1.0, false, false, false});
+  // Stats and changed list relative to the state before the first pass.
+  moved_.clear();
+  restated_.clear();
+  std::size_t fixed = 0;
+  for (std::size_t v = 0; v < positions_.size(); ++v) {
+    const double d = glm::length(glm::dvec3(positions_[v]) - glm::dvec3(before[v]));
+    motionSum += d;
+    total.maxMotion = std::max(total.maxMotion, d);
+    const bool moved = !sameBits(positions_[v], before[v]);
+    total.moved += moved;
+    fixed += states_[v] == VertexState::Fixed;
+    if (moved) moved_.push_back(std::uint32_t(v));
+    if (states_[v] != beforeStates[v]) restated_.push_back(std::uint32_t(v));
+  }
+  total.meanMotion = motionSum / double(positions_.size());
+  total.fixedFraction = double(fixed) / double(positions_.size());
+  return total;
+}
+
+StepStats Deformer::pass(const PassOptions& opt) {
+  ensureNormals();
+  const std::size_t nv = positions_.size();
+  nextPositions_.resize(nv);
+  nextStates_.resize(nv);
+  movedFlags_.resize(nv);
+  const float c = float(opt.centring);
+  const float projection = opt.projection ? 0.5f * (params_.expand ? 1.0f : -1.0f) * (1.0f - c) : 0.0f;
+  const std::uint8_t* labels = labels_.data<std::uint8_t>();
+  const glm::vec3 hi(float(volume_.nx() - 1), float(volume_.ny() - 1), float(volume_.nz() - 1));
+  const bool solid = params_.solidBoundary;
+  const auto constraint = params_.constraint;
+  const float zScale = float(params_.zScale);
+
+  parallelVertices(nv, [&](std::size_t v) {
+    const glm::vec3 p = positions_[v];
+    const VertexState st = states_[v];
+    if (st == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
+      nextPositions_[v] = p;
+      nextStates_[v] = st;
+      movedFlags_[v] = 0;
+      return;
+    }
+    const glm::vec3 m = meanNormals_[v];
+    const float mlen = glm::length(m);
+    const glm::vec3 w = mlen > 0.0f ? m / mlen : glm::vec3(0.0f);
+    // r = (p_f (1-c) + p_g c) - p_i = (1-c) 0.5 s w + c (p_g - p_i)   (eqs. 3.2-3.4, DESIGN.md)
+    glm::vec3 r = projection * w;
+    // Open borders (draping) centre along the border only, so they do not shrink inward.
+    const auto row = topo_.isBorder[v] ? topo_.borderNeighbours.row(v) : topo_.vertexNeighbours.row(v);
+    if (!row.empty() && c > 0.0f) {
+      glm::vec3 sum(0.0f);
+      for (auto u : row) sum += positions_[u];
+      const glm::vec3 pg = sum / float(row.size());  // eq. 3.3: mean of the neighbours
+      r += c * (pg - p);
+    }
+    switch (constraint) {
+      case DeformationConstraint::None: r.z *= zScale; break;
+      case DeformationConstraint::NoTime: r.z = 0.0f; break;
+      case DeformationConstraint::TimeOnly: r.x = r.y = 0.0f; break;
+    }
+    const float rlen = glm::length(r);
+    if (rlen > 1.0f) r /= rlen;  // eq. 3.5: at most one voxel per iteration
+    glm::vec3 q = p + r;
+    if (!solid) q = glm::clamp(q, glm::vec3(0.0f), hi);
+    // Voxel test at the new position: nearest voxel, either target range.
+    const float fi = std::floor(q.x + 0.5f), fj = std::floor(q.y + 0.5f), fk = std::floor(q.z + 0.5f);
+    bool target;
+    if (fi < 0.0f || fj < 0.0f || fk < 0.0f || fi > hi.x || fj > hi.y || fk > hi.z)
+      target = solid;  // Solid Volume Boundary: outside counts as target
+    else
+      target = labels[labels_.linearIndex(std::int64_t(fi), std::int64_t(fj), std::int64_t(fk))] != 0;
+    std::uint8_t flags = 0;
+    VertexState ns = VertexState::Free;
+    if (target) {
+      if (opt.snapping && snap(q, w, r.z)) flags |= kSnapped;
+      ns = VertexState::Fixed;
+    }
+    if (!sameBits(q, p)) flags |= kMoved;
+    if (ns != st) flags |= kStateChanged;
+    nextPositions_[v] = q;
+    nextStates_[v] = ns;
+    movedFlags_[v] = flags;
+  });
+
+  if (params_.preventIntersections) guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_);
+
+  // Normals of the new state: permeability needs them now, the next step reuses them.
+  computeMeanNormals(nextPositions_, nextMeanNormals_);
+  if (opt.permeability) {
+    const float t = float(params_.permeability);
+    parallelVertices(nv, [&](std::size_t v) {
+      // eqs. 3.6/3.7: a fixed vertex that is too sharp is released for the next iteration.
+      if (nextStates_[v] == VertexState::Fixed && glm::length(nextMeanNormals_[v]) <= t) {
+        nextStates_[v] = VertexState::FixedSharp;
+        movedFlags_[v] |= kReleased;
+        if (states_[v] != VertexState::FixedSharp) movedFlags_[v] |= kStateChanged;
+        else movedFlags_[v] &= std::uint8_t(~kStateChanged);
+      }
+    });
+  }
+
+  // Statistics with a deterministic reduction (same split for any thread count).
+  struct Acc {
+    double motion = 0.0, maxMotion = 0.0;
+    std::size_t fixed = 0, moved = 0, snapped = 0, released = 0, reverted = 0;
+  };
+  const Acc acc = tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<std::size_t>(0, nv, 8192), Acc{},
+      [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
+        for (std::size_t v = r.begin(); v < r.end(); ++v) {
+          const std::uint8_t f = movedFlags_[v];
+          if (f & kMoved) {
+            const double d = glm::length(glm::dvec3(nextPositions_[v]) - glm::dvec3(positions_[v]));
+            a.motion += d;
+            a.maxMotion = std::max(a.maxMotion, d);
+            ++a.moved;
+          }
+          a.fixed += nextStates_[v] == VertexState::Fixed;
+          a.snapped += (f & kSnapped) != 0;
+          a.released += (f & kReleased) != 0;
+          a.reverted += (f & kReverted) != 0;
+        }
+        return a;
+      },
+      [](Acc a, const Acc& b) {
+        a.motion += b.motion;
+        a.maxMotion = std::max(a.maxMotion, b.maxMotion);
+        a.fixed += b.fixed, a.moved += b.moved, a.snapped += b.snapped, a.released += b.released,
+            a.reverted += b.reverted;
+        return a;
+      });
+
+  moved_.clear();
+  restated_.clear();
+  for (std::size_t v = 0; v < nv; ++v) {
+    const std::uint8_t f = movedFlags_[v];
+    if (f & kMoved) moved_.push_back(std::uint32_t(v));
+    if (f & kStateChanged) restated_.push_back(std::uint32_t(v));
+  }
+
+  positions_.swap(nextPositions_);
+  states_.swap(nextStates_);
+  meanNormals_.swap(nextMeanNormals_);
+  normalsValid_ = true;
+
+  StepStats s;
+  s.fixedFraction = double(acc.fixed) / double(nv);
+  s.meanMotion = acc.motion / double(nv);
+  s.maxMotion = acc.maxMotion;
+  s.moved = acc.moved;
+  s.snapped = acc.snapped;
+  s.released = acc.released;
+  s.reverted = acc.reverted;
+  return s;
+}
+
+std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
+                                         std::vector<VertexState>& afterStates,
+                                         const std::vector<VertexState>& beforeStates,
+                                         std::vector<std::uint8_t>& flags) {
+  // thesis 3.6.3: a vertex that came closer than the guard radius to a vertex it shares
+  // no edge with goes back to its previous position. "Came closer" (distance shrank) lets
+  // pairs that start close, e.g. split corner vertices of a cell mesh, move apart freely.
+  const std::size_t nv = before.size();
+  const float radius = float(guardRadius_);
+  if (!(radius > 0.0f)) return 0;
+  const float r2 = radius * radius;
+  detail::SpatialHash hash;
+  hash.build(after, radius);
+  std::vector<std::atomic<std::uint8_t>> flag(nv);
+  auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
+    for (auto w : topo_.vertexNeighbours.row(v))
+      if (w == u) return true;
+    return false;
+  };
+  auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv) {
+    if (u == v) return false;
+    const glm::vec3 d = after[u] - pv;
+    const float dn = glm::dot(d, d);
+    if (dn >= r2) return false;
+    const glm::vec3 d0 = before[u] - before[v];
+    if (dn >= glm::dot(d0, d0)) return false;
+    return !adjacent(v, u);
+  };
+  // Round 1: every vertex that moved checks the new positions around it.
+  parallelVertices(nv, [&](std::size_t v) {
+    if (!(flags[v] & kMoved)) return;
+    bool hit = false;
+    hash.forEachNear(after[v], [&](std::uint32_t u) { hit = hit || tooClose(std::uint32_t(v), u, after[v]); });
+    if (hit) flag[v].store(1, std::memory_order_relaxed);
+  });
+  std::size_t total = 0;
+  std::vector<std::uint32_t> reverted;
+  for (int round = 0; round < 32; ++round) {
+    reverted.clear();
+    for (std::uint32_t v = 0; v < nv; ++v)
+      if (flag[v].load(std::memory_order_relaxed) == 1) {
+        flag[v].store(2, std::memory_order_relaxed);  // 2 = already sent back
+        reverted.push_back(v);
+      }
+    if (reverted.empty()) break;
+    for (auto v : reverted) {
+      after[v] = before[v];
+      afterStates[v] = beforeStates[v] == VertexState::Fixed ? VertexState::Fixed : VertexState::Free;
+      flags[v] = std::uint8_t((flags[v] & ~(kMoved | kSnapped | kStateChanged)) | kReverted);
+      if (afterStates[v] != beforeStates[v]) flags[v] |= kStateChanged;
+    }
+    total += reverted.size();
+    // A vertex sent back may now be too close to a neighbour that stayed moved: flag those
+    // too (the hash still holds the moved ones at their new positions, which is current).
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, reverted.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t k = r.begin(); k < r.end(); ++k) {
+        const std::uint32_t v = reverted[k];
+        hash.forEachNear(before[v], [&](std::uint32_t u) {
+          if (u == v || flag[u].load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
+          const glm::vec3 d = after[u] - before[v];
+          const float dn = glm::dot(d, d);
+          if (dn >= r2) return;
+          const glm::vec3 d0 = before[u] - before[v];
+          if (dn >= glm::dot(d0, d0) || adjacent(v, u)) return;
+          std::uint8_t expected = 0;
+          flag[u].compare_exchange_strong(expected, 1, std::memory_order_relaxed);
+        });
+      }
+    });
+  }
+  return total;
+}
+
+}  // namespace surfwrap

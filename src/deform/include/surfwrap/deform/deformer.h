@@ -1,0 +1,107 @@
+#pragma once
+// One iteration of the mesh deformation (thesis 3.6), OpenVDB LevelSetFilter style: the
+// Deformer holds the current mesh state M_i and step() replaces it by M_{i+1}.
+//
+// Every result depends only on (positions, states) of M_i, never on the thread count or
+// on earlier calls, so a state restored with setState() steps exactly like the original.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "surfwrap/core/trimesh.h"
+#include "surfwrap/core/volume.h"
+#include "surfwrap/deform/params.h"
+
+namespace surfwrap {
+
+/// Per-vertex state of a mesh state M_i (display: Highlight Fixed Vertices, C.6.2).
+enum class VertexState : std::uint8_t {
+  Free = 0,
+  Fixed = 1,       ///< fixed on a target voxel (light red)
+  FixedSharp = 2,  ///< reached a target voxel but was too sharp, so surface permeability
+                   ///< released it in this step (dark red); it moves like a free vertex
+};
+
+/// Per-step numbers for the convergence plot above the steps slider.
+struct StepStats {
+  double fixedFraction = 0.0;   ///< vertices in state Fixed / all vertices
+  double meanMotion = 0.0;      ///< mean |displacement| of this step, voxels
+  double maxMotion = 0.0;
+  std::size_t moved = 0;        ///< vertices whose position changed
+  std::size_t snapped = 0;      ///< vertices snapped to a peak/trough in this step (3.6.2)
+  std::size_t released = 0;     ///< fixed vertices released by permeability (3.6.1)
+  std::size_t reverted = 0;     ///< vertices sent back by Prevent Intersections (3.6.3)
+};
+
+class Deformer {
+public:
+  /// `volume` (raw values, for snapping) and `labels` (classify() output on the same grid:
+  /// non-zero = target) are kept by reference. The basis mesh gives the connectivity, the
+  /// initial state (all vertices free) and the guard radius of Prevent Intersections.
+  /// Throws ValueError for an empty/invalid mesh, invalid params or mismatched grids.
+  Deformer(TriMesh basis, const Volume& volume, const Volume& labels, DeformParams params);
+
+  /// Replaces the current state (e.g. a cached M_i). Sizes must match the mesh.
+  void setState(std::span<const glm::vec3> positions, std::span<const VertexState> states);
+
+  /// One iteration M_i -> M_{i+1}: projection (eq. 3.2), centring (3.3), blend (3.4),
+  /// clamp (3.5), constraints, voxel test + snapping, intersection guard, permeability.
+  StepStats step();
+
+  /// Tighten Mesh (C.5.7): `passes` centring-only passes (c = 1) on the vertices that are
+  /// not Fixed, with the same clamp, constraints, voxel test and intersection guard;
+  /// no snapping, no permeability. moved()/restated() compare with the state before the first pass.
+  StepStats tighten(int passes);
+
+  const std::vector<glm::vec3>& positions() const { return positions_; }
+  const std::vector<VertexState>& states() const { return states_; }
+  /// Ascending indices of the vertices whose position (moved) or state (restated) changed
+  /// in the last step()/tighten(): what the iteration cache stores.
+  const std::vector<std::uint32_t>& moved() const { return moved_; }
+  const std::vector<std::uint32_t>& restated() const { return restated_; }
+
+  const TriMesh& mesh() const { return mesh_; }   ///< the basis (positions = M_0)
+  const MeshTopology& topology() const { return topo_; }
+  const DeformParams& params() const { return params_; }
+  /// Radius of the proximity spheres of Prevent Intersections: 1.1 x the basis' mean edge.
+  double guardRadius() const { return guardRadius_; }
+
+private:
+  struct PassOptions {
+    double centring;    // c in eq. 3.4
+    bool projection;    // false for tighten
+    bool snapping;
+    bool permeability;
+  };
+  void ensureNormals();
+  void computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out);
+  StepStats pass(const PassOptions& opt);
+  std::size_t guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
+                                 std::vector<VertexState>& afterStates, const std::vector<VertexState>& beforeStates,
+                                 std::vector<std::uint8_t>& movedFlags);
+  bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
+
+  TriMesh mesh_;
+  MeshTopology topo_;
+  const Volume& volume_;
+  const Volume& labels_;
+  DeformParams params_;
+  double guardRadius_ = 0.0;
+
+  std::vector<glm::vec3> positions_;
+  std::vector<VertexState> states_;
+  std::vector<std::uint32_t> moved_, restated_;
+
+  // Scratch, reused between steps.
+  std::vector<glm::vec3> faceNormals_;
+  std::vector<glm::vec3> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
+  bool normalsValid_ = false;
+  std::vector<glm::vec3> nextPositions_;
+  std::vector<VertexState> nextStates_;
+  std::vector<std::uint8_t> movedFlags_;
+  std::vector<glm::vec3> nextMeanNormals_;
+};
+
+}  // namespace surfwrap

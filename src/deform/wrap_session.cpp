@@ -1,0 +1,130 @@
+#include "surfwrap/deform/wrap_session.h"
+
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "surfwrap/core/error.h"
+#include "surfwrap/deform/iteration_cache.h"
+
+namespace surfwrap {
+
+struct WrapSession::Impl {
+  const Volume& volume;
+  Volume labels;
+  Classifier classifier;
+  std::unique_ptr<Deformer> deformer;
+  IterationCache cache;
+  std::size_t startedInside = 0;
+  RunSummary last;
+
+  Impl(const Volume& v, Classifier c) : volume(v), classifier(c) {}
+};
+
+WrapSession::WrapSession(TriMesh basis, const Volume& volume, Classifier classifier, DeformParams params)
+    : impl_(std::make_unique<Impl>(volume, classifier)) {
+  params.validate();
+  if (basis.empty() || basis.positions.empty()) throw ValueError("the basis mesh is empty (no triangles)");
+  if (volume.empty()) throw ValueError("the target volume is empty");
+  // The basis must touch the volume somewhere, or there is nothing to wrap.
+  const glm::vec3 hi(float(volume.nx()) - 0.5f, float(volume.ny()) - 0.5f, float(volume.nz()) - 0.5f);
+  bool anyInside = false;
+  for (const auto& p : basis.positions)
+    if (p.x >= -0.5f && p.y >= -0.5f && p.z >= -0.5f && p.x < hi.x && p.y < hi.y && p.z < hi.z) {
+      anyInside = true;
+      break;
+    }
+  if (!anyInside) throw ValueError("the basis mesh lies entirely outside the target volume");
+
+  impl_->labels = classify(volume, impl_->classifier);
+  const std::uint8_t* lab = impl_->labels.data<std::uint8_t>();
+  for (const auto& p : basis.positions) {
+    std::int64_t l = 0;
+    if (volume.nearestVoxel(glm::dvec3(p), l) && lab[l] != 0) ++impl_->startedInside;
+  }
+  impl_->deformer = std::make_unique<Deformer>(std::move(basis), volume, impl_->labels, params);
+  impl_->cache.reset(impl_->deformer->positions(), impl_->deformer->states());
+  impl_->last.startedInsideTarget = impl_->startedInside;
+}
+
+WrapSession::~WrapSession() = default;
+
+RunSummary WrapSession::run(Progress* progress) {
+  auto& d = *impl_->deformer;
+  auto& cache = impl_->cache;
+  const auto t0 = std::chrono::steady_clock::now();
+  const TriMesh& basis = d.mesh();
+  d.setState(basis.positions, std::vector<VertexState>(basis.positions.size(), VertexState::Free));
+  cache.reset(d.positions(), d.states());
+  RunSummary& sum = impl_->last;
+  sum = RunSummary{};
+  sum.startedInsideTarget = impl_->startedInside;
+  const int maxSteps = d.params().maxSteps;
+  auto finish = [&] {
+    sum.stepsComputed = cache.size() - 1;
+    sum.fixedFraction = cache.statsAt(cache.size() - 1).fixedFraction;
+    sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  try {
+    for (int s = 1; s <= maxSteps; ++s) {
+      reportProgress(progress, double(s - 1) / double(maxSteps), "wrapping");
+      const StepStats st = d.step();
+      cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
+      if (st.maxMotion <= d.params().convergence) {
+        sum.converged = true;
+        break;
+      }
+    }
+  } catch (const CancelledError&) {
+    finish();  // the states computed so far stay available
+    throw;
+  }
+  finish();
+  reportProgress(progress, 1.0, "wrapping");
+  return sum;
+}
+
+std::size_t WrapSession::stepCount() const { return impl_->cache.size(); }
+
+void WrapSession::positionsAt(std::size_t step, std::vector<glm::vec3>& out) const { impl_->cache.positionsAt(step, out); }
+
+TriMesh WrapSession::meshAt(std::size_t step) const {
+  TriMesh m;
+  impl_->cache.positionsAt(step, m.positions);
+  m.triangles = impl_->deformer->mesh().triangles;
+  return m;
+}
+
+std::vector<VertexState> WrapSession::statesAt(std::size_t step) const {
+  std::vector<VertexState> s;
+  impl_->cache.statesAt(step, s);
+  return s;
+}
+
+const StepStats& WrapSession::statsAt(std::size_t step) const { return impl_->cache.statsAt(step); }
+
+std::size_t WrapSession::tighten(std::size_t fromStep, int passes) {
+  if (passes < 1) throw ValueError("tighten needs at least one pass");
+  auto& cache = impl_->cache;
+  std::vector<glm::vec3> pos;
+  std::vector<VertexState> st;
+  cache.positionsAt(fromStep, pos);  // throws for a step out of range
+  cache.statesAt(fromStep, st);
+  auto& d = *impl_->deformer;
+  d.setState(pos, st);
+  const StepStats stats = d.tighten(passes);
+  cache.truncate(fromStep);
+  cache.append(d.positions(), d.states(), d.moved(), d.restated(), stats);
+  return cache.size() - 1;
+}
+
+const TriMesh& WrapSession::basis() const { return impl_->deformer->mesh(); }
+const MeshTopology& WrapSession::topology() const { return impl_->deformer->topology(); }
+const DeformParams& WrapSession::params() const { return impl_->deformer->params(); }
+std::size_t WrapSession::cacheBytes() const { return impl_->cache.bytes(); }
+std::size_t WrapSession::peakCacheBytes() const { return impl_->cache.peakBytes(); }
+std::size_t WrapSession::startedInsideTarget() const { return impl_->startedInside; }
+const Volume& WrapSession::targetLabels() const { return impl_->labels; }
+const RunSummary& WrapSession::lastRun() const { return impl_->last; }
+
+}  // namespace surfwrap
