@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
   QCommandLineOption demo("demo", "Open a built-in demo volume: salt-dome (default), mr-phantom, faulted-horizon.", "NAME");
   QCommandLineOption drape("drape", "Use Surface Draping instead of Surface Wrapping.");
   QCommandLineOption fixed("highlight-fixed", "Turn on Highlight Fixed Vertices for the result.");
-  cli.addOptions({screenshot, size, run, step, demo, drape, fixed});
+  QCommandLineOption slices("slices", "Slice indices I,J,K of the target volume; -1 hides a slice.", "I,J,K");
+  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices});
   cli.process(app);
 
   MainWindow w;
@@ -70,6 +71,14 @@ int main(int argc, char** argv) {
     if (!loaded && batch) return fail(w.lastError());
   }
   if (cli.isSet(drape)) w.processPanel()->setMode(surfwrap::gui::ProcessMode::Draping);
+  if (cli.isSet(slices)) {
+    const QStringList ijk = cli.value(slices).split(',');
+    bool ok[3] = {false, false, false};
+    if (ijk.size() != 3) return fail("--slices expects I,J,K");
+    const int si = ijk[0].toInt(&ok[0]), sj = ijk[1].toInt(&ok[1]), sk = ijk[2].toInt(&ok[2]);
+    if (!ok[0] || !ok[1] || !ok[2]) return fail("--slices expects three integers I,J,K");
+    w.setSlicePositions(si, sj, sk);
+  }
 
   auto finish = [&] {
     if (!batch) return;

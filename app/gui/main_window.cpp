@@ -39,6 +39,7 @@
 #include "surfwrap/io/mesh_io.h"
 #include "surfwrap/io/volume_io.h"
 #include "surfwrap/io/zgrid_io.h"
+#include "surfwrap/painter/basis_mesh.h"
 
 #include "mesh_tools.h"
 #include "plots.h"
@@ -534,7 +535,34 @@ bool MainWindow::loadDemo(const QString& name) {
     clearAll();
     addVolume(s.volume, "demo:" + name, "Demo: " + name);
     panel_->setTargetRanges(s.range, s.range2);
-    if (name == "faulted-horizon") panel_->setMode(ProcessMode::Draping);
+    if (name == "faulted-horizon") {
+      panel_->setMode(ProcessMode::Draping);
+    } else if (!s.truth.empty()) {
+      // Stand-in for a user's rough paint so Run works at once: the cells of the true
+      // object grown by one cell, at cell size 4 (what a quick paint session gives).
+      constexpr int kCell = 4;
+      painter::CellGrid truthCells = painter::cellsFromMask(s.truth, kCell);
+      painter::CellGrid grown(truthCells.dims());
+      const auto& d = truthCells.dims();
+      for (std::int64_t c = 0; c < d.nz; ++c)
+        for (std::int64_t b = 0; b < d.ny; ++b)
+          for (std::int64_t a = 0; a < d.nx; ++a) {
+            if (!truthCells.get(a, b, c)) continue;
+            for (int dz = -1; dz <= 1; ++dz)
+              for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx)
+                  if (grown.contains(a + dx, b + dy, c + dz)) grown.set(a + dx, b + dy, c + dz, true);
+          }
+      paintedCells_.clear();
+      for (std::int64_t c = 0; c < d.nz; ++c)
+        for (std::int64_t b = 0; b < d.ny; ++b)
+          for (std::int64_t a = 0; a < d.nx; ++a)
+            if (grown.get(a, b, c)) paintedCells_.push_back({std::int32_t(a), std::int32_t(b), std::int32_t(c)});
+      auto cells = paintedCells_;
+      setBasis(painter::buildBasisMesh(grown, kCell, nullptr, s.volume.dims()), kCell,
+               QString("Demo paint: the object grown by one cell (cell size %1)").arg(kCell));
+      paintedCells_ = cells;
+    }
     statusBar()->showMessage(qs(s.description), 8000);
     dirty_ = false;
     updateTitle();
@@ -751,13 +779,27 @@ void MainWindow::setHighlightFixed(bool on) {
   if (auto* m = meshByKind(MeshKind::Wrapped)) {
     m->highlightFixed = on;
     refreshMeshColours(*m);
+    onSelectionChanged();
   }
+}
+
+void MainWindow::setSlicePositions(int i, int j, int k) {
+  if (target_ < 0) return;
+  auto& v = *volumes_[std::size_t(target_)];
+  const int idx[3] = {i, j, k};
+  for (int a = 0; a < 3; ++a) {
+    v.sliceOn[std::size_t(a)] = idx[a] >= 0;
+    if (idx[a] >= 0) v.slice[std::size_t(a)] = idx[a];
+  }
+  if (selectedVolume() == &v) showVolumeOptions(v);
+  else applyVolumeDisplay(v);
 }
 
 void MainWindow::setShowIntersections(bool on) {
   if (auto* m = meshByKind(MeshKind::Wrapped)) {
     m->showIntersections = on;
     refreshMeshColours(*m);
+    onSelectionChanged();
   }
 }
 
@@ -901,6 +943,7 @@ void MainWindow::setBasis(const TriMesh& mesh, int cellSize, const QString& desc
   if (auto* b = meshByKind(MeshKind::Basis)) removeMeshEntry(b->uid);
   const Volume* t = targetVolume();
   basisCellSize_ = cellSize;
+  paintedCells_.clear();  // callers that have paint set it after this
   const bool wrap = panel_->mode() == ProcessMode::Wrapping;
   auto* e = addMeshEntry(MeshKind::Basis, mesh, t ? t->indexToWorld() : glm::dmat4(1.0),
                          wrap ? "Bounding Mesh" : "Initial Surface", {}, QColor(120, 170, 255));
@@ -1184,6 +1227,16 @@ bool MainWindow::openProject(const QString& path) {
       else vols.emplace_back(readVolume(vp), q);
     }
     const Volume& t = vols[std::size_t(p.targetVolume)].first;
+    if (p.basis.empty() && !p.paintedCells.empty()) {
+      // Only the paint was saved: rebuild the basis mesh from it (thesis 3.5.1).
+      painter::CellGrid cells = painter::CellGrid::forVolume(t.dims(), p.cellSize);
+      for (const auto& c : p.paintedCells) {
+        if (!cells.contains(c[0], c[1], c[2]))
+          throw FormatError(path.toStdString() + ": a painted cell lies outside the target volume");
+        cells.set(c[0], c[1], c[2], true);
+      }
+      p.basis = painter::buildBasisMesh(cells, p.cellSize, nullptr, t.dims());
+    }
     for (const auto& v : p.basis.positions)
       if (!(v.x > -2 && v.y > -2 && v.z > -2 && v.x < t.nx() + 1 && v.y < t.ny() + 1 && v.z < t.nz() + 1))
         throw FormatError(path.toStdString() + ": the basis mesh lies outside the target volume");
@@ -1200,8 +1253,8 @@ bool MainWindow::openProject(const QString& path) {
   panel_->setTargetRanges(p.range, p.range2);
   for (const auto& m : p.meshPaths) importMesh(qs(m));
   for (const auto& z : p.zgridPaths) importZGrid(qs(z));
-  paintedCells_ = p.paintedCells;
   if (!p.basis.empty()) setBasis(p.basis, p.cellSize, p.cellSize > 0 ? QString("Painted basis: cell size %1").arg(p.cellSize) : QString("Basis from project"));
+  paintedCells_ = p.paintedCells;
   projectPath_ = path;
   addRecent(path);
   dirty_ = false;

@@ -86,6 +86,8 @@ public:
   /// World-space centre of the wrapped (else basis) mesh's bounding box.
   std::optional<glm::dvec3> shownMeshCentre() const;
   void setHighlightFixed(bool on);
+  /// Slice indices of the target volume along i, j, k; a negative index hides that slice.
+  void setSlicePositions(int i, int j, int k);
   void setShowIntersections(bool on);
 
 signals:

@@ -9,7 +9,8 @@
 namespace surfwrap::gui {
 
 HistogramPlot::HistogramPlot(QWidget* parent) : QWidget(parent) {
-  setMinimumHeight(70);
+  setMinimumHeight(56);
+  setMaximumHeight(70);
   setToolTip("Histogram of the target volume (log counts); shaded: the target voxel range(s).");
 }
 
@@ -62,7 +63,8 @@ void HistogramPlot::paintEvent(QPaintEvent*) {
 }
 
 StepPlot::StepPlot(QWidget* parent) : QWidget(parent) {
-  setMinimumHeight(60);
+  setMinimumHeight(56);
+  setMaximumHeight(70);
   setToolTip("Per cached step: fraction of fixed vertices (red) and mean vertex motion (blue, "
              "scaled to its maximum). Where both flatten, the wrap has converged.");
 }

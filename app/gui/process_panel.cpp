@@ -47,7 +47,8 @@ QComboBox* makeSnapCombo(const char* name, const QString& tip) {
 
 ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   auto* top = new QVBoxLayout(this);
-  top->setContentsMargins(6, 6, 6, 6);
+  top->setContentsMargins(4, 4, 4, 4);
+  top->setSpacing(3);
 
   processCombo_ = new QComboBox;
   processCombo_->setObjectName("process");
@@ -61,23 +62,29 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   auto* inputBox = new QGroupBox("Inputs");
   auto* inputLayout = new QVBoxLayout(inputBox);
   paintButton_ = new QPushButton("Paint Initial Bounding Mesh...");
+  paintButton_->setMinimumWidth(10);
   paintButton_->setObjectName("paintButton");
   paintButton_->setToolTip("Opens the Mesh Painter window, where an initial bounding mesh can be created.");
   boxButton_ = new QPushButton("Basis from Volume Box");
+  boxButton_->setMinimumWidth(10);
   boxButton_->setObjectName("boxButton");
   boxButton_->setToolTip("Use a box just inside the volume bounds as the bounding mesh (no painting). "
                          "With Expand Mesh off it shrinks onto everything in range.");
   basisLabel_ = new QLabel("No bounding mesh");
   basisLabel_->setObjectName("basisLabel");
   basisLabel_->setWordWrap(true);
-  inputLayout->addWidget(paintButton_);
-  inputLayout->addWidget(boxButton_);
+  auto* basisRow = new QHBoxLayout;
+  basisRow->addWidget(paintButton_);
+  basisRow->addWidget(boxButton_);
+  inputLayout->addLayout(basisRow);
+  inputLayout->setSpacing(2);
   inputLayout->addWidget(basisLabel_);
   top->addWidget(inputBox);
 
   // --- target voxel range(s), thesis 3.4 eq. 3.1 ---
   auto* rangeBox = new QGroupBox("Target Voxel Range");
   auto* rangeLayout = new QFormLayout(rangeBox);
+  rangeLayout->setVerticalSpacing(2);
   const QString loTip = "Lowest voxel value counted as target (inclusive).";
   const QString hiTip = "Highest voxel value counted as target (inclusive).";
   range1Lo_ = makeDouble("range1Lo", -1e9, 1e9, 1.0, 3, loTip);
@@ -105,6 +112,7 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   // --- Table C.1 / C.2 parameters ---
   paramsBox_ = new QGroupBox("Parameters");
   auto* form = new QFormLayout(paramsBox_);
+  form->setVerticalSpacing(2);
   expand_ = new QCheckBox("Expand Mesh");
   expand_->setObjectName("expand");
   form->addRow(expand_);
