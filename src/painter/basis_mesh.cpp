@@ -7,7 +7,9 @@
 #include <array>
 #include <bit>
 #include <chrono>
+#include <cmath>
 #include <string>
+#include <type_traits>
 
 #include <tbb/parallel_for.h>
 
@@ -128,7 +130,7 @@ public:
   }
   // Returns {id, inserted}.
   std::pair<std::uint32_t, bool> insert(std::int64_t key, std::uint32_t nextId) {
-    if ((size_ + 1) * 2 > keys_.size()) grow();
+    if ((size_ + 1) * 3 > keys_.size() * 2) grow();
     std::size_t h = hash(key) & mask_;
     while (true) {
       if (keys_[h] == key) return {vals_[h], false};
@@ -148,9 +150,11 @@ public:
   }
 
 private:
+  // Nearly the identity: quads arrive block by block, so neighbouring corners stay in
+  // neighbouring slots (cache friendly); the high bits are folded in against plane aliasing.
   static std::size_t hash(std::int64_t k) {
-    std::uint64_t x = std::uint64_t(k) * 0x9E3779B97F4A7C15ull;
-    return std::size_t(x ^ (x >> 29));
+    const std::uint64_t x = std::uint64_t(k);
+    return std::size_t(x ^ (x >> 21) ^ (x >> 42));
   }
   void grow() {
     std::vector<std::int64_t> oldK = std::move(keys_);
@@ -177,6 +181,7 @@ constexpr std::uint64_t kX7 = 0x8080808080808080ull;  // x = 7 column
 
 std::vector<Quad> exteriorFaces(const CellGrid& cells) {
   std::vector<Quad> quads;
+  quads.reserve(std::size_t(std::pow(double(cells.count()), 2.0 / 3.0) * 8.0) + 64);  // ~ a ball's surface
   cells.forEachBlock([&](std::int64_t bx, std::int64_t by, std::int64_t bz, const CellGrid::Block& W) {
     const auto* xp = cells.block(bx + 1, by, bz);
     const auto* xm = cells.block(bx - 1, by, bz);
@@ -240,21 +245,26 @@ TriMesh buildBasisMesh(const CellGrid& cells, int cellSize, BasisMeshReport* rep
 
   // Unique lattice points with their 8-cell configuration.
   struct Point {
-    std::int64_t x, y, z;
+    std::int32_t x, y, z;  // lattice coordinates (cells + 1 per axis fit in 32 bits)
     std::uint8_t config = 0, merge = 0;
     std::uint32_t base = 0;
   };
   std::vector<Point> points;
   points.reserve(quads.size() + 16);
   PointMap map(quads.size() + 16);
-  for (const Quad& q : quads)
+  // Point id and link face of every quad corner, so the hash map is probed once per corner.
+  std::vector<std::array<std::uint32_t, 4>> cornerPoint(quads.size());
+  std::vector<std::array<std::uint8_t, 4>> cornerFace(quads.size());
+  for (std::size_t qi = 0; qi < quads.size(); ++qi)
     for (int k = 0; k < 4; ++k) {
       std::int64_t p[3];
       int lf;
-      corner(q, k, p, lf);
+      corner(quads[qi], k, p, lf);
       auto [id, inserted] = map.insert(latticeIndex(p[0], p[1], p[2]), std::uint32_t(points.size()));
+      cornerPoint[qi][std::size_t(k)] = id;
+      cornerFace[qi][std::size_t(k)] = std::uint8_t(lf);
       if (!inserted) continue;
-      Point pt{p[0], p[1], p[2]};
+      Point pt{std::int32_t(p[0]), std::int32_t(p[1]), std::int32_t(p[2])};
       for (int d = 0; d < 8; ++d)
         if (cells.get(p[0] - 1 + (d & 1), p[1] - 1 + ((d >> 1) & 1), p[2] - 1 + ((d >> 2) & 1)))
           pt.config |= std::uint8_t(1u << d);
@@ -309,6 +319,7 @@ TriMesh buildBasisMesh(const CellGrid& cells, int cellSize, BasisMeshReport* rep
     return float(std::min<std::int64_t>(p * cellSize, n)) - 0.5f;
   };
   std::uint32_t nextVertex = 0;
+  mesh.positions.reserve(points.size() + points.size() / 16);
   for (Point& pt : points) {
     const LinkInfo& li = link(pt.config, pt.merge);
     pt.base = nextVertex;
@@ -323,15 +334,12 @@ TriMesh buildBasisMesh(const CellGrid& cells, int cellSize, BasisMeshReport* rep
 
   // Quads with vertex ids; valence starts as the number of quads at each vertex (= quad
   // edges at it on a closed manifold).
-  std::vector<std::array<std::uint32_t, 4>> qv(quads.size());
+  std::vector<std::array<std::uint32_t, 4>>& qv = cornerPoint;  // reused: point ids -> vertex ids
   std::vector<std::uint16_t> valence(mesh.positions.size(), 0);
   for (std::size_t i = 0; i < quads.size(); ++i)
     for (int k = 0; k < 4; ++k) {
-      std::int64_t p[3];
-      int lf;
-      corner(quads[i], k, p, lf);
-      const Point& pt = points[map.at(latticeIndex(p[0], p[1], p[2]))];
-      const int cyc = link(pt.config, pt.merge).cycle[std::size_t(lf)];
+      const Point& pt = points[cornerPoint[i][std::size_t(k)]];
+      const int cyc = link(pt.config, pt.merge).cycle[cornerFace[i][std::size_t(k)]];
       qv[i][std::size_t(k)] = pt.base + std::uint32_t(cyc);
       ++valence[qv[i][std::size_t(k)]];
     }
@@ -390,12 +398,20 @@ CellGrid cellsFromMask(const Volume& mask, int cellSize, Progress* progress) {
         for (std::int64_t j = 0; j < ny; ++j) {
           std::uint8_t* row = bits.data() + (j / cellSize + cd.ny * c) * rowBytes;
           const auto* line = vox + nx * (j + ny * k);
-          for (std::int64_t i = 0; i < nx; ++i) {
-            const auto val = line[i];
-            if (val != 0 && val == val) {  // val == val: NaN is not paint
-              const std::int64_t a = i / cellSize;
-              row[a >> 3] |= std::uint8_t(1u << (a & 7));
+          using T = std::remove_cv_t<std::remove_reference_t<decltype(*line)>>;
+          if constexpr (std::is_integral_v<T>) {
+            T any = 0;  // fast skip of empty rows (vectorised OR)
+            for (std::int64_t i = 0; i < nx; ++i) any |= line[i];
+            if (!any) continue;
+          }
+          for (std::int64_t a = 0; a < cd.nx; ++a) {
+            bool painted = false;
+            const std::int64_t end = std::min(nx, (a + 1) * cellSize);
+            for (std::int64_t i = a * cellSize; i < end; ++i) {
+              const auto val = line[i];
+              painted |= (val != 0) & (val == val);  // val == val: NaN is not paint
             }
+            if (painted) row[a >> 3] |= std::uint8_t(1u << (a & 7));
           }
         }
     });
