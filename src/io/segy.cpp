@@ -133,18 +133,55 @@ void fitWorld(const std::vector<glm::dvec2>& ij, const std::vector<glm::dvec2>& 
   origin = meanXY - axisI * mean.x - axisJ * mean.y;
 }
 
-template <class T>
-void scatterTrace(Volume& vol, const void* native, int format, int ns, std::int64_t column, std::int64_t plane) {
-  T* out = vol.data<T>() + column;
+// Converts one native trace (after segy_to_native) into the voxel type.
+template <class T> void stageTrace(T* out, const void* native, int format, int ns) {
   if constexpr (std::is_same_v<T, float>) {
     if (format == SEGY_SIGNED_INTEGER_4_BYTE) {
       const auto* in = static_cast<const std::int32_t*>(native);
-      for (int k = 0; k < ns; ++k) out[k * plane] = float(in[k]);
+      for (int k = 0; k < ns; ++k) out[k] = float(in[k]);
       return;
     }
   }
-  const auto* in = static_cast<const T*>(native);
-  for (int k = 0; k < ns; ++k) out[k * plane] = in[k];
+  std::memcpy(out, native, std::size_t(ns) * sizeof(T));
+}
+
+// Scatters a batch of staged traces (trace-major) into the sample-major volume. A trace
+// is a column with stride nx*ny, so writing trace by trace misses the cache on every
+// sample; blocks of one cache line of samples over the whole batch reuse the lines of
+// neighbouring traces (a tiled transpose).
+template <class T>
+void scatterBatch(T* volume, const T* staged, const std::int64_t* columns, int count, int ns, std::int64_t plane) {
+  constexpr int kBlock = int(64 / sizeof(T));
+  for (int k0 = 0; k0 < ns; k0 += kBlock) {
+    const int k1 = std::min(ns, k0 + kBlock);
+    for (int b = 0; b < count; ++b) {
+      const T* src = staged + std::int64_t(b) * ns;
+      T* dst = volume + columns[b];
+      for (int k = k0; k < k1; ++k) dst[k * plane] = src[k];
+    }
+  }
+}
+
+template <class T>
+void readTraces(segy_file* fp, Volume& vol, const std::vector<std::int64_t>& columnOf, int format, int ns, int trsize,
+                long trace0, const std::string& path, Progress* progress) {
+  const int traceCount = int(columnOf.size());
+  // Staging buffer of at most 64 MB: the only data held besides the voxels.
+  const int batch = int(std::clamp<std::int64_t>((64 << 20) / (std::int64_t(ns) * std::int64_t(sizeof(T))), 1, traceCount));
+  std::vector<T> staged(std::size_t(batch) * std::size_t(ns));
+  std::vector<char> raw(static_cast<std::size_t>(trsize));
+  const std::int64_t plane = vol.nx() * vol.ny();
+  for (int t0 = 0; t0 < traceCount; t0 += batch) {
+    reportProgress(progress, 0.3 + 0.7 * t0 / traceCount, "Reading SEG-Y traces");
+    const int count = std::min(batch, traceCount - t0);
+    for (int b = 0; b < count; ++b) {
+      if (segy_readtrace(fp, t0 + b, raw.data(), trace0, trsize) != SEGY_OK)
+        throw FormatError("SEG-Y '" + path + "': cannot read trace " + std::to_string(t0 + b + 1) + " (truncated?)");
+      segy_to_native(format, ns, raw.data());
+      stageTrace(staged.data() + std::int64_t(b) * ns, raw.data(), format, ns);
+    }
+    scatterBatch(vol.data<T>(), staged.data(), columnOf.data() + t0, count, ns, plane);
+  }
 }
 
 }  // namespace
@@ -300,23 +337,14 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   }
 
   Volume vol(Dims{nx, ny, ns}, type);
-  // Pass 2: traces in file order (sequential I/O), scattered straight into the volume,
-  // so only one trace buffer exists besides the voxels (issue 8: no second full copy).
-  std::vector<char> buffer(static_cast<std::size_t>(trsize));
-  const std::int64_t plane = nx * ny;
-  for (int t = 0; t < traceCount; ++t) {
-    if ((t & 1023) == 0) reportProgress(progress, 0.3 + 0.7 * t / traceCount, "Reading SEG-Y traces");
-    if (segy_readtrace(h.fp, t, buffer.data(), trace0, trsize) != SEGY_OK)
-      throw FormatError(where(path) + "cannot read trace " + std::to_string(t + 1) + " (truncated?)");
-    segy_to_native(format, ns, buffer.data());
-    const std::int64_t c = columnOf[std::size_t(t)];
-    switch (type) {
-      case VoxelType::Int16: scatterTrace<std::int16_t>(vol, buffer.data(), format, ns, c, plane); break;
-      case VoxelType::Int8: scatterTrace<std::int8_t>(vol, buffer.data(), format, ns, c, plane); break;
-      default: scatterTrace<float>(vol, buffer.data(), format, ns, c, plane); break;
-    }
+  // Pass 2: traces in file order (sequential I/O) through a bounded staging buffer
+  // straight into the volume: no second full copy (issue 8).
+  switch (type) {
+    case VoxelType::Int16: readTraces<std::int16_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, path, progress); break;
+    case VoxelType::Int8: readTraces<std::int8_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, path, progress); break;
+    default: readTraces<float>(h.fp, vol, columnOf, format, ns, trsize, trace0, path, progress); break;
   }
-
+  const std::int64_t plane = nx * ny;
   if (std::int64_t(traceCount) < plane) {
     auto& mask = vol.columnMask();
     mask.assign(std::size_t(plane), 0);
