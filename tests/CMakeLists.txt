@@ -39,3 +39,7 @@ endif()
 if(SURFWRAP_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+if(SURFWRAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,60 @@
+#pragma once
+// Internal: a read-only memory mapping of a whole file (RAII, move-only, toolkit-free).
+// Readers of uncompressed voxel data wrap a mapping in a Volume (Volume::wrap with the
+// mapping as owner) so opening a volume larger than memory costs address space, not RAM,
+// and the kernel pages voxels in on demand (issue 8, item 4).
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "surfwrap/core/volume.h"
+
+namespace surfwrap::detail {
+
+class MappedFile {
+public:
+  MappedFile() = default;
+  /// Maps `path` privately (copy-on-write): the file is opened read-only and writes through
+  /// the pointer never reach it, they only copy the touched pages. MAP_NORESERVE keeps a
+  /// file bigger than RAM mappable under the kernel's default overcommit heuristic.
+  /// Throws IoError "cannot open/map PATH: <strerror>". An empty file gives an empty
+  /// mapping (data() == nullptr, size() == 0) rather than an error.
+  /// Known limit: if another process truncates the file while it is mapped, touching the
+  /// lost pages raises SIGBUS (as with every mmap reader).
+  explicit MappedFile(const std::string& path);
+  ~MappedFile();
+  MappedFile(MappedFile&& other) noexcept;
+  MappedFile& operator=(MappedFile&& other) noexcept;
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+
+  const std::byte* data() const { return data_; }
+  /// Writable view of the private mapping (for Volume::wrap; writes stay in this process).
+  std::byte* mutableData() const { return data_; }
+  std::uint64_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  const std::string& path() const { return path_; }
+
+  /// Tells the kernel the pages will be read front to back (bigger read-ahead). Advisory.
+  void adviseSequential() const;
+
+private:
+  void release() noexcept;
+
+  std::byte* data_ = nullptr;
+  std::uint64_t size_ = 0;
+  std::string path_;
+};
+
+/// Wraps `count` voxels of `type` that start `offset` bytes into the mapping as a Volume
+/// sharing the mapping (no copy). The voxels must be in host byte order and the offset
+/// aligned to the voxel size. Throws FormatError if the file is too short for the voxels
+/// (message with both byte counts) and ValueError for a misaligned offset.
+Volume wrapMappedVoxels(std::shared_ptr<const MappedFile> file, std::uint64_t offset, Dims dims, VoxelType type);
+
+/// True when voxels of `type` at `offset` can be used in place: aligned offset (mmap
+/// returns page-aligned memory, so this is offset % voxelSize == 0).
+bool canWrapMapped(std::uint64_t offset, VoxelType type);
+
+}  // namespace surfwrap::detail

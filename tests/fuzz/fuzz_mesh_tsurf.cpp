@@ -1,0 +1,6 @@
+// libFuzzer target: readMesh on a .ts file (see fuzz_mesh.h).
+#include "fuzz_mesh.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return surfwrap::fuzz::fuzzMesh("input.ts", data, size);
+}

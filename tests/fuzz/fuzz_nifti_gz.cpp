@@ -1,0 +1,6 @@
+// libFuzzer target: readVolume on a .nii.gz file (see fuzz_volume.h).
+#include "fuzz_volume.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return surfwrap::fuzz::fuzzVolume("input.nii.gz", data, size);
+}
