@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <ctime>
 #include <random>
 
 #include <vtkDiscreteFlyingEdges3D.h>
@@ -41,7 +42,10 @@ const Volume& ballMask() {
   return mask;
 }
 
-double g_vtkSeconds = 0.0;
+double g_vtkSeconds = 0.0, g_vtkCpuSeconds = 0.0;
+
+// Process CPU time of all threads: a fair measure on a shared, loaded machine.
+double processCpuSeconds() { return double(std::clock()) / CLOCKS_PER_SEC; }
 
 void BM_VtkDiscreteFlyingEdges3D_Ball512(benchmark::State& state) {
   const Volume& mask = ballMask();
@@ -50,7 +54,7 @@ void BM_VtkDiscreteFlyingEdges3D_Ball512(benchmark::State& state) {
   vtkNew<vtkUnsignedCharArray> scalars;
   scalars->SetArray(const_cast<unsigned char*>(mask.data<std::uint8_t>()), mask.voxelCount(), 1);
   image->GetPointData()->SetScalars(scalars);
-  double total = 0;
+  double total = 0, cpu = 0;
   std::int64_t tris = 0;
   for (auto _ : state) {
     vtkNew<vtkDiscreteFlyingEdges3D> fe;
@@ -60,22 +64,28 @@ void BM_VtkDiscreteFlyingEdges3D_Ball512(benchmark::State& state) {
     fe->ComputeGradientsOff();
     fe->ComputeScalarsOff();
     const auto t0 = Clock::now();
+    const double c0 = processCpuSeconds();
     fe->Update();
+    cpu += processCpuSeconds() - c0;
     total += std::chrono::duration<double>(Clock::now() - t0).count();
     tris = fe->GetOutput()->GetNumberOfPolys();
   }
   g_vtkSeconds = total / double(state.iterations());
+  g_vtkCpuSeconds = cpu / double(state.iterations());
+  state.counters["process_cpu_ms"] = g_vtkCpuSeconds * 1e3;
   state.counters["triangles"] = double(tris);
 }
 BENCHMARK(BM_VtkDiscreteFlyingEdges3D_Ball512)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_BasisMeshFromMask_Ball512_C2(benchmark::State& state) {
   const Volume& mask = ballMask();
-  double total = 0;
+  double total = 0, cpu = 0;
   BasisMeshReport rep;
   for (auto _ : state) {
     const auto t0 = Clock::now();
+    const double c0 = processCpuSeconds();
     TriMesh mesh = basisMeshFromMask(mask, 2, &rep);
+    cpu += processCpuSeconds() - c0;
     total += std::chrono::duration<double>(Clock::now() - t0).count();
     benchmark::DoNotOptimize(mesh.triangles.data());
   }
@@ -83,7 +93,10 @@ void BM_BasisMeshFromMask_Ball512_C2(benchmark::State& state) {
   state.counters["triangles"] = double(rep.triangles);
   state.counters["vertices"] = double(rep.vertices);
   state.counters["mesh_stage_ms"] = rep.seconds * 1e3;  // cells -> mesh, without the mask scan
-  if (g_vtkSeconds > 0) state.counters["vtk_over_ours"] = g_vtkSeconds / ours;
+  const double oursCpu = cpu / double(state.iterations());
+  state.counters["process_cpu_ms"] = oursCpu * 1e3;
+  if (g_vtkSeconds > 0) state.counters["vtk_over_ours"] = g_vtkSeconds / ours;  // wall time
+  if (g_vtkCpuSeconds > 0) state.counters["vtk_over_ours_cpu"] = g_vtkCpuSeconds / oursCpu;
 }
 BENCHMARK(BM_BasisMeshFromMask_Ball512_C2)->Unit(benchmark::kMillisecond)->Iterations(3);
 
