@@ -38,10 +38,23 @@ WrapSession::WrapSession(TriMesh basis, const Volume& volume, Classifier classif
 
   impl_->labels = classify(volume, impl_->classifier);
   const std::uint8_t* lab = impl_->labels.data<std::uint8_t>();
-  for (const auto& p : basis.positions) {
-    std::int64_t l = 0;
-    if (volume.nearestVoxel(glm::dvec3(p), l) && lab[l] != 0) ++impl_->startedInside;
-  }
+  // A vertex exactly on a voxel face (cell corners of painted bases sit at k - 0.5) counts
+  // as inside only if the voxels on both sides are target, so a tight basis is not flagged.
+  auto onTarget = [&](const glm::vec3& p) {
+    std::int64_t lo[3], up[3];
+    for (int a = 0; a < 3; ++a) {
+      const double x = double(p[a]);
+      lo[a] = std::int64_t(std::floor(x + 0.5));
+      up[a] = (x - std::floor(x) == 0.5) ? std::int64_t(std::floor(x)) : lo[a];
+      if (up[a] < lo[a]) std::swap(up[a], lo[a]);
+    }
+    for (std::int64_t k = lo[2]; k <= up[2]; ++k)
+      for (std::int64_t j = lo[1]; j <= up[1]; ++j)
+        for (std::int64_t i = lo[0]; i <= up[0]; ++i)
+          if (!volume.contains(i, j, k) || lab[volume.linearIndex(i, j, k)] == 0) return false;
+    return true;
+  };
+  for (const auto& p : basis.positions) impl_->startedInside += onTarget(p);
   impl_->deformer = std::make_unique<Deformer>(std::move(basis), volume, impl_->labels, params);
   impl_->cache.reset(impl_->deformer->positions(), impl_->deformer->states());
   impl_->last.startedInsideTarget = impl_->startedInside;

@@ -150,10 +150,17 @@ TEST_F(SphereWrap, ZScaleMultipliesTheKMotion) {
 TEST_F(SphereWrap, BasisStartingOnTargetIsCounted) {
   // A box that cuts through the sphere: its vertices inside the ball start on target.
   TriMesh b = paintedBox(sv_->volume, glm::ivec3(12), glm::ivec3(36), 4);
+  // Cell corners sit on voxel faces (k - 0.5): inside means target on both sides.
   std::size_t expected = 0;
   for (const auto& p : b.positions) {
-    std::int64_t l = 0;
-    if (sv_->volume.nearestVoxel(glm::dvec3(p), l) && sv_->range.contains(sv_->volume.value(l))) ++expected;
+    bool all = true;
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          const glm::i64vec3 v(std::int64_t(p.x - 0.5f) + dx, std::int64_t(p.y - 0.5f) + dy, std::int64_t(p.z - 0.5f) + dz);
+          all = all && sv_->volume.contains(v.x, v.y, v.z) && sv_->range.contains(sv_->volume.value(v.x, v.y, v.z));
+        }
+    expected += all;
   }
   ASSERT_GT(expected, 0u);
   WrapSession s(std::move(b), sv_->volume, classifier(), {});
@@ -193,7 +200,9 @@ TEST_F(SphereWrap, TightenTruncatesAppendsAndSmoothsFreeVertices) {
   std::vector<glm::vec3> at9;
   s.positionsAt(9, at9);
   for (std::size_t v = 0; v < at9.size(); ++v)
-    if (st8[v] == VertexState::Fixed) EXPECT_EQ(at9[v], at8[v]);
+    if (st8[v] == VertexState::Fixed) {
+      EXPECT_EQ(at9[v], at8[v]);
+    }
   // Pressing again adds tension and extends the history again.
   EXPECT_EQ(s.tighten(9, 1), 10u);
   EXPECT_LT(roughness(10), roughness(9));
