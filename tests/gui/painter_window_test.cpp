@@ -2,6 +2,7 @@
 // in range, the out-of-range cues, the keys of C.3.2, undo/redo, Done, resolution change,
 // display volume, and a screenshot checked not blank. Driven through real Qt events.
 #include <QAction>
+#include <QCheckBox>
 #include <QApplication>
 #include <QComboBox>
 #include <QDir>
@@ -330,6 +331,17 @@ TEST_F(PainterWindowTest, DoneEmitsTheBasisMesh) {
     EXPECT_LE(p.z, 15.5f + 1e-4f);
   }
   EXPECT_EQ(model().paintedCellCount(), cells);  // Done keeps the paint
+  EXPECT_FALSE(window.isVisible());               // and hands over to the process panel
+}
+
+TEST_F(PainterWindowTest, ArrowKeysInTheViewStepTheSlice) {
+  QTest::keyClick(view(), Qt::Key_Right);
+  EXPECT_EQ(model().currentSlice(), 11);
+  EXPECT_EQ(window.rangeSlider()->current(), 11);
+  QTest::keyClick(view(), Qt::Key_Left);
+  QTest::keyClick(view(), Qt::Key_Left);
+  EXPECT_EQ(model().currentSlice(), 9);
+  EXPECT_EQ(window.rangeSlider()->current(), 9);
 }
 
 TEST_F(PainterWindowTest, ChangeResolutionWarnsBeforeErasing) {
@@ -397,6 +409,51 @@ TEST_F(PainterWindowTest, SetScaleStretchesOneAxis) {
   EXPECT_NEAR((b.y() - a.y()) / (b.x() - a.x()), 1.0, 1e-6);
 }
 
+TEST_F(PainterWindowTest, OnionSkinShowsTargetsOfTheWholeSlab) {
+  // Slice 4 misses the ball (|4-15| * 1.2 > 11); the slab 4..26 holds it.
+  model().setRange(Orientation::Time, 4, 26);
+  model().setCurrentSlice(4);
+  view()->repaint();
+  const QColor plain = view()->sliceImage().pixelColor(24, 20);
+  EXPECT_EQ(plain, QColor(0, 0, 0));  // value 50 = black, no target here
+  window.findChild<QCheckBox*>();  // the checkbox exists in the panel
+  view()->setOnionSkin(true);
+  view()->repaint();
+  const QColor onion = view()->sliceImage().pixelColor(24, 20);
+  EXPECT_GT(onion.red(), 40);  // tinted with the target colour
+  EXPECT_LT(onion.red(), 255);
+  EXPECT_EQ(view()->sliceImage().pixelColor(1, 1), QColor(0, 0, 0));  // no target anywhere in the slab there
+}
+
+TEST_F(PainterWindowTest, SecondRangeHasItsOwnColour) {
+  model().setClassifier(surfwrap::Classifier({150, 255}, surfwrap::TargetRange{40, 60}));
+  view()->repaint();
+  EXPECT_EQ(view()->sliceImage().pixelColor(24, 20), view()->targetColor());
+  EXPECT_EQ(view()->sliceImage().pixelColor(2, 2), view()->secondTargetColor());
+  view()->setSecondTargetColor(QColor(0, 255, 0));
+  view()->repaint();
+  EXPECT_EQ(view()->sliceImage().pixelColor(2, 2), QColor(0, 255, 0));
+}
+
+TEST_F(PainterWindowTest, FlashPaintBlinks) {
+  stroke(view(), at(10, 10), at(30, 10));
+  view()->repaint();
+  const QColor shown = view()->sliceImage().pixelColor(20, 10);
+  ASSERT_GT(shown.blue(), 60);
+  QTest::keyClick(view(), Qt::Key_T);
+  ASSERT_TRUE(view()->flashPaint());
+  bool hidden = false;
+  for (int i = 0; i < 12 && !hidden; ++i) {
+    QTest::qWait(60);
+    view()->repaint();
+    hidden = view()->sliceImage().pixelColor(20, 10).blue() < 10;
+  }
+  EXPECT_TRUE(hidden) << "flash paint never hid the paint";
+  QTest::keyClick(view(), Qt::Key_T);
+  view()->repaint();
+  EXPECT_GT(view()->sliceImage().pixelColor(20, 10).blue(), 60);
+}
+
 // The picture for the user guide: a seismic salt dome with targets, paint and the slider.
 TEST(PainterScreenshot, PainterWithPaintTargetsAndRangeSlider) {
   surfwrap::SynthOptions so;
@@ -439,6 +496,15 @@ TEST(PainterScreenshot, PainterWithPaintTargetsAndRangeSlider) {
   EXPECT_GT(colours.size(), 200);
   EXPECT_TRUE(orange);
   EXPECT_TRUE(red);
+
+  // The same view out of range (thesis Fig. 3.4, right): grey, no border, faded targets.
+  w.rangeSlider()->setCurrent(m.range(Orientation::Inline).upper + 3);  // just past the slab
+  QApplication::processEvents();
+  const QImage out = w.grab().toImage();
+  ASSERT_TRUE(out.save(QString(SURFWRAP_BINARY_DIR) + "/painter_screenshot_out_of_range.png"));
+  const QPoint borderPx = v->mapTo(&w, QPoint(2, v->height() / 2)) * out.devicePixelRatio();
+  const QColor b = out.pixelColor(borderPx);
+  EXPECT_LT(std::abs(b.red() - b.blue()), 12) << "grey background, no orange border out of range";
 }
 
 // Feel (issue 7): a stroke over a 100-slice slab on a 512 x 512 slice. Logged, not asserted

@@ -586,6 +586,7 @@ bool MeshPainterWindow::finish() {
           .arg(mesh.triangleCount())
           .arg(report.paintedCells));
   emit basisMeshReady(mesh, model_->cellSize());
+  close();  // the process panel takes over; the paint stays in the model while the window lives
   return true;
 }
 
