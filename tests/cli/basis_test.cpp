@@ -83,7 +83,14 @@ TEST_F(BasisCli, BallMaskGivesAClosedMeshInWorldSpace) {
   EXPECT_EQ(s.nonManifoldEdges, 0u);
   EXPECT_EQ(s.eulerCharacteristic, 2);
   EXPECT_NEAR(std::fmod(s.signedVolume + 1e-3, 8.0), 0.0, 1e-2);  // cells x 2^3
-  EXPECT_NEAR(s.boundsMin.x, 3.5, 1e-3);  // cell 2 starts at voxel 4 -> face at 3.5
+  // Ball voxels span i = 6..17: cells 3..8 at C=2 cover voxels 6..17, faces at 5.5 and 17.5.
+  EXPECT_NEAR(s.boundsMin.x, 5.5, 1e-3);
+  EXPECT_NEAR(s.boundsMax.x, 17.5, 1e-3);
+  EXPECT_NEAR(s.boundsMin.z, 5.5, 1e-3);
+  // The file itself holds world coordinates: x = 10 + 0.5 i, y = -4 + 2 j.
+  const MeshStats w = computeMeshStats(readMesh(path("ball.ply"), glm::dmat4(1.0)));
+  EXPECT_NEAR(w.boundsMin.x, 10.0 + 0.5 * 5.5, 1e-3);
+  EXPECT_NEAR(w.boundsMax.y, -4.0 + 2.0 * 17.5, 1e-3);
 }
 
 TEST_F(BasisCli, EmptyMaskIsRefusedWithOneLine) {
