@@ -164,10 +164,10 @@ void scatterBatch(T* volume, const T* staged, const std::int64_t* columns, int c
 
 template <class T>
 void readTraces(segy_file* fp, Volume& vol, const std::vector<std::int64_t>& columnOf, int format, int ns, int trsize,
-                long trace0, const std::string& path, Progress* progress) {
+                long trace0, std::size_t stagingBytes, const std::string& path, Progress* progress) {
   const int traceCount = int(columnOf.size());
-  // Staging buffer of at most 64 MB: the only data held besides the voxels.
-  const int batch = int(std::clamp<std::int64_t>((64 << 20) / (std::int64_t(ns) * std::int64_t(sizeof(T))), 1, traceCount));
+  // Bounded staging buffer (default 64 MB): the only data held besides the voxels.
+  const int batch = int(std::clamp<std::int64_t>(std::int64_t(stagingBytes / (std::size_t(ns) * sizeof(T))), 1, traceCount));
   std::vector<T> staged(std::size_t(batch) * std::size_t(ns));
   std::vector<char> raw(static_cast<std::size_t>(trsize));
   const std::int64_t plane = vol.nx() * vol.ny();
@@ -340,9 +340,9 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   // Pass 2: traces in file order (sequential I/O) through a bounded staging buffer
   // straight into the volume: no second full copy (issue 8).
   switch (type) {
-    case VoxelType::Int16: readTraces<std::int16_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, path, progress); break;
-    case VoxelType::Int8: readTraces<std::int8_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, path, progress); break;
-    default: readTraces<float>(h.fp, vol, columnOf, format, ns, trsize, trace0, path, progress); break;
+    case VoxelType::Int16: readTraces<std::int16_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, options.segyStagingBytes, path, progress); break;
+    case VoxelType::Int8: readTraces<std::int8_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, options.segyStagingBytes, path, progress); break;
+    default: readTraces<float>(h.fp, vol, columnOf, format, ns, trsize, trace0, options.segyStagingBytes, path, progress); break;
   }
   const std::int64_t plane = nx * ny;
   if (std::int64_t(traceCount) < plane) {

@@ -122,6 +122,14 @@ TEST_F(SegyTest, MissingTraceIsMaskedAndOthersAreRight) {
   EXPECT_EQ(v.type(), VoxelType::Float32);
 }
 
+TEST_F(SegyTest, SmallStagingBatchesGiveTheSameVolume) {
+  VolumeReadOptions o;
+  o.segyStagingBytes = 5 * kNs * sizeof(float) + 7;  // 5 traces per batch: 4 batches
+  checkSurvey(read(make("shuffled"), o), false);
+  o.segyStagingBytes = 1;  // one trace at a time
+  checkSurvey(read(make("gap"), o), true);
+}
+
 TEST_F(SegyTest, IbmAndIeeeGiveTheSameVolume) {
   const Volume ibm = read(make("gap")), ieee = read(make("ieee"));
   checkSurvey(ieee, true);

@@ -2,6 +2,7 @@
 // Volume readers and label-map writers. The format is chosen by extension (a folder is a
 // DICOM series). Readers validate headers before allocating and throw FormatError /
 // IoError / ResourceError / UnsupportedError with one clear message.
+#include <cstddef>
 #include <string>
 
 #include "surfwrap/core/progress.h"
@@ -18,6 +19,9 @@ struct VolumeReadOptions {
   /// SEG-Y: refuse grids where fewer than this fraction of the (inline, crossline) bins
   /// hold a trace; such grids almost always mean wrong inline/crossline byte positions.
   double segyMinLiveFraction = 0.05;
+  /// SEG-Y: bytes of traces staged before they are scattered into the volume (the only
+  /// memory used besides the voxels; larger batches transpose more cache-friendly).
+  std::size_t segyStagingBytes = std::size_t(64) << 20;
   /// DICOM: the SeriesInstanceUID to read from a folder holding several series
   /// (empty = the folder must hold exactly one).
   std::string dicomSeriesUid;
