@@ -142,6 +142,9 @@ MeshPainterWindow::MeshPainterWindow(const surfwrap::Volume& target, const surfw
 
 MeshPainterWindow::~MeshPainterWindow() {
   if (model_) model_->removeListener(listenerId_);
+  // The slice view and the slider refer to the model: delete them while it still exists
+  // (child widgets would otherwise die after model_, and may still get focus events).
+  delete takeCentralWidget();
   delete targetHistWindow_;
   delete displayHistWindow_;
 }
