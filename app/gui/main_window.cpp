@@ -35,6 +35,7 @@
 #include <QTreeWidget>
 #include <QVBoxLayout>
 
+#include "surfwrap/core/classification.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/io/mesh_io.h"
 #include "surfwrap/io/volume_io.h"

@@ -116,22 +116,25 @@ TriMesh zgridToMesh(const ZGrid& grid) {
 }
 
 namespace {
-// Calls f(i, j, k) for every column centre (offset by a tiny epsilon so rays never hit an
-// edge or vertex exactly) that the xy projection of triangle t covers.
+// Calls f(i, j, k) for every column centre that the xy projection of triangle abc covers.
+// Sample points are nudged by a tiny epsilon (inward at the last column/row) so rays never
+// hit an edge or vertex exactly and a grid-aligned mesh still covers the border columns.
 template <class F> void rasterize(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c, std::int64_t nx,
                                   std::int64_t ny, F&& f) {
   constexpr double ex = 1.37e-4, ey = 2.11e-4;
+  auto sx = [&](std::int64_t i) { return double(i) + (i == nx - 1 ? -ex : ex); };
+  auto sy = [&](std::int64_t j) { return double(j) + (j == ny - 1 ? -ey : ey); };
   const double minx = std::min({a.x, b.x, c.x}), maxx = std::max({a.x, b.x, c.x});
   const double miny = std::min({a.y, b.y, c.y}), maxy = std::max({a.y, b.y, c.y});
-  const std::int64_t i0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(minx - ex)));
-  const std::int64_t i1 = std::min<std::int64_t>(nx - 1, std::int64_t(std::floor(maxx - ex)));
-  const std::int64_t j0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(miny - ey)));
-  const std::int64_t j1 = std::min<std::int64_t>(ny - 1, std::int64_t(std::floor(maxy - ey)));
+  const std::int64_t i0 = std::max<std::int64_t>(0, std::int64_t(std::floor(minx)));
+  const std::int64_t i1 = std::min<std::int64_t>(nx - 1, std::int64_t(std::ceil(maxx)));
+  const std::int64_t j0 = std::max<std::int64_t>(0, std::int64_t(std::floor(miny)));
+  const std::int64_t j1 = std::min<std::int64_t>(ny - 1, std::int64_t(std::ceil(maxy)));
   const double det = (double(b.x) - a.x) * (double(c.y) - a.y) - (double(c.x) - a.x) * (double(b.y) - a.y);
   if (std::abs(det) < 1e-12) return;  // vertical triangle: no column crosses it
   for (std::int64_t j = j0; j <= j1; ++j)
     for (std::int64_t i = i0; i <= i1; ++i) {
-      const double px = double(i) + ex, py = double(j) + ey;
+      const double px = sx(i), py = sy(j);
       const double w1 = ((px - a.x) * (double(c.y) - a.y) - (double(c.x) - a.x) * (py - a.y)) / det;
       const double w2 = ((double(b.x) - a.x) * (py - a.y) - (px - a.x) * (double(b.y) - a.y)) / det;
       const double w0 = 1.0 - w1 - w2;

@@ -1,0 +1,139 @@
+// Project files: round trip, strict parsing with line numbers, atomic save with injected
+// failures (issue 8 item 1).
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "project_params.h"
+#include "surfwrap/core/error.h"
+#include "surfwrap/io/project_io.h"
+
+using namespace surfwrap;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tempDir(const char* name) {
+  fs::path d = fs::temp_directory_path() / ("surfwrap_project_" + std::string(name));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+std::string readAll(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+ProjectFile sample() {
+  ProjectFile p;
+  p.volumePaths = {"demo:salt-dome", "/data/with space/ct.nii.gz"};
+  p.targetVolume = 1;
+  p.meshPaths = {"/data/horizon.ts"};
+  p.range = {1.2, 100.0};
+  p.range2 = TargetRange{-100.0, -1.2};
+  p.process = "draping";
+  p.parameters = gui::paramsToWords(DeformParams::drapingDefaults());
+  p.cellSize = 4;
+  p.paintedCells = {{1, 2, 3}, {4, 5, 6}};
+  p.basis.positions = {{0.5f, 0.25f, 1.0f / 3.0f}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  p.basis.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  p.step = 17;
+  p.tightenFrom = {17, 18};
+  return p;
+}
+}  // namespace
+
+TEST(ProjectIo, RoundTripIsExact) {
+  const fs::path dir = tempDir("roundtrip");
+  const ProjectFile p = sample();
+  saveProject((dir / "a.swproj").string(), p);
+  const ProjectFile q = loadProject((dir / "a.swproj").string());
+  EXPECT_TRUE(p == q);
+  EXPECT_EQ(q.volumePaths[1], "/data/with space/ct.nii.gz");
+  EXPECT_EQ(q.basis.positions[0].z, 1.0f / 3.0f) << "floats survive exactly";
+  const DeformParams d = gui::paramsFromWords(q.parameters, DeformParams{});
+  EXPECT_EQ(d.constraint, DeformationConstraint::TimeOnly);
+}
+
+TEST(ProjectIo, SaveKeepsThePreviousVersionAsBak) {
+  const fs::path dir = tempDir("bak");
+  const std::string path = (dir / "p.swproj").string();
+  ProjectFile p = sample();
+  saveProject(path, p);
+  const std::string first = readAll(path);
+  p.step = 3;
+  saveProject(path, p);
+  EXPECT_EQ(readAll(path + ".bak"), first);
+  EXPECT_EQ(loadProject(path).step, 3);
+}
+
+TEST(ProjectIo, InjectedFailureAtEveryStageLeavesTheOldFileIntact) {
+  const fs::path dir = tempDir("atomic");
+  const std::string path = (dir / "p.swproj").string();
+  ProjectFile p = sample();
+  saveProject(path, p);
+  const std::string old = readAll(path);
+  ProjectFile changed = p;
+  changed.step = 99;
+  changed.basis = TriMesh{};
+  for (const char* stage : {"write", "fsync", "backup", "rename"}) {
+    SCOPED_TRACE(stage);
+    auto hook = [stage](std::string_view s) {
+      if (s == stage) throw IoError(std::string("injected failure at ") + stage);
+    };
+    EXPECT_THROW(saveProject(path, changed, hook), IoError);
+    EXPECT_EQ(readAll(path), old);
+    EXPECT_NO_THROW(loadProject(path));
+    for (const auto& e : fs::directory_iterator(dir))
+      EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "left behind: " << e.path();
+  }
+  saveProject(path, changed);
+  EXPECT_EQ(loadProject(path).step, 99);
+}
+
+TEST(ProjectIo, SaveIntoAMissingFolderFailsCleanly) {
+  EXPECT_THROW(saveProject("/nonexistent-dir-xyz/p.swproj", sample()), IoError);
+}
+
+TEST(ProjectIo, MalformedProjectsSayWhyWithALineNumber) {
+  const std::string good = serializeProject(sample());
+  struct Case { std::string text, expect; };
+  std::vector<Case> cases = {
+      {"", "empty"},
+      {"hello\n", "not a surfwrap project"},
+      {"surfwrap-project 7\nend\n", "newer"},
+      {good.substr(0, good.size() - 4), "no 'end'"},
+      {"surfwrap-project 1\nrange 5 1\ncells 0 0\nbasis 0 0\nend\n", "inverted"},
+      {"surfwrap-project 1\nrange 0 1\ncells 0 0\nbasis 2 1\nv 0 0 0\nv 1 1 1\nt 0 1 5\nend\n", "out of range"},
+      {"surfwrap-project 1\nrange 0 1\ncells 0 0\nbasis 3 1\nv 0 0 0\nv 1 1 1\nv 0 1 nan\nt 0 1 2\nend\n", "bad coordinate"},
+      {"surfwrap-project 1\nrange 0 1\ncells 1 999999999\nbasis 0 0\nend\n", "cell count"},
+      {"surfwrap-project 1\nrange 0 1\ncells 0 0\nbasis 0 0\nwobble 3\nend\n", "unknown entry"},
+      {"surfwrap-project 1\nvolume a.nii\ntarget 4\nrange 0 1\ncells 0 0\nbasis 0 0\nend\n", "target index"},
+      {"surfwrap-project 1\ncells 0 0\nbasis 0 0\nend\n", "missing 'range'"},
+  };
+  for (const auto& c : cases) {
+    try {
+      parseProject(c.text, "t.swproj");
+      ADD_FAILURE() << "accepted: " << c.text.substr(0, 60);
+    } catch (const FormatError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
+      EXPECT_EQ(msg.rfind("t.swproj:", 0), 0u) << msg;
+    }
+  }
+}
+
+TEST(ProjectIo, MissingFileIsAnIoError) {
+  EXPECT_THROW(loadProject("/nonexistent/p.swproj"), IoError);
+}
+
+TEST(ProjectParams, BadValuesAreRefusedByName) {
+  EXPECT_THROW(gui::paramsFromWords({{"elasticity", "1.5"}}, DeformParams{}), ValueError);
+  EXPECT_THROW(gui::paramsFromWords({{"snap-up", "sideways"}}, DeformParams{}), ValueError);
+  EXPECT_THROW(gui::paramsFromWords({{"colour", "red"}}, DeformParams{}), ValueError);
+  EXPECT_THROW(gui::paramsFromWords({{"expand", "maybe"}}, DeformParams{}), ValueError);
+  const DeformParams p = gui::paramsFromWords(gui::paramsToWords(DeformParams::drapingDefaults()), DeformParams{});
+  EXPECT_EQ(p.constraint, DeformationConstraint::TimeOnly);
+}
