@@ -1,9 +1,183 @@
+// `surfwrap drape --target VOLUME --range LO:HI --surface ZGRID|MESH [--shift DZ] [--raise]
+//                 [deformation flags] --out MESH|ZGRID [--report REPORT.json]`
+// Surface Draping (thesis 2.2, 3.5.3, C.4): the initial surface becomes an open basis mesh
+// (one vertex per column for a Z-grid) and runs through the same WrapSession as `wrap`,
+// with the Table C.2 defaults (constraint time-only, so a single-Z basis stays single-Z).
+// The sheet moves down onto the event from above; --raise moves it up from below.
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <optional>
+#include <ostream>
+#include <sstream>
+
+#include "args.h"
 #include "commands.h"
-#include "surfwrap/core/error.h"
+#include "surfwrap/core/zgrid.h"
+#include "surfwrap/deform/params.h"
+#include "surfwrap/deform/wrap_session.h"
+#include "surfwrap/io/mesh_io.h"
+#include "surfwrap/io/volume_io.h"
+#include "surfwrap/io/zgrid_io.h"
+#include "surfwrap/painter/zgrid_mesh.h"
 
 namespace surfwrap::cli {
+namespace {
 
-// Placeholder until the issue that owns this command lands: fails loudly, never pretends.
-int cmdDrape(const Argv&, std::ostream&) { throw UnsupportedError("'drape' is not implemented yet"); }
+bool isMeshPath(const std::string& path) {
+  const std::string ext = fileExtension(path);
+  for (const char* ok : {".ply", ".obj", ".stl", ".vtp", ".ts"})
+    if (ext == ok) return true;
+  return false;
+}
+
+void checkOutput(const std::string& path) {
+  if (!isMeshPath(path) && !isZGridPath(path))
+    throw ValueError("--out " + path + ": unknown format '" + fileExtension(path) +
+                     "' (a mesh .ply .obj .stl .vtp .ts or a Z-grid .xyz .zmap)");
+}
+
+std::string jsonNumber(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+int cmdDrape(const Argv& argv, std::ostream& out) {
+  const Args args(argv,
+                  {"--target", "--range", "--range2", "--surface", "--shift", "--out", "--report", "--elasticity",
+                   "--permeability", "--constraint", "--z-scale", "--snap", "--snap-up", "--snap-down", "--snap-fwd",
+                   "--snap-bwd", "--steps", "--tighten", "--max-steps", "--compare"},
+                  {"--raise", "--expand", "--no-solid-boundary", "--prevent-intersections", "--world"});
+  if (!args.positionals().empty()) throw ValueError("drape takes no positional argument ('" + args.positionals()[0] + "')");
+  const std::string targetPath = args.require("--target");
+  const std::string surfacePath = args.require("--surface");
+  const std::string outPath = args.require("--out");
+  const TargetRange range = TargetRange::parse(args.require("--range"));
+  std::optional<TargetRange> range2;
+  if (auto r2 = args.get("--range2")) range2 = TargetRange::parse(*r2);
+  const Classifier classifier(range, range2);
+  checkOutput(outPath);
+  if (!isMeshPath(surfacePath) && !isZGridPath(surfacePath))
+    throw ValueError("--surface " + surfacePath + ": unknown format '" + fileExtension(surfacePath) +
+                     "' (a Z-grid .xyz .zmap or a mesh .ply .obj .stl .vtp .ts)");
+
+  // Table C.2 defaults, then the flags shared with `wrap`.
+  DeformParams p = DeformParams::drapingDefaults();
+  p.elasticity = args.getDouble("--elasticity", p.elasticity);
+  p.permeability = args.getDouble("--permeability", p.permeability);
+  if (auto c = args.get("--constraint")) p.constraint = parseConstraint(*c);
+  p.zScale = args.getDouble("--z-scale", p.zScale);
+  p.solidBoundary = !args.has("--no-solid-boundary");
+  p.preventIntersections = args.has("--prevent-intersections");
+  const bool raise = args.has("--raise");
+  // The basis normals face the drape direction, so the sheet always moves along +normal
+  // (s = +1); --expand is accepted for symmetry with `wrap` and changes nothing.
+  p.expand = true;
+  if (auto s = args.get("--snap-up")) p.snapUp = parseSnapMode(*s);
+  if (auto s = args.get("--snap-down")) p.snapDown = parseSnapMode(*s);
+  // --snap: the mode for the direction the sheet moves (Snap Down when draping down).
+  if (auto s = args.get("--snap")) (raise ? p.snapUp : p.snapDown) = parseSnapMode(*s);
+  p.snapFwd = args.getDouble("--snap-fwd", p.snapFwd);
+  p.snapBwd = args.getDouble("--snap-bwd", p.snapBwd);
+  p.maxSteps = int(args.getInt("--max-steps", p.maxSteps));
+  const long tightenPasses = args.getInt("--tighten", 0);
+  if (tightenPasses < 0 || tightenPasses > 100000) throw ValueError("--tighten must be in 0..100000");
+  p.validate();
+
+  const Volume volume = readVolume(targetPath);
+  const AxisNumbering& vertical = volume.axes()[2];
+  const double shiftK = args.getDouble("--shift", 0.0) / vertical.step;  // DZ in survey units (ms or m)
+
+  // The basis: a Z-grid becomes one vertex per column; a mesh is re-wound to face the
+  // drape direction (its own winding may be either way).
+  TriMesh basis;
+  std::string basisWhat;
+  if (isZGridPath(surfacePath)) {
+    ZGridReadInfo ri;
+    const ZGrid z = readZGrid(surfacePath, volume, &ri);
+    ZGridMeshOptions mo;
+    mo.shiftK = shiftK;
+    mo.raise = raise;
+    ZGridMesh m = zgridToMesh(z, mo);
+    basis = std::move(m.mesh);
+    basisWhat = "Z-grid with " + std::to_string(z.definedCount()) + " defined columns";
+    if (m.isolatedColumns) basisWhat += " (" + std::to_string(m.isolatedColumns) + " isolated columns left out)";
+  } else {
+    basis = readMesh(surfacePath, volume.indexToWorld());
+    for (auto& q : basis.positions) q.z += float(shiftK);
+    const int facing = meshFacing(basis);
+    if (facing == 0) throw ValueError("--surface " + surfacePath + " has no horizontal extent to drape");
+    if (facing != (raise ? -1 : 1)) flipWinding(basis);
+    basisWhat = "mesh";
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  WrapSession session(std::move(basis), volume, classifier, p);
+  const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const RunSummary run = session.run();
+  std::size_t stepUsed = session.stepCount() - 1;
+  if (auto s = args.get("--steps")) {
+    const long n = parseInt(*s, "--steps");
+    if (n < 0 || std::size_t(n) >= session.stepCount())
+      throw ValueError("--steps must be in 0.." + std::to_string(session.stepCount() - 1) + ", got " + *s);
+    stepUsed = std::size_t(n);
+  }
+  if (tightenPasses > 0) stepUsed = session.tighten(stepUsed, int(tightenPasses));
+  const TriMesh result = session.meshAt(stepUsed);
+
+  MeshToZGridInfo zi;
+  const ZGrid draped = meshToZGrid(result, volume.nx(), volume.ny(), {}, &zi);
+  if (isZGridPath(outPath)) {
+    ZGridWriteOptions wo;
+    if (args.has("--world")) wo.coordinates = ZGridCoordinates::World;
+    writeZGrid(outPath, draped, volume, wo);
+  } else {
+    writeMesh(outPath, result, volume.indexToWorld());
+  }
+
+  const double fixedFraction = session.statsAt(stepUsed).fixedFraction;
+  out << "drape: " << basisWhat << " -> " << result.vertexCount() << " vertices, " << result.triangleCount()
+      << " triangles; " << run.stepsComputed << " steps" << (run.converged ? " (converged)" : " (step cap)")
+      << ", showing step " << stepUsed << ", " << 100.0 * fixedFraction << "% fixed\n";
+  out << "output: " << zi.columnsHit << " columns, " << zi.multiValuedColumns << " with more than one Z\n";
+  if (run.startedInsideTarget)
+    out << "warning: " << run.startedInsideTarget
+        << " basis vertices start on target voxels (shift the surface off the event with --shift)\n";
+
+  std::optional<ZGridComparison> cmp;
+  if (auto comparePath = args.get("--compare")) {
+    cmp = compareZGrids(draped, readZGrid(*comparePath, volume));
+    out << "against " << *comparePath << ": " << 100.0 * cmp->shareWithin(1.0) << "% within 1 sample, "
+        << 100.0 * cmp->shareWithin(0.25) << "% within 0.25 sample, mean |dz| " << cmp->meanAbs << " samples\n";
+  }
+
+  if (auto reportPath = args.get("--report")) {
+    std::ofstream f(*reportPath);
+    if (!f) throw IoError("cannot write the report " + *reportPath);
+    f << "{\n  \"command\": \"drape\",\n  \"vertices\": " << result.vertexCount()
+      << ",\n  \"triangles\": " << result.triangleCount() << ",\n  \"steps_computed\": " << run.stepsComputed
+      << ",\n  \"step_used\": " << stepUsed << ",\n  \"converged\": " << (run.converged ? "true" : "false")
+      << ",\n  \"fixed_fraction\": " << jsonNumber(fixedFraction)
+      << ",\n  \"seconds_preprocess\": " << jsonNumber(secondsPreprocess)
+      << ",\n  \"seconds_run\": " << jsonNumber(run.seconds) << ",\n  \"peak_cache_bytes\": " << session.peakCacheBytes()
+      << ",\n  \"started_inside_target\": " << run.startedInsideTarget << ",\n  \"constraint\": \""
+      << toString(p.constraint) << "\",\n  \"raise\": " << (raise ? "true" : "false")
+      << ",\n  \"shift_samples\": " << jsonNumber(shiftK) << ",\n  \"columns\": " << zi.columnsHit
+      << ",\n  \"multi_valued_columns\": " << zi.multiValuedColumns;
+    if (cmp)
+      f << ",\n  \"compared_columns\": " << cmp->compared << ",\n  \"within_1_sample\": "
+        << jsonNumber(cmp->shareWithin(1.0)) << ",\n  \"within_quarter_sample\": " << jsonNumber(cmp->shareWithin(0.25))
+        << ",\n  \"mean_abs_samples\": " << jsonNumber(cmp->meanAbs) << ",\n  \"max_abs_samples\": "
+        << jsonNumber(cmp->maxAbs);
+    f << "\n}\n";
+    if (!f) throw IoError("cannot write the report " + *reportPath);
+  }
+  return 0;
+}
 
 }  // namespace surfwrap::cli

@@ -1,9 +1,54 @@
+// `surfwrap infill --points PICKS --axis inline|crossline --target VOLUME --out ZGRID`:
+// Point Set Infill (thesis 3.5.3). Sparse picks drawn on every Nth inline (or crossline)
+// become a full Z-grid at voxel spacing over the picks' extent, with a shape-preserving
+// curve so steps between picked lines are never undercut (4.1.1.1). The target volume
+// gives the grid and its survey numbering.
+#include <ostream>
+
+#include "args.h"
 #include "commands.h"
-#include "surfwrap/core/error.h"
+#include "surfwrap/io/volume_io.h"
+#include "surfwrap/io/zgrid_io.h"
+#include "surfwrap/painter/infill.h"
 
 namespace surfwrap::cli {
 
-// Placeholder until the issue that owns this command lands: fails loudly, never pretends.
-int cmdInfill(const Argv&, std::ostream&) { throw UnsupportedError("'infill' is not implemented yet"); }
+int cmdInfill(const Argv& argv, std::ostream& out) {
+  const Args args(argv, {"--points", "--axis", "--target", "--out", "--interpolant", "--null"},
+                  {"--no-fill-extent", "--world"});
+  if (!args.positionals().empty()) throw ValueError("infill takes no positional argument ('" + args.positionals()[0] + "')");
+  const std::string picksPath = args.require("--points");
+  const std::string outPath = args.require("--out");
+  const std::string axis = args.require("--axis");
+  const std::string targetPath = args.require("--target");
+  InfillOptions options;
+  if (axis == "inline")
+    options.axis = InfillAxis::Inline;
+  else if (axis == "crossline")
+    options.axis = InfillAxis::Crossline;
+  else
+    throw ValueError("--axis must be inline or crossline, got '" + axis + "'");
+  if (auto kind = args.get("--interpolant")) options.interpolant = parseInterpolant(*kind);
+  options.fillExtent = !args.has("--no-fill-extent");
+  zgridFormatOf(outPath);  // an unknown output format fails before any work
+
+  const Volume grid = readVolume(targetPath);
+  ZGridReadInfo readInfo;
+  const auto picks = readXyzPoints(picksPath, grid, &readInfo);
+  InfillInfo info;
+  const ZGrid z = infillPicks(picks, grid.nx(), grid.ny(), options, &info);
+  ZGridWriteOptions wo;
+  if (args.has("--world")) wo.coordinates = ZGridCoordinates::World;
+  if (auto nul = args.get("--null")) wo.xyzNull = parseDouble(*nul, "--null");
+  writeZGrid(outPath, z, grid, wo);
+
+  const auto& a = grid.axes()[options.axis == InfillAxis::Inline ? 0 : 1];
+  out << "infill: " << info.picks << " picks on " << info.lines << " " << axis << "s (" << a.name << " "
+      << a.toSurvey(double(info.firstLine)) << ".." << a.toSurvey(double(info.lastLine)) << "), " << toString(options.interpolant)
+      << " curves -> " << info.filled << " of " << z.size() << " columns defined\n";
+  if (readInfo.undefined) out << "skipped " << readInfo.undefined << " picks with the undefined marker\n";
+  if (info.outside) out << "warning: " << info.outside << " picks lie outside the target grid and were ignored\n";
+  return 0;
+}
 
 }  // namespace surfwrap::cli

@@ -1,0 +1,174 @@
+// `surfwrap infill` and `surfwrap drape` as a user runs them: files in, files out, report,
+// one clear line on stderr for bad input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "commands.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/core/zgrid.h"
+#include "surfwrap/io/mesh_io.h"
+#include "surfwrap/io/volume_io.h"
+#include "surfwrap/io/zgrid_io.h"
+
+namespace fs = std::filesystem;
+using namespace surfwrap;
+
+namespace {
+
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+CliRun runSurfwrap(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  const int code = cli::runCli(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+double reportNumber(const std::string& path, const std::string& key) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  std::smatch m;
+  if (!std::regex_search(text, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)"))) {
+    ADD_FAILURE() << key << " missing in " << text;
+    return NAN;
+  }
+  return std::stod(m[1]);
+}
+
+class DrapeCli : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    dir = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "drape_cli";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const SynthVolume s = makeSynthetic("faulted-horizon");
+    writeVolume(path("fh.nii"), s.volume);
+    grid = new Volume(readVolume(path("fh.nii")));  // the numbering a user of the file sees
+    const ZGrid truth(s.volume.nx(), s.volume.ny(), s.horizonK);
+    writeZGrid(path("truth.xyz"), truth, *grid);
+    // Picks 3 samples above the event, every 10th inline, every 4th trace and both sides
+    // of the fault where it crosses a picked inline; world coordinates (`# x y z`).
+    std::vector<glm::dvec3> picks;
+    std::vector<std::int64_t> lines;
+    for (std::int64_t i = 0; i < truth.nx(); i += 10) lines.push_back(i);
+    lines.push_back(truth.nx() - 1);
+    for (std::int64_t i : lines)
+      for (std::int64_t j = 0; j < truth.ny(); ++j) {
+        const bool fault = (j + 1 < truth.ny() && std::abs(truth.at(i, j + 1) - truth.at(i, j)) > 3.0f) ||
+                           (j > 0 && std::abs(truth.at(i, j) - truth.at(i, j - 1)) > 3.0f);
+        if (j % 4 == 0 || j == truth.ny() - 1 || fault) picks.emplace_back(double(i), double(j), truth.at(i, j) - 3.0);
+      }
+    ZGridWriteOptions wo;
+    wo.coordinates = ZGridCoordinates::World;
+    writeXyzPoints(path("picks.xyz"), picks, *grid, wo);
+  }
+  static void TearDownTestSuite() {
+    delete grid;
+    grid = nullptr;
+  }
+  static std::string path(const std::string& name) { return (dir / name).string(); }
+  static fs::path dir;
+  static Volume* grid;
+};
+fs::path DrapeCli::dir;
+Volume* DrapeCli::grid = nullptr;
+
+}  // namespace
+
+TEST_F(DrapeCli, InfillThenDrapeToZmapMeetsTheAccuracyTarget) {
+  CliRun r = runSurfwrap({"infill", "--points", path("picks.xyz"), "--axis", "inline", "--target", path("fh.nii"), "--out",
+               path("basis.xyz")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("on 11 inlines"), std::string::npos) << r.out;
+  EXPECT_EQ(readZGrid(path("basis.xyz"), *grid).definedCount(), std::size_t(grid->nx() * grid->ny()));
+
+  r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("basis.xyz"), "--snap-down",
+           "trough", "--out", path("draped.zmap"), "--report", path("drape.json"), "--compare", path("truth.xyz")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::printf("%s", r.out.c_str());
+  const std::string rep = path("drape.json");
+  EXPECT_EQ(reportNumber(rep, "vertices"), double(grid->nx() * grid->ny()));
+  EXPECT_GT(reportNumber(rep, "triangles"), 0.0);
+  EXPECT_GT(reportNumber(rep, "steps_computed"), 10.0);
+  EXPECT_EQ(reportNumber(rep, "step_used"), reportNumber(rep, "steps_computed"));
+  EXPECT_GT(reportNumber(rep, "fixed_fraction"), 0.9);
+  EXPECT_GE(reportNumber(rep, "seconds_preprocess"), 0.0);
+  EXPECT_GT(reportNumber(rep, "peak_cache_bytes"), 0.0);
+  EXPECT_EQ(reportNumber(rep, "multi_valued_columns"), 0.0);
+  EXPECT_GE(reportNumber(rep, "within_1_sample"), 0.95);
+  EXPECT_GE(reportNumber(rep, "within_quarter_sample"), 0.90);
+
+  // The written ZMAP+ grid says the same as the report.
+  const ZGrid draped = readZGrid(path("draped.zmap"), *grid);
+  const ZGridComparison c = compareZGrids(draped, readZGrid(path("truth.xyz"), *grid));
+  EXPECT_EQ(c.compared, std::size_t(grid->nx() * grid->ny()));
+  EXPECT_NEAR(c.shareWithin(1.0), reportNumber(rep, "within_1_sample"), 1e-3);
+}
+
+TEST_F(DrapeCli, MeshOutputAndMeshSurfaceWithStaticShift) {
+  CliRun r = runSurfwrap({"infill", "--points", path("picks.xyz"), "--axis", "inline", "--target", path("fh.nii"), "--out",
+               path("basis2.zmap")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("basis2.zmap"), "--snap",
+           "trough", "--out", path("draped.ts")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const TriMesh ts = readMesh(path("draped.ts"), grid->indexToWorld());
+  EXPECT_EQ(ts.vertexCount(), std::size_t(grid->nx() * grid->ny()));
+
+  // Re-drape the picked surface itself after a static shift of 3 samples up, as C.4.2 asks
+  // for a surface picked on the event. A NIfTI file has no survey numbering, so its
+  // vertical numbers (the XYZ Z column and --shift) are sample indices.
+  r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("draped.ts"), "--shift",
+           "-3", "--snap", "trough", "--out", path("redraped.xyz"), "--compare", path("truth.xyz"), "--report",
+           path("redrape.json")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NEAR(reportNumber(path("redrape.json"), "shift_samples"), -3.0, 1e-9);
+  EXPECT_GE(reportNumber(path("redrape.json"), "within_1_sample"), 0.95);
+  // Only vertices that missed the event the first time (fault faces) can start on it now.
+  EXPECT_LT(reportNumber(path("redrape.json"), "started_inside_target"), 0.01 * double(grid->nx() * grid->ny()));
+}
+
+TEST_F(DrapeCli, RaiseFromBelow) {
+  // The true horizon shifted 3 samples down, draped upward.
+  const CliRun r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("truth.xyz"), "--shift",
+            "3", "--raise", "--snap", "trough", "--out", path("raised.xyz"), "--compare", path("truth.xyz"),
+            "--report", path("raise.json")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_GE(reportNumber(path("raise.json"), "within_quarter_sample"), 0.95);
+}
+
+TEST_F(DrapeCli, BadInputGivesOneLineOnStderr) {
+  const std::string nii = path("fh.nii");
+  const std::vector<std::vector<std::string>> bad{
+      {"drape", "--target", nii, "--range", "-0.9:-100", "--surface", path("truth.xyz"), "--out", path("x.xyz")},
+      {"drape", "--target", nii, "--range", "-100:-0.9", "--surface", path("truth.xyz"), "--out", path("x.abc")},
+      {"drape", "--target", nii, "--range", "-100:-0.9", "--surface", path("none.xyz"), "--out", path("x.xyz")},
+      {"drape", "--target", nii, "--range", "-100:-0.9", "--surface", path("truth.xyz"), "--out", path("x.xyz"),
+       "--elasticity", "1.5"},
+      {"drape", "--target", nii, "--range", "-100:-0.9", "--surface", path("truth.xyz"), "--out", path("x.xyz"),
+       "--snap", "ridge"},
+      {"drape", "--target", nii, "--range", "-100:-0.9", "--out", path("x.xyz")},
+      {"infill", "--points", path("picks.xyz"), "--axis", "diagonal", "--target", nii, "--out", path("y.xyz")},
+      {"infill", "--points", path("none.xyz"), "--axis", "crossline", "--target", nii, "--out", path("y.xyz")},
+      {"infill", "--points", path("picks.xyz"), "--axis", "inline", "--target", nii, "--out", path("y.grd")},
+  };
+  for (const auto& args : bad) {
+    const CliRun r = runSurfwrap(args);
+    EXPECT_NE(r.code, 0) << args[0] << " " << args.back();
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("surfwrap: error: ", 0), 0u) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(path("x.xyz")));
+  EXPECT_FALSE(fs::exists(path("y.xyz")));
+}
