@@ -1,9 +1,76 @@
+// `surfwrap synth NAME --out VOLUME [--truth MASK] [--size N] [--seed S] [--noise X]`:
+// writes one of the synthetic test volumes (core/synth.h) and prints the target range(s)
+// that select its object as `range: LO:HI` / `range2: LO:HI`.
+#include <cstdio>
+#include <limits>
+#include <ostream>
+
+#include "args.h"
 #include "commands.h"
-#include "surfwrap/core/error.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/io/volume_io.h"
 
 namespace surfwrap::cli {
+namespace {
 
-// Placeholder until the issue that owns this command lands: fails loudly, never pretends.
-int cmdSynth(const Argv&, std::ostream&) { throw UnsupportedError("'synth' is not implemented yet"); }
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+// Value flags and switches of `synth`; new options are added here.
+const std::set<std::string> kValueFlags{"--out", "--truth", "--size", "--seed", "--noise"};
+const std::set<std::string> kSwitches{};
+
+}  // namespace
+
+int cmdSynth(const Argv& argv, std::ostream& out) {
+  const Args args(argv, kValueFlags, kSwitches);
+  if (args.positionals().size() != 1) {
+    std::string known;
+    for (const auto& n : syntheticNames()) known += (known.empty() ? "" : ", ") + n;
+    throw ValueError("synth needs exactly one NAME (" + known + ")");
+  }
+  const std::string name = args.positionals()[0];
+  const std::string outPath = args.require("--out");
+  SynthOptions options;
+  if (args.has("--size")) {
+    const long size = args.getInt("--size", 0);
+    if (size < 1 || size > 2048) throw ValueError("--size must be in 1..2048, got " + std::to_string(size));
+    options.size = int(size);
+  }
+  if (args.has("--seed")) {
+    const long seed = args.getInt("--seed", 1);
+    if (seed < 0 || seed > long(std::numeric_limits<std::uint32_t>::max()))
+      throw ValueError("--seed must be in 0..4294967295, got " + std::to_string(seed));
+    options.seed = std::uint32_t(seed);
+  }
+  if (args.has("--noise")) {
+    options.noise = args.getDouble("--noise", -1.0);
+    if (options.noise < 0) throw ValueError("--noise must be >= 0");
+  }
+  // Check the request before the (possibly long) generation.
+  const bool known = [&] {
+    for (const auto& n : syntheticNames())
+      if (n == name) return true;
+    return false;
+  }();
+  if (known && args.has("--truth") && name == "faulted-horizon")
+    throw UnsupportedError("faulted-horizon has no mask truth (its truth is a horizon surface); use --truth-horizon");
+
+  const SynthVolume s = makeSynthetic(name, options);
+  writeVolume(outPath, s.volume);
+  if (const auto truth = args.get("--truth")) {
+    if (s.truth.empty()) throw UnsupportedError(name + " has no mask truth; use --truth-horizon");
+    writeVolume(*truth, s.truth, &s.volume);
+  }
+  out << "wrote: " << outPath << "\n";
+  if (const auto truth = args.get("--truth")) out << "truth: " << *truth << "\n";
+  out << "range: " << num(s.range.lo) << ":" << num(s.range.hi) << "\n";
+  if (s.range2) out << "range2: " << num(s.range2->lo) << ":" << num(s.range2->hi) << "\n";
+  if (!s.description.empty()) out << "description: " << s.description << "\n";
+  return 0;
+}
 
 }  // namespace surfwrap::cli

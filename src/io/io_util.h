@@ -139,6 +139,12 @@ std::string resolveRelative(const std::string& headerPath, const std::string& na
 /// Shortest text that reads back as the same double.
 std::string formatDouble(double v);
 
+/// Survey numbering as one text field "NAME FIRST STEP UNIT" ('-' for an empty name/unit),
+/// kept by our NRRD and MetaImage writers so seismic numbering survives a round trip.
+std::string axisNumberingText(const AxisNumbering& axis);
+/// False (axis untouched) if the text is not in that form.
+bool parseAxisNumbering(const std::string& text, AxisNumbering& axis);
+
 /// LPS <-> RAS: negate the first two world rows (the same matrix both ways).
 glm::dmat4 flipLpsRas(const glm::dmat4& m);
 

@@ -166,6 +166,31 @@ std::string formatDouble(double v) {
   return s;
 }
 
+std::string axisNumberingText(const AxisNumbering& axis) {
+  auto word = [](std::string w) {
+    for (char& c : w)
+      if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+    return w.empty() ? std::string("-") : w;
+  };
+  return word(axis.name) + " " + formatDouble(axis.first) + " " + formatDouble(axis.step) + " " + word(axis.unit);
+}
+
+bool parseAxisNumbering(const std::string& text, AxisNumbering& axis) {
+  const auto tok = splitWhitespace(text);
+  if (tok.size() != 4) return false;
+  double first = 0, step = 0;
+  for (auto [s, out] : {std::pair{&tok[1], &first}, std::pair{&tok[2], &step}}) {
+    auto [p, ec] = std::from_chars(s->data(), s->data() + s->size(), *out);
+    if (ec != std::errc() || p != s->data() + s->size() || !std::isfinite(*out)) return false;
+  }
+  if (step == 0) return false;
+  axis.name = tok[0] == "-" ? "" : tok[0];
+  axis.first = first;
+  axis.step = step;
+  axis.unit = tok[3] == "-" ? "" : tok[3];
+  return true;
+}
+
 glm::dmat4 flipLpsRas(const glm::dmat4& m) {
   glm::dmat4 r = m;
   for (int c = 0; c < 4; ++c) {

@@ -145,6 +145,11 @@ Volume readMetaImage(const std::string& path, Progress* progress) {
   std::string note;
   Volume v = readPayload(dataPath, offset, compressed, layout, note, progress);
   v.setIndexToWorld(flipLpsRas(lps));
+  // Our own fields: survey numbering (MetaIO readers keep unknown fields as user fields).
+  if (const std::string* seis = field({"surfwrapseismic"})) v.isSeismic = isTrue(*seis);
+  for (int a = 0; a < 3; ++a)
+    if (fields.count("surfwrapaxis" + std::to_string(a)))
+      parseAxisNumbering(fields["surfwrapaxis" + std::to_string(a)], v.axes()[std::size_t(a)]);
   v.format = note.empty() ? "MetaImage" : "MetaImage (" + note + ")";
   v.sourcePath = path;
   return v;
@@ -173,6 +178,8 @@ void writeMetaImage(const std::string& path, const Volume& volume) {
   h << "\nCenterOfRotation = 0 0 0\nAnatomicalOrientation = " << orientation;
   h << "\nElementSpacing = " << formatDouble(sp.x) << " " << formatDouble(sp.y) << " " << formatDouble(sp.z);
   h << "\nDimSize = " << volume.nx() << " " << volume.ny() << " " << volume.nz();
+  h << "\nSurfwrapSeismic = " << (volume.isSeismic ? "True" : "False");
+  for (int a = 0; a < 3; ++a) h << "\nSurfwrapAxis" << a << " = " << axisNumberingText(volume.axes()[std::size_t(a)]);
   h << "\nElementType = " << metaTypeName(volume.type()) << "\nElementDataFile = LOCAL\n";
   const std::string header = h.str();
   writeFileBytes(path, {header, std::string_view(reinterpret_cast<const char*>(packed.data()), packed.size())});

@@ -80,7 +80,7 @@ Volume readNrrd(const std::string& path, Progress* progress) {
   std::string line;
   if (!f.readLine(line) || line.rfind("NRRD", 0) != 0)
     throw FormatError("not a NRRD file: " + path + " (it must start with NRRD000x)");
-  std::map<std::string, std::string> fields;
+  std::map<std::string, std::string> fields, keyValues;
   bool sawBlank = false;
   while (f.readLine(line)) {
     if (line.empty()) {
@@ -88,7 +88,10 @@ Volume readNrrd(const std::string& path, Progress* progress) {
       break;
     }
     if (line[0] == '#') continue;
-    if (line.find(":=") != std::string::npos) continue;  // key/value pairs carry no geometry
+    if (const auto kv = line.find(":="); kv != std::string::npos) {  // key/value pairs
+      keyValues[trim(line.substr(0, kv))] = trim(line.substr(kv + 2));
+      continue;
+    }
     const auto colon = line.find(": ");
     if (colon == std::string::npos) throw FormatError("bad NRRD header line '" + line + "' in " + path);
     fields[toLower(trim(line.substr(0, colon)))] = trim(line.substr(colon + 2));
@@ -237,6 +240,11 @@ Volume readNrrd(const std::string& path, Progress* progress) {
     v = readPayload(dataPath, byteSkip == -1 ? kFromEnd : offset + std::uint64_t(byteSkip), false, layout, note, progress);
   }
   v.setIndexToWorld(m);
+  // Our own key/values: survey numbering (ignored by other programs).
+  if (auto it = keyValues.find("surfwrap seismic"); it != keyValues.end()) v.isSeismic = it->second == "true";
+  for (int a = 0; a < 3; ++a)
+    if (auto it = keyValues.find("surfwrap axis " + std::to_string(a)); it != keyValues.end())
+      parseAxisNumbering(it->second, v.axes()[std::size_t(a)]);
   v.format = note.empty() ? "NRRD" : "NRRD (" + note + ")";
   v.sourcePath = path;
   return v;
@@ -257,6 +265,8 @@ void writeNrrd(const std::string& path, const Volume& volume) {
   for (int c = 0; c < 3; ++c)
     h << " (" << formatDouble(m[c][0]) << "," << formatDouble(m[c][1]) << "," << formatDouble(m[c][2]) << ")";
   h << "\nkinds: domain domain domain\nendian: little\nencoding: gzip\n";
+  h << "surfwrap seismic:=" << (volume.isSeismic ? "true" : "false") << "\n";
+  for (int a = 0; a < 3; ++a) h << "surfwrap axis " << a << ":=" << axisNumberingText(volume.axes()[std::size_t(a)]) << "\n";
   h << "space origin: (" << formatDouble(m[3][0]) << "," << formatDouble(m[3][1]) << "," << formatDouble(m[3][2]) << ")\n\n";
   const std::string header = h.str();
   const std::vector<std::uint8_t> packed = deflateBuffer(volume.bytes(), volume.byteCount(), true);

@@ -210,3 +210,25 @@ TEST(MetaImageBadInput, EachFailureHasOneClearError) {
   msg = errorOf<UnsupportedError>([&] { readVolume(tmp.file("rgb.mha")); });
   EXPECT_NE(msg.find("3 channels"), std::string::npos) << msg;
 }
+
+TEST(VolumeRoundTrip, NrrdAndMetaImageKeepSurveyNumbering) {
+  TempDir tmp;
+  Volume v = randomVolume(VoxelType::Int8, {5, 4, 3});
+  v.isSeismic = true;
+  v.axes()[0] = {1000.5, 2.0, "Inline", ""};
+  v.axes()[1] = {2000, -1.0, "Crossline", ""};
+  v.axes()[2] = {8.0, 4.0, "Time", "ms"};
+  for (const char* ext : {".nrrd", ".mha"}) {
+    const std::string path = tmp.file(std::string("s") + ext);
+    writeVolume(path, v);
+    const Volume back = readVolume(path);
+    SCOPED_TRACE(path);
+    EXPECT_TRUE(back.isSeismic);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(back.axes()[std::size_t(a)].name, v.axes()[std::size_t(a)].name);
+      EXPECT_EQ(back.axes()[std::size_t(a)].first, v.axes()[std::size_t(a)].first);
+      EXPECT_EQ(back.axes()[std::size_t(a)].step, v.axes()[std::size_t(a)].step);
+      EXPECT_EQ(back.axes()[std::size_t(a)].unit, v.axes()[std::size_t(a)].unit);
+    }
+  }
+}
