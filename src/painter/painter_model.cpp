@@ -703,15 +703,25 @@ SliceMask PainterModel::sliceCells(Orientation o, int slice) const {
   SliceMask m{sliceWidth(o), sliceHeight(o), {}};
   m.values.assign(std::size_t(m.width * m.height), 0);
   const int C = cellSize_;
-  const std::int64_t ncu = dimAlong(cells_.dims(), ua), ncv = dimAlong(cells_.dims(), va);
-  for (std::int64_t b = 0; b < ncv; ++b)
-    for (std::int64_t a = 0; a < ncu; ++a) {
-      std::int64_t p[3];
-      p[ua] = a, p[va] = b, p[na] = slice / C;
-      if (!cells_.get(p[0], p[1], p[2])) continue;
-      for (std::int64_t v = b * C; v < std::min<std::int64_t>((b + 1) * C, m.height); ++v)
-        for (std::int64_t u = a * C; u < std::min<std::int64_t>((a + 1) * C, m.width); ++u)
-          m.values[std::size_t(u + m.width * v)] = 1;
+  const std::int64_t nb[3] = {cells_.blocksX(), cells_.blocksY(), cells_.blocksZ()};
+  const std::int64_t layer = slice / C;
+  // Walk the blocks of the cell layer (repainted on every dab, so no per-cell table lookups).
+  std::int64_t bc[3];
+  bc[na] = layer >> 3;
+  for (bc[va] = 0; bc[va] < nb[va]; ++bc[va])
+    for (bc[ua] = 0; bc[ua] < nb[ua]; ++bc[ua]) {
+      const CellGrid::Block* blk = cells_.block(bc[0], bc[1], bc[2]);
+      if (!blk) continue;
+      for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 8; ++x) {
+          int local[3];
+          local[ua] = x, local[va] = y, local[na] = int(layer & 7);
+          if (!(((*blk)[std::size_t(local[2])] >> (local[0] + 8 * local[1])) & 1)) continue;
+          const std::int64_t a = bc[ua] * 8 + x, b = bc[va] * 8 + y;
+          for (std::int64_t v = b * C; v < std::min<std::int64_t>((b + 1) * C, m.height); ++v)
+            for (std::int64_t u = a * C; u < std::min<std::int64_t>((a + 1) * C, m.width); ++u)
+              m.values[std::size_t(u + m.width * v)] = 1;
+        }
     }
   return m;
 }

@@ -114,6 +114,8 @@ BENCHMARK(BM_BuildBasisMesh_BallCells256)->Unit(benchmark::kMillisecond)->Iterat
 
 // ---- brush dab: radius 20 over a 200-slice slab at C = 1 -------------------------------
 
+const Volume& noisyTargetForward();
+
 const Volume& seismicLike() {
   static const Volume v(Dims{512, 512, 200}, VoxelType::Int16);
   return v;
@@ -155,6 +157,19 @@ void BM_VtkDenseLabelmapDab_R20_Slab200(benchmark::State& state) {
 }
 BENCHMARK(BM_VtkDenseLabelmapDab_R20_Slab200)->Unit(benchmark::kMicrosecond);
 
+// What the view redraws after each dab: the painted cells and target labels of one slice.
+void BM_SliceCellsAndTargets_512x512(benchmark::State& state) {
+  PainterModel model(noisyTargetForward(), 1);
+  model.setClassifier(Classifier(TargetRange{0, 20}));
+  model.setCurrentSlice(Orientation::Time, 100);
+  for (int d = 0; d < 20; ++d) model.dab(Orientation::Time, 25.0 * d, 12.0 * d, 20.0);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model.sliceCells(Orientation::Time, 100).values.data());
+    benchmark::DoNotOptimize(model.sliceTargets(Orientation::Time, 100).values.data());
+  }
+}
+BENCHMARK(BM_SliceCellsAndTargets_512x512)->Unit(benchmark::kMicrosecond);
+
 // ---- onion skin: one-slice bound change on 512x512x200 --------------------------------
 
 const Volume& noisyTarget() {
@@ -168,6 +183,8 @@ const Volume& noisyTarget() {
   }();
   return v;
 }
+
+const Volume& noisyTargetForward() { return noisyTarget(); }
 
 void BM_OnionSkin_OneSliceBoundChange(benchmark::State& state) {
   const Orientation o = Orientation(state.range(0));

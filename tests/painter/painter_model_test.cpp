@@ -133,6 +133,27 @@ TEST(PainterModel, BrushDiscHasTheRadiusAsked) {
   EXPECT_EQ(s.at(43, 32), 0);
 }
 
+TEST(PainterModel, SliceCellsMatchTheGridInEveryOrientation) {
+  const Volume vol(Dims{21, 19, 17}, VoxelType::UInt8);
+  PainterModel m(vol, 3);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> pos(0.0, 20.0);
+  for (int d = 0; d < 6; ++d) {
+    m.setCurrentSlice(Orientation(d % 3), 7);
+    m.dab(Orientation(d % 3), pos(rng), pos(rng) * 0.8, 3.0);
+  }
+  for (Orientation o : {Orientation::Inline, Orientation::Crossline, Orientation::Time})
+    for (int s = 0; s < m.sliceCount(o); ++s) {
+      const SliceMask cellsMask = m.sliceCells(o, s);
+      for (std::int64_t v = 0; v < cellsMask.height; ++v)
+        for (std::int64_t u = 0; u < cellsMask.width; ++u) {
+          std::int64_t p[3];
+          p[uAxis(o)] = u / 3, p[vAxis(o)] = v / 3, p[normalAxis(o)] = s / 3;
+          ASSERT_EQ(cellsMask.at(u, v) != 0, m.cells().get(p[0], p[1], p[2])) << orientationName(o) << " " << s;
+        }
+    }
+}
+
 TEST(PainterModel, FastStrokesLeaveNoGaps) {
   const Volume vol(Dims{100, 20, 2}, VoxelType::UInt8);
   PainterModel m(vol, 1);
