@@ -497,6 +497,15 @@ TEST(PainterScreenshot, PainterWithPaintTargetsAndRangeSlider) {
   EXPECT_TRUE(orange);
   EXPECT_TRUE(red);
 
+  // The target range palette that opens with the window (C.3.1.1).
+  ASSERT_TRUE(w.targetHistogramWindow()->isVisible());
+  const QImage hist = w.targetHistogramWindow()->grab().toImage();
+  ASSERT_TRUE(hist.save(QString(SURFWRAP_BINARY_DIR) + "/painter_histogram.png"));
+  QSet<QRgb> histColours;
+  for (int y = 0; y < hist.height(); y += 2)
+    for (int x = 0; x < hist.width(); x += 2) histColours.insert(hist.pixel(x, y));
+  EXPECT_GT(histColours.size(), 4);
+
   // The same view out of range (thesis Fig. 3.4, right): grey, no border, faded targets.
   w.rangeSlider()->setCurrent(m.range(Orientation::Inline).upper + 3);  // just past the slab
   QApplication::processEvents();

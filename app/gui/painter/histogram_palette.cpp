@@ -33,6 +33,14 @@ double HistogramPalette::xValue(double x) const {
   return hist_.lo + (x - r.left()) / r.width() * span;
 }
 
+void HistogramPalette::setSecondRange(bool shown, double lo, double hi, const QColor& c) {
+  second_ = shown;
+  lo2_ = std::min(lo, hi);
+  hi2_ = std::max(lo, hi);
+  band2_ = c;
+  update();
+}
+
 void HistogramPalette::setRange(double lo, double hi) {
   if (std::isnan(lo) || std::isnan(hi)) return;
   if (lo > hi) std::swap(lo, hi);
@@ -68,8 +76,9 @@ void HistogramPalette::paintEvent(QPaintEvent*) {
     const double bx1 = r.left() + r.width() * double(b + 1) / double(n);
     const double centre = hist_.binCentre(b);
     const bool inside = centre >= lo_ && centre <= hi_;
+    const bool inside2 = second_ && centre >= lo2_ && centre <= hi2_;
     p.fillRect(QRectF(bx0, r.bottom() - h, std::max(1.0, bx1 - bx0), h),
-               inside ? band_ : palette().color(QPalette::Mid));
+               inside ? band_ : inside2 ? band2_ : palette().color(QPalette::Mid));
   }
   p.setPen(palette().color(QPalette::Dark));
   p.setBrush(Qt::NoBrush);
@@ -84,10 +93,25 @@ void HistogramPalette::paintEvent(QPaintEvent*) {
     p.setBrush(band_.darker(120));
     p.drawPolygon(tri);
   }
+  // Each handle's value under it (pushed apart when they would overlap); the histogram's
+  // own extent in grey in the top corners.
+  const QFontMetricsF fm(font());
+  const QString tl = QString::number(lo_, 'g', 6), th = QString::number(hi_, 'g', 6);
+  const double wl = fm.horizontalAdvance(tl) + 4, wh = fm.horizontalAdvance(th) + 4;
+  double xl = std::clamp(x0 - wl / 2, 0.0, width() - wl), xh = std::clamp(x1 - wh / 2, 0.0, width() - wh);
+  if (xl + wl > xh) {
+    const double mid = (x0 + x1) / 2;
+    xl = std::clamp(mid - wl, 0.0, width() - wl - wh);
+    xh = xl + wl;
+  }
+  const double ty = r.bottom() + 9, th2 = height() - ty;
   p.setPen(palette().color(QPalette::WindowText));
-  const QRectF textRow(r.left(), r.bottom() + 9, r.width(), height() - r.bottom() - 9);
-  p.drawText(textRow, Qt::AlignLeft | Qt::AlignVCenter, QString::number(lo_, 'g', 6));
-  p.drawText(textRow, Qt::AlignRight | Qt::AlignVCenter, QString::number(hi_, 'g', 6));
+  p.drawText(QRectF(xl, ty, wl, th2), Qt::AlignCenter, tl);
+  p.drawText(QRectF(xh, ty, wh, th2), Qt::AlignCenter, th);
+  p.setPen(palette().color(QPalette::Dark));
+  const QRectF top = r.adjusted(3, 1, -3, 0);
+  p.drawText(top, Qt::AlignLeft | Qt::AlignTop, QString::number(hist_.lo, 'g', 5));
+  p.drawText(top, Qt::AlignRight | Qt::AlignTop, QString::number(hist_.hi, 'g', 5));
 }
 
 void HistogramPalette::mousePressEvent(QMouseEvent* e) {

@@ -17,6 +17,8 @@ public:
   double high() const { return hi_; }
   /// Colour of the selected band (red for the target range, grey for display clipping).
   void setBandColor(const QColor& c) { band_ = c; update(); }
+  /// A second range drawn (not dragged) in its own colour, e.g. the second target range.
+  void setSecondRange(bool shown, double lo = 0.0, double hi = 0.0, const QColor& c = QColor(255, 220, 0));
 
   /// Widget x of a value and back (for drawing, dragging and tests).
   double valueX(double v) const;
@@ -44,4 +46,7 @@ private:
   double lo_ = 0.0, hi_ = 1.0;
   Handle drag_ = Handle::None;
   QColor band_{230, 30, 30};
+  bool second_ = false;
+  double lo2_ = 0.0, hi2_ = 0.0;
+  QColor band2_{255, 220, 0};
 };

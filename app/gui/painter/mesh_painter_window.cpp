@@ -411,6 +411,7 @@ void MeshPainterWindow::chooseColor(int which) {
   } else {
     view_->setSecondTargetColor(c);
     target2ColorButton_->setIcon(toolIcon("color", c));
+    showTargetText();
   }
 }
 
@@ -432,6 +433,8 @@ void MeshPainterWindow::showTargetText() {
   targetHist_->blockSignals(true);
   targetHist_->setRange(cls->first().lo, cls->first().hi);
   targetHist_->blockSignals(false);
+  targetHist_->setSecondRange(two, two ? cls->second()->lo : 0.0, two ? cls->second()->hi : 0.0,
+                              view_->secondTargetColor());
 }
 
 void MeshPainterWindow::applyTargetText() {
