@@ -37,8 +37,9 @@ int main(int argc, char** argv) {
   QCommandLineOption demo("demo", "Open a built-in demo volume: salt-dome (default), mr-phantom, faulted-horizon.", "NAME");
   QCommandLineOption drape("drape", "Use Surface Draping instead of Surface Wrapping.");
   QCommandLineOption fixed("highlight-fixed", "Turn on Highlight Fixed Vertices for the result.");
+  QCommandLineOption distance("distance-to-basis", "Colour the result by its distance to the basis mesh.");
   QCommandLineOption slices("slices", "Slice indices I,J,K of the target volume; -1 hides a slice.", "I,J,K");
-  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices});
+  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices, distance});
   cli.process(app);
 
   MainWindow w;
@@ -105,6 +106,7 @@ int main(int argc, char** argv) {
       }
       if (wantStep >= 0) w.processPanel()->setCurrentStep(wantStep);
       if (cli.isSet(fixed)) w.setHighlightFixed(true);
+      if (cli.isSet(distance)) w.setDistanceToBasis(true);
       finish();
     });
     QTimer::singleShot(0, &w, [&] {

@@ -623,6 +623,7 @@ void MainWindow::addVolume(Volume volume, const QString& path, const QString& na
   volumes_.push_back(std::move(e));
   setTarget(int(volumes_.size()) - 1);
   dataList_->setCurrentItem(volumes_.back()->item);
+  view_->setSeismicCamera(volumes_.back()->volume.isSeismic);
   view_->resetCamera();
   emit volumeLoaded();
 }
@@ -796,6 +797,15 @@ void MainWindow::setSlicePositions(int i, int j, int k) {
   else applyVolumeDisplay(v);
 }
 
+void MainWindow::setDistanceToBasis(bool on) {
+  auto* w = meshByKind(MeshKind::Wrapped);
+  auto* b = meshByKind(MeshKind::Basis);
+  if (!w || !b) return;
+  w->distanceTo = on ? b->uid : 0;
+  refreshMeshColours(*w);
+  onSelectionChanged();
+}
+
 void MainWindow::setShowIntersections(bool on) {
   if (auto* m = meshByKind(MeshKind::Wrapped)) {
     m->showIntersections = on;
@@ -820,7 +830,7 @@ void MainWindow::refreshMeshColours(MeshEntry& m) {
     std::vector<float> d = meshDistance(m.mesh, m.toWorld, ref->mesh, ref->toWorld);
     float hi = 0.0f;
     for (float x : d) hi = std::max(hi, x);
-    view_->setMeshScalars(m.viewId, d, 0.0, std::max(1e-6f, hi), "Distance to " + ref->name.toStdString());
+    view_->setMeshScalars(m.viewId, d, 0.0, std::max(1e-6f, hi), "Distance to\n" + ref->name.toStdString());
   } else if (m.highlightFixed && m.kind == MeshKind::Wrapped && session_) {
     const auto states = session_->statesAt(std::size_t(std::clamp(panel_->currentStep(), 0, int(session_->stepCount()) - 1)));
     std::vector<std::uint8_t> rgb(states.size() * 3);

@@ -89,6 +89,8 @@ public:
   /// Slice indices of the target volume along i, j, k; a negative index hides that slice.
   void setSlicePositions(int i, int j, int k);
   void setShowIntersections(bool on);
+  /// Colours the wrapped mesh by its distance to the basis mesh (or clears it).
+  void setDistanceToBasis(bool on);
 
 signals:
   void runFinished(bool ok);

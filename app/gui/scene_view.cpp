@@ -92,6 +92,7 @@ struct SceneView::Impl {
   QElapsedTimer frameTimer;
   bool timing = false;
   bool axesWanted = true;
+  bool seismicCamera = true;
 
   Volume volume;  // shares voxels with the caller's volume
   vtkSmartPointer<vtkImageData> image;
@@ -132,11 +133,17 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), d_(std::make_unique<Imp
   d_->interactor->EnableRenderOn();
 
   d_->scalarBar->SetNumberOfLabels(5);
-  d_->scalarBar->SetWidth(0.08);
+  d_->scalarBar->SetWidth(0.12);
   d_->scalarBar->SetHeight(0.5);
   d_->scalarBar->SetPosition(0.9, 0.25);
-  d_->scalarBar->GetTitleTextProperty()->SetFontSize(12);
-  d_->scalarBar->GetLabelTextProperty()->SetFontSize(10);
+  d_->scalarBar->SetUnconstrainedFontSize(true);
+  d_->scalarBar->SetLabelFormat("%.4g");
+  d_->scalarBar->SetPosition(0.86, 0.25);
+  d_->scalarBar->SetBarRatio(0.25);
+  d_->scalarBar->GetTitleTextProperty()->SetFontSize(14);
+  d_->scalarBar->GetTitleTextProperty()->SetItalic(false);
+  d_->scalarBar->GetLabelTextProperty()->SetFontSize(13);
+  d_->scalarBar->GetLabelTextProperty()->SetItalic(false);
   d_->scalarBar->SetVisibility(false);
   d_->renderer->AddActor2D(d_->scalarBar);
   setColormap(Colormap::Gray, 0.0, 1.0);
@@ -550,15 +557,23 @@ std::vector<glm::vec3> SceneView::meshPointsForTest(int id) const {
 
 void SceneView::resetCamera() {
   auto* cam = d_->renderer->GetActiveCamera();
-  // Seismic convention: look obliquely from above with k (time) growing downward on screen.
-  cam->SetPosition(1.0, -1.6, -1.1);
+  // Seismic convention: look obliquely from above with k (time) growing downward on screen;
+  // medical volumes: an anterior-oblique view with z up.
   cam->SetFocalPoint(0, 0, 0);
-  cam->SetViewUp(0, 0, -1);
+  if (d_->seismicCamera) {
+    cam->SetPosition(1.0, -1.6, -1.1);
+    cam->SetViewUp(0, 0, -1);
+  } else {
+    cam->SetPosition(1.2, -1.8, 0.9);
+    cam->SetViewUp(0, 0, 1);
+  }
   d_->renderer->ResetCamera();
   cam->Zoom(1.15);
   d_->renderer->ResetCameraClippingRange();
   update();
 }
+
+void SceneView::setSeismicCamera(bool seismic) { d_->seismicCamera = seismic; }
 
 void SceneView::setAxesVisible(bool visible) {
   d_->axesWanted = visible;

@@ -60,6 +60,8 @@ public:
   std::vector<glm::vec3> meshPointsForTest(int id) const;
 
   void resetCamera();
+  /// Seismic: k (time/depth) points down on screen; medical: z points up.
+  void setSeismicCamera(bool seismic);
   void setAxesVisible(bool visible);
   /// Renders now (synchronously) and returns the frame.
   QImage renderToImage();
