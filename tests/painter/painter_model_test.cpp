@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <random>
+#include <set>
 
 #include "surfwrap/core/trimesh.h"
 #include "surfwrap/painter/painter_model.h"
@@ -446,4 +447,101 @@ TEST(PainterModel, SetCellsIsUndoable) {
 TEST(PainterModel, RefusesEmptyTargetAndBadCellSize) {
   EXPECT_THROW(PainterModel(Volume(), 1), ValueError);
   EXPECT_THROW(PainterModel(Volume(Dims{2, 2, 2}, VoxelType::UInt8), 0), ValueError);
+}
+
+TEST(PainterModel, FloodFillMatchesABreadthFirstReference) {
+  // Random paint with pockets; every fill is compared with a plain 6-connected BFS.
+  const Volume vol(Dims{14, 12, 10}, VoxelType::UInt8);
+  int filledCases = 0, refusedCases = 0;
+  for (std::uint32_t seed = 1; seed <= 40; ++seed) {
+    PainterModel m(vol, 1);
+    std::mt19937 rng(seed);
+    std::bernoulli_distribution paint(0.62);
+    CellGrid g(m.cells().dims());
+    for (int k = 0; k < 10; ++k)
+      for (int j = 0; j < 12; ++j)
+        for (int i = 0; i < 14; ++i)
+          if (paint(rng)) g.set(i, j, k, true);
+    m.setCells(g);
+    const Orientation o = Orientation(seed % 3);
+    const int n = m.sliceCount(o);
+    std::uniform_int_distribution<int> sl(0, n - 1);
+    int lo = sl(rng), hi = sl(rng);
+    if (lo > hi) std::swap(lo, hi);
+    m.setRange(o, lo, hi);
+    m.setCurrentSlice(o, lo);
+    const int ua = uAxis(o), va = vAxis(o), na = normalAxis(o);
+    const std::int64_t W = m.sliceWidth(o), H = m.sliceHeight(o);
+    // A random unpainted start cell on the current slice.
+    std::uniform_int_distribution<int> uu(0, int(W) - 1), vv(0, int(H) - 1);
+    std::int64_t su = -1, sv = -1;
+    for (int t = 0; t < 200 && su < 0; ++t) {
+      const int u = uu(rng), v = vv(rng);
+      std::int64_t p[3];
+      p[ua] = u, p[va] = v, p[na] = lo;
+      if (!g.get(p[0], p[1], p[2])) su = u, sv = v;
+    }
+    if (su < 0) continue;
+    // Reference BFS.
+    std::vector<std::array<std::int64_t, 3>> stack{{su, sv, lo}}, region;
+    std::set<std::array<std::int64_t, 3>> seen{{su, sv, lo}};
+    bool leaks = false;
+    while (!stack.empty()) {
+      const auto c = stack.back();
+      stack.pop_back();
+      region.push_back(c);
+      if (c[0] == 0 || c[1] == 0 || c[0] == W - 1 || c[1] == H - 1) leaks = true;
+      const std::int64_t d[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+      for (const auto& dd : d) {
+        const std::array<std::int64_t, 3> q{c[0] + dd[0], c[1] + dd[1], c[2] + dd[2]};
+        if (q[0] < 0 || q[1] < 0 || q[0] >= W || q[1] >= H || q[2] < lo || q[2] > hi) continue;
+        std::int64_t p[3];
+        p[ua] = q[0], p[va] = q[1], p[na] = q[2];
+        if (g.get(p[0], p[1], p[2]) || !seen.insert(q).second) continue;
+        stack.push_back(q);
+      }
+    }
+    const EditResult r = m.floodFill(o, double(su), double(sv));
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    if (leaks) {
+      ++refusedCases;
+      EXPECT_FALSE(r.applied);
+      EXPECT_TRUE(m.cells() == g);
+    } else {
+      ++filledCases;
+      ASSERT_TRUE(r.applied) << r.reason;
+      EXPECT_EQ(r.cellsChanged, std::int64_t(region.size()));
+      CellGrid expect = g;
+      for (const auto& c : region) {
+        std::int64_t p[3];
+        p[ua] = c[0], p[va] = c[1], p[na] = c[2];
+        expect.set(p[0], p[1], p[2], true);
+      }
+      EXPECT_TRUE(m.cells() == expect);
+    }
+  }
+  EXPECT_GT(filledCases, 3);
+  EXPECT_GT(refusedCases, 3);
+}
+
+TEST(PainterModel, ListenersGetWhatChanged) {
+  const Volume vol(Dims{16, 16, 16}, VoxelType::UInt8);
+  PainterModel m(vol, 2);
+  std::vector<Change> seen;
+  const int id = m.addListener([&](const Change& c) { seen.push_back(c); });
+  m.setCurrentSlice(Orientation::Time, 3);
+  m.dab(Orientation::Time, 6, 6, 0.0);
+  ASSERT_GE(seen.size(), 2u);
+  EXPECT_TRUE(seen[0].flags & ChangeSlice);
+  EXPECT_TRUE(seen[1].flags & ChangePaint);
+  EXPECT_EQ(seen[1].dirty.lo[2], 0);  // the whole slab: cell layers 0..7
+  EXPECT_EQ(seen[1].dirty.hi[2], 7);
+  EXPECT_LE(seen[1].dirty.lo[0], 3);
+  EXPECT_GE(seen[1].dirty.hi[0], 3);
+  m.setRange(Orientation::Time, 4, 9);
+  EXPECT_TRUE(seen.back().flags & ChangeRange);
+  m.removeListener(id);
+  const std::size_t n = seen.size();
+  m.undo();
+  EXPECT_EQ(seen.size(), n);
 }
