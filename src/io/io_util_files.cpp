@@ -68,7 +68,7 @@ bool InputFile::readLine(std::string& line) {
   line.clear();
   int c;
   bool any = false;
-  while ((c = std::fgetc(f_)) != EOF) {
+  while ((c = getc_unlocked(f_)) != EOF) {  // one thread owns the FILE
     any = true;
     if (c == '\n') break;
     line.push_back(char(c));
