@@ -61,6 +61,24 @@ TEST(SlabRange, BoundsSnapToTheCellGridWithAPartialLastLayer) {
   EXPECT_EQ(e.snapBound(Orientation::Time, Bound::Upper, 10.4), 11);
 }
 
+TEST(SlabRange, OneSlicePartialLastLayer) {
+  const Volume vol(Dims{4, 4, 9}, VoxelType::UInt8);  // 9 slices at C=4: layers 0-3, 4-7, 8
+  PainterModel m(vol, 4);
+  EXPECT_EQ(m.range(Orientation::Time), (SlabRange{0, 8}));
+  EXPECT_EQ(m.setRange(Orientation::Time, 8, 8), (SlabRange{8, 8}));  // lower == upper
+  m.setCurrentSlice(Orientation::Time, 8);
+  EXPECT_TRUE(m.isInRange());
+  m.setOrientation(Orientation::Time);
+  EXPECT_TRUE(m.dab(Orientation::Time, 1, 1, 0.0).applied);
+  EXPECT_TRUE(m.cells().get(0, 0, 2));
+  EXPECT_EQ(m.paintedCellCount(), 1);
+  const MeshStats s = computeMeshStats(m.buildBasisMesh());
+  EXPECT_DOUBLE_EQ(s.boundsMin.z, 7.5);
+  EXPECT_DOUBLE_EQ(s.boundsMax.z, 8.5);  // one slice thick, inside the volume
+  EXPECT_NEAR(s.signedVolume, 16.0, 1e-9);
+  EXPECT_THROW(m.setCellSize(10), ValueError);  // larger than every dimension
+}
+
 TEST(SlabRange, ThumbsCannotCrossAndStepByCells) {
   const Volume vol(Dims{4, 4, 22}, VoxelType::UInt8);
   PainterModel m(vol, 4);  // layers 0..5, last one 20-21
