@@ -133,6 +133,14 @@ TEST_F(PainterWindowTest, FastStrokeLeavesNoGaps) {
   }
 }
 
+TEST_F(PainterWindowTest, StrokeLeavingTheSliceClipsAtItsEdge) {
+  stroke(view(), at(40, 20), at(400, 20), 6);  // far beyond the 48-voxel width
+  const auto mask = model().sliceCells(Orientation::Time, 10);
+  EXPECT_TRUE(mask.at(47, 20));
+  EXPECT_TRUE(mask.at(40, 20));
+  EXPECT_FALSE(mask.at(30, 20));
+}
+
 TEST_F(PainterWindowTest, OutOfRangeShowsTheStopCursorAndPaintsNothing) {
   model().setCurrentSlice(20);
   QApplication::processEvents();

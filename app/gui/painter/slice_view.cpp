@@ -38,6 +38,7 @@ SliceView::SliceView(surfwrap::painter::PainterModel& model, QWidget* parent) : 
   setMouseTracking(true);
   setAttribute(Qt::WA_OpaquePaintEvent);
   setMinimumSize(200, 200);
+  shownOrientation_ = model_.orientation();
   lut_ = painter_gui::makeLut(colormap_);
   const auto vr = model_.displayVolume().valueRange();
   clipLo_ = vr.first;
@@ -165,6 +166,10 @@ void SliceView::modelChanged(std::uint32_t flags) {
   using namespace surfwrap::painter;
   if (flags & (ChangeSlice | ChangeDisplay)) {
     baseDirty_ = targetsDirty_ = paintDirty_ = true;
+  }
+  if (model_.orientation() != shownOrientation_) {
+    shownOrientation_ = model_.orientation();
+    fitToView();  // a new slice shape: show all of it
   }
   if (flags & ChangeClassifier) targetsDirty_ = true;
   if (flags & (ChangePaint | ChangeCellSize)) paintDirty_ = true;
@@ -368,10 +373,14 @@ void SliceView::dabAt(const QPointF& pos) {
   const QPointF s = toSlice(pos);
   QElapsedTimer timer;
   timer.start();
-  const auto r = model_.dab(model_.orientation(), s.x(), s.y(), brushRadius_);
+  try {
+    // The model notifies the change; out of range it refuses (the stop cursor shows why).
+    model_.dab(model_.orientation(), s.x(), s.y(), brushRadius_);
+  } catch (const surfwrap::Error& e) {
+    emit message(QString::fromUtf8(e.what()));  // never let an exception cross the Qt event loop
+  }
   timing_.dabSeconds += double(timer.nsecsElapsed()) * 1e-9;
   ++timing_.dabs;
-  (void)r;  // the model notifies the change; out of range it refuses (the stop cursor shows why)
 }
 
 void SliceView::finishStroke() {
@@ -399,9 +408,16 @@ void SliceView::mousePressEvent(QMouseEvent* e) {
   if (e->button() != Qt::LeftButton) return;
   if (effectiveTool() == PainterTool::FloodFill) {
     const QPointF s = toSlice(e->position());
-    const auto r = model_.floodFill(model_.orientation(), s.x(), s.y());
-    if (!r.applied && !r.reason.empty()) emit message(QString::fromStdString(r.reason));
-    if (r.applied) emit strokeFinished();
+    try {
+      QApplication::setOverrideCursor(Qt::WaitCursor);
+      const auto r = model_.floodFill(model_.orientation(), s.x(), s.y());
+      QApplication::restoreOverrideCursor();
+      if (!r.applied && !r.reason.empty()) emit message(QString::fromStdString(r.reason));
+      if (r.applied) emit strokeFinished();
+    } catch (const surfwrap::Error& err) {
+      QApplication::restoreOverrideCursor();
+      emit message(QString::fromUtf8(err.what()));
+    }
     return;
   }
   if (holdToPaint_) {

@@ -133,6 +133,7 @@ private:
   QPointF panStart_;
   QPointF panOffsetStart_;
   bool fitPending_ = true;
+  surfwrap::painter::Orientation shownOrientation_ = surfwrap::painter::Orientation::Time;
 
   painter_gui::Colormap colormap_ = painter_gui::Colormap::Greyscale;
   painter_gui::Lut lut_{};
