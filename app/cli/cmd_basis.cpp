@@ -39,7 +39,8 @@ std::string histogramJson(const std::vector<std::size_t>& h) {
 
 int cmdBasis(const Argv& argv, std::ostream& out) {
   const Args args(argv, {"--paint", "--cell-size", "--out", "--report"}, {});
-  if (!args.positionals().empty()) throw ValueError("basis takes no positional argument ('" + args.positionals()[0] + "')");
+  if (!args.positionals().empty())
+    throw ValueError("basis takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string maskPath = args.require("--paint");
   const std::string outPath = args.require("--out");
   const long cellSize = args.getInt("--cell-size", 1);
@@ -66,8 +67,9 @@ int cmdBasis(const Argv& argv, std::ostream& out) {
       << ",\n  \"painted_cells\": " << rep.paintedCells << ",\n  \"cell_size\": " << cellSize
       << ",\n  \"split_vertices\": " << rep.splitVertices << ",\n  \"split_edges\": " << rep.splitEdges
       << ",\n  \"euler_characteristic\": " << stats.eulerCharacteristic << ",\n  \"components\": " << stats.components
-      << ",\n  \"volume_voxels\": " << stats.signedVolume << ",\n  \"valence_histogram\": "
-      << histogramJson(rep.valenceHistogram) << ",\n  \"seconds\": " << rep.seconds << "\n}\n";
+      << ",\n  \"volume_voxels\": " << stats.signedVolume
+      << ",\n  \"valence_histogram\": " << histogramJson(rep.valenceHistogram) << ",\n  \"seconds\": " << rep.seconds
+      << "\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
   }
   return 0;

@@ -3,6 +3,8 @@
 // 2-manifold, quads split along the diagonal that keeps valences near 6.
 #include "surfwrap/painter/basis_mesh.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -10,8 +12,6 @@
 #include <cmath>
 #include <string>
 #include <type_traits>
-
-#include <tbb/parallel_for.h>
 
 namespace surfwrap::painter {
 namespace {
@@ -120,7 +120,7 @@ const LinkInfo& link(std::uint8_t config, std::uint8_t mergeMask) {
 
 // Open-addressing map from lattice point index to a dense point id.
 class PointMap {
-public:
+ public:
   explicit PointMap(std::size_t expected) {
     std::size_t cap = 16;
     while (cap < expected * 2) cap <<= 1;
@@ -149,7 +149,7 @@ public:
     return vals_[h];
   }
 
-private:
+ private:
   // Nearly the identity: quads arrive block by block, so neighbouring corners stay in
   // neighbouring slots (cache friendly); the high bits are folded in against plane aliasing.
   static std::size_t hash(std::int64_t k) {
@@ -194,12 +194,12 @@ std::vector<Quad> exteriorFaces(const CellGrid& cells) {
       if (!w) continue;
       const std::size_t zi = std::size_t(z);
       std::uint64_t exposed[6];
-      exposed[0] = w & ~(((w << 1) & ~kX0) | (xm ? ((*xm)[zi] & kX7) >> 7 : 0));   // -x
-      exposed[1] = w & ~(((w >> 1) & ~kX7) | (xp ? ((*xp)[zi] & kX0) << 7 : 0));   // +x
-      exposed[2] = w & ~((w << 8) | (ym ? (*ym)[zi] >> 56 : 0));                    // -y
-      exposed[3] = w & ~((w >> 8) | (yp ? ((*yp)[zi] & 0xFFu) << 56 : 0));          // +y
-      exposed[4] = w & ~(z > 0 ? W[zi - 1] : (zm ? (*zm)[7] : 0));                  // -z
-      exposed[5] = w & ~(z < 7 ? W[zi + 1] : (zp ? (*zp)[0] : 0));                  // +z
+      exposed[0] = w & ~(((w << 1) & ~kX0) | (xm ? ((*xm)[zi] & kX7) >> 7 : 0));  // -x
+      exposed[1] = w & ~(((w >> 1) & ~kX7) | (xp ? ((*xp)[zi] & kX0) << 7 : 0));  // +x
+      exposed[2] = w & ~((w << 8) | (ym ? (*ym)[zi] >> 56 : 0));                  // -y
+      exposed[3] = w & ~((w >> 8) | (yp ? ((*yp)[zi] & 0xFFu) << 56 : 0));        // +y
+      exposed[4] = w & ~(z > 0 ? W[zi - 1] : (zm ? (*zm)[7] : 0));                // -z
+      exposed[5] = w & ~(z < 7 ? W[zi + 1] : (zp ? (*zp)[0] : 0));                // +z
       for (int d = 0; d < 6; ++d) {
         std::uint64_t e = exposed[d];
         while (e) {

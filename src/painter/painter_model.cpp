@@ -13,9 +13,12 @@ namespace surfwrap::painter {
 
 const char* orientationName(Orientation o) {
   switch (o) {
-    case Orientation::Inline: return "Inline";
-    case Orientation::Crossline: return "Crossline";
-    case Orientation::Time: break;
+    case Orientation::Inline:
+      return "Inline";
+    case Orientation::Crossline:
+      return "Crossline";
+    case Orientation::Time:
+      break;
   }
   return "Time/Depth";
 }
@@ -77,8 +80,7 @@ struct PainterModel::OnionState {
 
 // ---- construction --------------------------------------------------------------------------
 
-PainterModel::PainterModel(const Volume& target, int cellSize)
-    : PainterModel(target, PainterOptions{cellSize}) {}
+PainterModel::PainterModel(const Volume& target, int cellSize) : PainterModel(target, PainterOptions{cellSize}) {}
 
 PainterModel::PainterModel(const Volume& target, const PainterOptions& options)
     : target_(target), display_(target), options_(options), cellSize_(options.cellSize) {
@@ -242,8 +244,7 @@ std::string PainterModel::sliceLabel(Orientation o, int slice) const {
 void PainterModel::setCellSize(int cellSize) {
   const std::int64_t maxDim = std::max({dims().nx, dims().ny, dims().nz});
   if (cellSize < 1 || cellSize > maxDim)
-    throw ValueError("cell size must be between 1 and " + std::to_string(maxDim) + ", got " +
-                     std::to_string(cellSize));
+    throw ValueError("cell size must be between 1 and " + std::to_string(maxDim) + ", got " + std::to_string(cellSize));
   if (stroke_) stroke_.reset();
   const CellBox old = cells_.bounds();
   cellSize_ = cellSize;
@@ -251,8 +252,8 @@ void PainterModel::setCellSize(int cellSize) {
   clearHistory();
   for (int o = 0; o < 3; ++o) {
     const SlabRange r = range_[o];
-    range_[o] = SlabRange{snapBound(Orientation(o), Bound::Lower, r.lower),
-                          snapBound(Orientation(o), Bound::Upper, r.upper)};
+    range_[o] =
+        SlabRange{snapBound(Orientation(o), Bound::Lower, r.lower), snapBound(Orientation(o), Bound::Upper, r.upper)};
     if (range_[o].upper < range_[o].lower)
       range_[o].upper = upperOf(range_[o].lower / cellSize_, cellSize_, sliceCount(Orientation(o)));
     onion_[o]->valid = false;
@@ -465,8 +466,9 @@ EditResult PainterModel::floodFill(Orientation o, double u, double v, Progress* 
   };
   std::vector<Span> spans;
   std::vector<std::array<std::int64_t, 3>> seeds{{sa, sb, sw}};
-  const std::string leak = "the region is open: it reaches the border of the slice, so nothing was filled "
-                           "(close it with the brush first)";
+  const std::string leak =
+      "the region is open: it reaches the border of the slice, so nothing was filled "
+      "(close it with the brush first)";
   std::int64_t filled = 0;
   while (!seeds.empty()) {
     auto [a, b, w] = seeds.back();
@@ -611,7 +613,8 @@ void forSlice(const Volume& vol, Orientation o, int slice, F&& f) {
 }  // namespace
 
 SliceMask PainterModel::sliceTargets(Orientation o, int slice) const {
-  if (slice < 0 || slice >= sliceCount(o)) throw ValueError("slice " + std::to_string(slice) + " is outside the volume");
+  if (slice < 0 || slice >= sliceCount(o))
+    throw ValueError("slice " + std::to_string(slice) + " is outside the volume");
   SliceMask m{sliceWidth(o), sliceHeight(o), {}};
   m.values.assign(std::size_t(m.width * m.height), 0);
   if (!classifier_) return m;
@@ -686,19 +689,20 @@ void PainterModel::resetDisplayVolume() {
 }
 
 std::vector<float> PainterModel::displaySlice(Orientation o, int slice) const {
-  if (slice < 0 || slice >= sliceCount(o)) throw ValueError("slice " + std::to_string(slice) + " is outside the volume");
+  if (slice < 0 || slice >= sliceCount(o))
+    throw ValueError("slice " + std::to_string(slice) + " is outside the volume");
   const std::int64_t W = sliceWidth(o);
   std::vector<float> out(std::size_t(W * sliceHeight(o)));
-  forSlice(display_, o, slice, [&](std::int64_t u, std::int64_t v, double val, bool) {
-    out[std::size_t(u + W * v)] = float(val);
-  });
+  forSlice(display_, o, slice,
+           [&](std::int64_t u, std::int64_t v, double val, bool) { out[std::size_t(u + W * v)] = float(val); });
   return out;
 }
 
 // ---- output --------------------------------------------------------------------------------
 
 SliceMask PainterModel::sliceCells(Orientation o, int slice) const {
-  if (slice < 0 || slice >= sliceCount(o)) throw ValueError("slice " + std::to_string(slice) + " is outside the volume");
+  if (slice < 0 || slice >= sliceCount(o))
+    throw ValueError("slice " + std::to_string(slice) + " is outside the volume");
   const int ua = uAxis(o), va = vAxis(o), na = normalAxis(o);
   SliceMask m{sliceWidth(o), sliceHeight(o), {}};
   m.values.assign(std::size_t(m.width * m.height), 0);

@@ -2,11 +2,6 @@
 // one brush dab over a 200-slice slab, onion-skin update for a one-slice bound change.
 // VTK baselines run first so the ratios can be printed as counters of our benchmarks.
 #include <benchmark/benchmark.h>
-
-#include <chrono>
-#include <ctime>
-#include <random>
-
 #include <vtkDiscreteFlyingEdges3D.h>
 #include <vtkImageData.h>
 #include <vtkImageThreshold.h>
@@ -15,6 +10,10 @@
 #include <vtkPolyData.h>
 #include <vtkShortArray.h>
 #include <vtkUnsignedCharArray.h>
+
+#include <chrono>
+#include <ctime>
+#include <random>
 
 #include "surfwrap/painter/basis_mesh.h"
 #include "surfwrap/painter/painter_model.h"

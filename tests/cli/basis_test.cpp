@@ -31,7 +31,7 @@ CliRun runBasis(const std::vector<std::string>& args) {
 }
 
 class BasisCli : public ::testing::Test {
-protected:
+ protected:
   void SetUp() override {
     dir_ = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "basis_cli";
     fs::create_directories(dir_);
@@ -64,7 +64,8 @@ protected:
 
 TEST_F(BasisCli, BallMaskGivesAClosedMeshInWorldSpace) {
   const std::string mask = writeBallMask("ball.nii");
-  const CliRun r = runBasis({"--paint", mask, "--cell-size", "2", "--out", path("ball.ply"), "--report", path("ball.json")});
+  const CliRun r =
+      runBasis({"--paint", mask, "--cell-size", "2", "--out", path("ball.ply"), "--report", path("ball.json")});
   if (r.code != 0 && r.err.find("not implemented") != std::string::npos)
     GTEST_SKIP() << "mesh writing has not landed yet: " << r.err;
   ASSERT_EQ(r.code, 0) << r.err;
@@ -106,7 +107,7 @@ TEST_F(BasisCli, EmptyMaskIsRefusedWithOneLine) {
 TEST_F(BasisCli, BadArgumentsAreRefused) {
   const std::string mask = writeBallMask("ball2.nii");
   EXPECT_NE(runBasis({"--cell-size", "2", "--out", path("x.ply")}).code, 0);  // no --paint
-  EXPECT_NE(runBasis({"--paint", mask, "--cell-size", "2"}).code, 0);          // no --out
+  EXPECT_NE(runBasis({"--paint", mask, "--cell-size", "2"}).code, 0);         // no --out
   const CliRun zero = runBasis({"--paint", mask, "--cell-size", "0", "--out", path("x.ply")});
   EXPECT_NE(zero.code, 0);
   EXPECT_NE(zero.err.find("--cell-size"), std::string::npos);

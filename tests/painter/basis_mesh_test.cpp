@@ -1,4 +1,6 @@
 // Basis mesh from painted cells: closed, 2-manifold, outward, exact volume (thesis 3.5).
+#include "surfwrap/painter/basis_mesh.h"
+
 #include <gtest/gtest.h>
 
 #include <map>
@@ -6,7 +8,6 @@
 #include <set>
 
 #include "surfwrap/core/trimesh.h"
-#include "surfwrap/painter/basis_mesh.h"
 
 using namespace surfwrap;
 using namespace surfwrap::painter;
@@ -76,13 +77,15 @@ TEST(BasisMesh, SingleCellIsAClosedCubeAtHalfVoxelCorners) {
 }
 
 TEST(BasisMesh, NormalsPointOutOfThePaint) {
-  const CellGrid g = gridWhere({6, 6, 6}, [](auto a, auto b, auto c) { return a >= 1 && a <= 4 && b >= 1 && b <= 4 && c >= 1 && c <= 4; });
+  const CellGrid g = gridWhere(
+      {6, 6, 6}, [](auto a, auto b, auto c) { return a >= 1 && a <= 4 && b >= 1 && b <= 4 && c >= 1 && c <= 4; });
   const TriMesh m = buildBasisMesh(g, 1);
   std::vector<glm::vec3> fn;
   faceNormals(m, m.positions, fn);
   const glm::vec3 centre(2.5f - 0.0f, 2.5f, 2.5f);
   for (std::size_t t = 0; t < m.triangles.size(); ++t) {
-    const glm::vec3 c = (m.positions[m.triangles[t][0]] + m.positions[m.triangles[t][1]] + m.positions[m.triangles[t][2]]) / 3.0f;
+    const glm::vec3 c =
+        (m.positions[m.triangles[t][0]] + m.positions[m.triangles[t][1]] + m.positions[m.triangles[t][2]]) / 3.0f;
     EXPECT_GT(glm::dot(fn[t], c - centre), 0.0f) << "triangle " << t << " faces inward";
   }
 }
@@ -125,9 +128,8 @@ TEST(BasisMesh, EulerCharacteristicOfBallTorusTwoBodiesAndInclusion) {
   expectClosedManifold(tm);
   EXPECT_EQ(computeMeshStats(tm).eulerCharacteristic, 0);
 
-  const CellGrid two = gridWhere({10, 4, 4}, [](auto a, auto b, auto c) {
-    return b >= 1 && b <= 2 && c >= 1 && c <= 2 && (a <= 2 || a >= 6);
-  });
+  const CellGrid two = gridWhere(
+      {10, 4, 4}, [](auto a, auto b, auto c) { return b >= 1 && b <= 2 && c >= 1 && c <= 2 && (a <= 2 || a >= 6); });
   const MeshStats ts = computeMeshStats(buildBasisMesh(two, 2));
   EXPECT_EQ(ts.eulerCharacteristic, 4);
   EXPECT_EQ(ts.components, 2u);
@@ -212,7 +214,7 @@ TEST(BasisMesh, ValenceStaysNearSix) {
 
 TEST(BasisMesh, FromMaskIsConservative) {
   Volume mask(Dims{8, 6, 5}, VoxelType::UInt8);
-  mask.setValue(3, 0, 0, 1.0);  // one voxel in cell (1,0,0) at C=2
+  mask.setValue(3, 0, 0, 1.0);    // one voxel in cell (1,0,0) at C=2
   mask.setValue(7, 5, 4, 255.0);  // the far corner: partial cell along z (5 voxels)
   BasisMeshReport rep;
   const TriMesh m = basisMeshFromMask(mask, 2, &rep);

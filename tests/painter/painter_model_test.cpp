@@ -1,4 +1,6 @@
 // PainterModel: slab rules (thesis 3.5.2.1), tools, undo, onion skin, display volume (C.3).
+#include "surfwrap/painter/painter_model.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,7 +8,6 @@
 #include <set>
 
 #include "surfwrap/core/trimesh.h"
-#include "surfwrap/painter/painter_model.h"
 
 using namespace surfwrap;
 using namespace surfwrap::painter;
@@ -103,7 +104,8 @@ TEST(SlabRange, SurveyNumbersAndInRange) {
   EXPECT_EQ(m.sliceLabel(Orientation::Inline, 2), "303");
   EXPECT_DOUBLE_EQ(m.surveyNumber(Orientation::Time, 4), 1010.0);
   EXPECT_DOUBLE_EQ(m.sliceFromSurvey(Orientation::Time, 1010.0), 4.0);
-  m.setRange(Orientation::Time, m.sliceFromSurvey(Orientation::Time, 1010.0), m.sliceFromSurvey(Orientation::Time, 1017.5));
+  m.setRange(Orientation::Time, m.sliceFromSurvey(Orientation::Time, 1010.0),
+             m.sliceFromSurvey(Orientation::Time, 1017.5));
   EXPECT_EQ(m.range(Orientation::Time), (SlabRange{4, 7}));
   m.setCurrentSlice(Orientation::Time, 7);
   EXPECT_TRUE(m.isInRange(Orientation::Time));
@@ -371,9 +373,12 @@ TEST(PainterModel, OnionSkinIncrementalEqualsRecomputed) {
     std::uniform_int_distribution<int> step(-2, 2), which(0, 2);
     for (int s = 0; s < 40; ++s) {
       const int w = which(rng);
-      if (w == 0) m.stepBound(o, Bound::Lower, step(rng));
-      else if (w == 1) m.stepBound(o, Bound::Upper, step(rng));
-      else m.shiftRange(o, step(rng));
+      if (w == 0)
+        m.stepBound(o, Bound::Lower, step(rng));
+      else if (w == 1)
+        m.stepBound(o, Bound::Upper, step(rng));
+      else
+        m.shiftRange(o, step(rng));
       ASSERT_EQ(m.onionSkin(o), m.onionSkinRecomputed(o)) << orientationName(o) << " step " << s;
     }
   }

@@ -25,21 +25,21 @@
 namespace surfwrap::painter {
 
 struct BasisMeshReport {
-  std::int64_t paintedCells = 0;       ///< cells that contributed
-  std::size_t quads = 0;               ///< exterior cell faces (each gives two triangles)
+  std::int64_t paintedCells = 0;  ///< cells that contributed
+  std::size_t quads = 0;          ///< exterior cell faces (each gives two triangles)
   std::size_t vertices = 0, triangles = 0;
-  std::size_t splitVertices = 0;       ///< extra vertex copies made at edge/corner contacts
-  std::size_t splitEdges = 0;          ///< cell edges shared by four faces, split into two
+  std::size_t splitVertices = 0;              ///< extra vertex copies made at edge/corner contacts
+  std::size_t splitEdges = 0;                 ///< cell edges shared by four faces, split into two
   std::vector<std::size_t> valenceHistogram;  ///< valenceHistogram[v] = vertices of valence v
-  double seconds = 0.0;                ///< wall time of the build
+  double seconds = 0.0;                       ///< wall time of the build
 };
 
 /// Builds the basis mesh of the painted cells of `cells` at cell size `cellSize` for a
 /// volume of `voxelDims` (used to clamp the far corners of partial last cells; pass {} to
 /// use cells.dims() * cellSize). Positions are in index space.
 /// Throws ValueError if nothing is painted or cellSize < 1; CancelledError via progress.
-TriMesh buildBasisMesh(const CellGrid& cells, int cellSize, BasisMeshReport* report = nullptr,
-                       Dims voxelDims = {}, Progress* progress = nullptr);
+TriMesh buildBasisMesh(const CellGrid& cells, int cellSize, BasisMeshReport* report = nullptr, Dims voxelDims = {},
+                       Progress* progress = nullptr);
 
 /// Paints a cell grid from a mask on the target's grid: a cell is painted if ANY of its
 /// voxels is non-zero (conservative, so the basis encloses the mask). NaN counts as zero.

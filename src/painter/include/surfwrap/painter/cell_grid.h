@@ -25,8 +25,8 @@ struct CellBox {
 };
 
 class CellGrid {
-public:
-  static constexpr int kBlockBits = 3;              ///< blocks are 8x8x8 cells
+ public:
+  static constexpr int kBlockBits = 3;  ///< blocks are 8x8x8 cells
   static constexpr int kBlockSide = 1 << kBlockBits;
   /// One block: word z holds the 8x8 cells of layer z, bit = x + 8*y.
   using Block = std::array<std::uint64_t, kBlockSide>;
@@ -79,7 +79,7 @@ public:
   /// Mask of cells inside the grid for a block (zero bits beyond the grid's far faces).
   Block insideMask(std::int64_t bx, std::int64_t by, std::int64_t bz) const;
 
-private:
+ private:
   std::uint64_t* blockWords(std::int64_t linear, bool allocate);
 
   Dims dims_;

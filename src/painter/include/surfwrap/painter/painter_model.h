@@ -71,9 +71,9 @@ struct SliceMask {
 /// `reason` says why in one line (e.g. the slice is out of range, the fill region is open).
 struct EditResult {
   bool applied = false;
-  bool outOfRange = false;       ///< the current slice was outside the slab range
-  std::int64_t cellsChanged = 0; ///< cells whose paint state changed
-  CellBox dirty;                 ///< cells touched (for repainting); empty if none
+  bool outOfRange = false;        ///< the current slice was outside the slab range
+  std::int64_t cellsChanged = 0;  ///< cells whose paint state changed
+  CellBox dirty;                  ///< cells touched (for repainting); empty if none
   std::string reason;
 };
 
@@ -94,13 +94,13 @@ struct Change {
 using ChangeListener = std::function<void(const Change&)>;
 
 struct PainterOptions {
-  int cellSize = 1;                                    ///< C, voxels per vertex (C.3.3.1)
-  std::size_t undoMemoryLimit = 64u * 1024u * 1024u;   ///< bytes of compressed deltas kept
-  std::size_t undoMaxSteps = 200;                      ///< strokes kept at most
+  int cellSize = 1;                                   ///< C, voxels per vertex (C.3.3.1)
+  std::size_t undoMemoryLimit = 64u * 1024u * 1024u;  ///< bytes of compressed deltas kept
+  std::size_t undoMaxSteps = 200;                     ///< strokes kept at most
 };
 
 class PainterModel {
-public:
+ public:
   /// Holds (shares, does not copy) `target`. Initial state: orientation Time, current slice
   /// 0, every slab range = the whole volume, no classifier (no target voxels), display
   /// volume = target. Throws ValueError for an empty volume or cellSize < 1.
@@ -229,7 +229,7 @@ public:
   int addListener(ChangeListener listener);
   void removeListener(int id);
 
-private:
+ private:
   struct Stroke;
   struct History;
   struct OnionState;
