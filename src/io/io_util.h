@@ -132,6 +132,11 @@ std::string toLower(std::string_view s);
 std::vector<std::string> splitWhitespace(std::string_view s);
 /// Parses all whitespace/comma separated numbers of `text`; FormatError naming `what` and `path`.
 std::vector<double> parseNumbers(std::string_view text, const std::string& what, const std::string& path);
+/// Exactly one number (no NaN); FormatError naming `what` and `path` otherwise.
+double parseOneNumber(std::string_view text, const std::string& what, const std::string& path);
+/// A whole number in [lo, hi]; FormatError otherwise (no NaN, no 1e300 cast to an integer).
+std::int64_t parseWholeNumber(std::string_view text, std::int64_t lo, std::int64_t hi, const std::string& what,
+                              const std::string& path);
 /// Folder part of a path ("" → ".").
 std::string parentDir(const std::string& path);
 /// `name` relative to the folder of `headerPath` unless absolute.

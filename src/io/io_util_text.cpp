@@ -145,6 +145,22 @@ std::vector<double> parseNumbers(std::string_view text, const std::string& what,
   return out;
 }
 
+double parseOneNumber(std::string_view text, const std::string& what, const std::string& path) {
+  const std::vector<double> v = parseNumbers(text, what, path);
+  if (v.size() != 1 || std::isnan(v[0]))
+    throw FormatError("expected one number in " + what + " of " + path + ", got '" + std::string(text.substr(0, 40)) + "'");
+  return v[0];
+}
+
+std::int64_t parseWholeNumber(std::string_view text, std::int64_t lo, std::int64_t hi, const std::string& what,
+                              const std::string& path) {
+  const double d = parseOneNumber(text, what, path);
+  if (!(d >= double(lo) && d <= double(hi)) || d != std::floor(d))
+    throw FormatError(what + " of " + path + " must be a whole number in " + std::to_string(lo) + ".." +
+                      std::to_string(hi) + ", got '" + std::string(text.substr(0, 40)) + "'");
+  return std::int64_t(d);
+}
+
 std::string parentDir(const std::string& path) {
   const auto slash = path.find_last_of('/');
   if (slash == std::string::npos) return ".";

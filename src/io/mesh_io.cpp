@@ -51,7 +51,11 @@ TriMesh toIndex(const WorldMesh& w, const glm::dmat4& m, const std::string& path
   for (const auto& p : w.points) {
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
       throw FormatError("mesh " + path + " has a vertex with a non-finite coordinate");
-    mesh.positions.emplace_back(glm::dvec3(inv * glm::dvec4(p, 1.0)));
+    const glm::dvec3 q(inv * glm::dvec4(p, 1.0));
+    // TriMesh holds float index coordinates; beyond ~1e30 voxels nothing is meaningful.
+    if (!(std::abs(q.x) < 1e30 && std::abs(q.y) < 1e30 && std::abs(q.z) < 1e30))
+      throw FormatError("mesh " + path + " has a vertex absurdly far from the volume (index coordinates beyond 1e30)");
+    mesh.positions.emplace_back(q);
   }
   mesh.triangles = w.triangles;
   return mesh;
@@ -273,11 +277,15 @@ WorldMesh readPly(const std::string& path) {
         const auto& p = e.props[std::size_t(i)];
         if (p.isList) {
           const double cnt = cur.next(p.countType);
-          if (cnt < 0 || cnt > 1e6) throw FormatError("PLY " + path + ": bad list length " + formatDouble(cnt));
+          if (!(cnt >= 0 && cnt <= 1e6) || cnt != std::floor(cnt))
+            throw FormatError("PLY " + path + ": bad list length " + formatDouble(cnt));
           if (i == il && isFace) poly.clear();
           for (int k = 0; k < int(cnt); ++k) {
             const double v = cur.next(p.type);
-            if (i == il && isFace) poly.push_back(std::int64_t(v));
+            if (i == il && isFace) {
+              if (!(std::abs(v) < 9e18)) throw FormatError("PLY " + path + ": bad vertex index " + formatDouble(v));
+              poly.push_back(std::int64_t(v));
+            }
           }
           if (i == il && isFace) addPolygon(w, poly, path, std::size_t(r));
         } else {
@@ -338,7 +346,7 @@ WorldMesh readObj(const std::string& path) {
     if (tok[0] == "v") {
       if (tok.size() < 4) throw FormatError("OBJ " + path + " line " + std::to_string(lineNo) + ": a vertex needs x y z");
       glm::dvec3 p;
-      for (int c = 0; c < 3; ++c) p[c] = detail::parseNumbers(tok[std::size_t(c + 1)], "line " + std::to_string(lineNo), path).at(0);
+      for (int c = 0; c < 3; ++c) p[c] = detail::parseOneNumber(tok[std::size_t(c + 1)], "line " + std::to_string(lineNo), path);
       w.points.push_back(p);
     } else if (tok[0] == "f") {
       poly.clear();
@@ -404,6 +412,11 @@ struct Welder {
   }
 };
 
+float stlFloat(double v, const std::string& path) {
+  if (!(std::abs(v) <= 3.0e38)) throw FormatError("STL " + path + " has a coordinate beyond float range");
+  return float(v);
+}
+
 WorldMesh readStl(const std::string& path) {
   detail::InputFile f(path);
   WorldMesh w;
@@ -425,7 +438,7 @@ WorldMesh readStl(const std::string& path) {
         if (tok.empty() || tok[0] != "vertex") continue;
         if (tok.size() != 4) throw FormatError("ascii STL " + path + " line " + std::to_string(lineNo) + ": bad vertex");
         for (int c = 1; c <= 3; ++c)
-          corners.push_back(float(detail::parseNumbers(tok[std::size_t(c)], "line " + std::to_string(lineNo), path).at(0)));
+          corners.push_back(stlFloat(detail::parseOneNumber(tok[std::size_t(c)], "line " + std::to_string(lineNo), path), path));
       }
       if (corners.size() % 9 != 0) throw FormatError("ascii STL " + path + ": a facet does not have 3 vertices");
       for (std::size_t i = 0; i < corners.size(); i += 9) weld.triangle(&corners[i], &corners[i + 3], &corners[i + 6]);
@@ -617,7 +630,7 @@ WorldMesh readTsurf(const std::string& path) {
       if (tok.size() < 5) throw FormatError("TSurf " + path + " line " + std::to_string(lineNo) + ": VRTX needs id x y z");
       const long long id = parseId(tok[1]);
       glm::dvec3 p;
-      for (int c = 0; c < 3; ++c) p[c] = detail::parseNumbers(tok[std::size_t(c + 2)], "line " + std::to_string(lineNo), path).at(0);
+      for (int c = 0; c < 3; ++c) p[c] = detail::parseOneNumber(tok[std::size_t(c + 2)], "line " + std::to_string(lineNo), path);
       if (!ids.emplace(id, std::uint32_t(w.points.size())).second)
         throw FormatError("TSurf " + path + " line " + std::to_string(lineNo) + ": vertex id " + tok[1] + " is used twice");
       w.points.push_back(p);

@@ -131,10 +131,9 @@ Volume readMetaImage(const std::string& path, Progress* progress) {
       throw UnsupportedError("MetaImage multi-file data ('" + dataFile + "') in " + path + " is not supported");
     dataPath = resolveRelative(path, dataFile);
     offset = 0;
-    if (const auto hs = numbers(field({"headersize"}), "HeaderSize"); !hs.empty()) {
-      if (hs[0] == -1) offset = kFromEnd;
-      else if (hs[0] < 0) throw FormatError("MetaImage " + path + ": bad HeaderSize");
-      else offset = std::uint64_t(hs[0]);
+    if (const std::string* hs = field({"headersize"})) {
+      const std::int64_t size = parseWholeNumber(*hs, -1, std::int64_t(1) << 50, "HeaderSize", path);
+      offset = size == -1 ? kFromEnd : std::uint64_t(size);
     }
   }
 

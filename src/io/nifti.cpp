@@ -276,7 +276,7 @@ Volume readNifti(const std::string& path, Progress* progress) {
     throw UnsupportedError("NIfTI datatype " + std::to_string(h.datatype) + " (" + unsupportedTypeName(h.datatype) +
                            ") in " + path + " is not supported; use a scalar integer or float image");
 
-  if (!std::isfinite(h.voxOffset) || h.voxOffset < double(hdr.size()))
+  if (!std::isfinite(h.voxOffset) || h.voxOffset < double(hdr.size()) || h.voxOffset > 4e18)
     throw FormatError("invalid NIfTI header in " + path + ": vox_offset " + formatDouble(h.voxOffset) +
                       " lies inside the header");
   const auto voxOffset = std::uint64_t(h.voxOffset);

@@ -199,15 +199,15 @@ Volume readNrrd(const std::string& path, Progress* progress) {
   } else if (!sawBlank) {
     throw FormatError("NRRD " + path + " has neither attached data (after a blank line) nor a data file");
   }
-  long long lineSkip = 0, byteSkip = 0;
-  if (const std::string* ls = field({"line skip", "lineskip"})) lineSkip = (long long)parseNumbers(*ls, "line skip", path).at(0);
-  if (const std::string* bs = field({"byte skip", "byteskip"})) byteSkip = (long long)parseNumbers(*bs, "byte skip", path).at(0);
-  if (lineSkip < 0 || byteSkip < -1) throw FormatError("bad NRRD line/byte skip in " + path);
+  std::int64_t lineSkip = 0, byteSkip = 0;
+  constexpr std::int64_t kMaxSkip = std::int64_t(1) << 50;
+  if (const std::string* ls = field({"line skip", "lineskip"})) lineSkip = parseWholeNumber(*ls, 0, kMaxSkip, "line skip", path);
+  if (const std::string* bs = field({"byte skip", "byteskip"})) byteSkip = parseWholeNumber(*bs, -1, kMaxSkip, "byte skip", path);
   if (lineSkip > 0) {
     InputFile d(dataPath);
     d.seek(offset);
     std::string skipped;
-    for (long long i = 0; i < lineSkip; ++i)
+    for (std::int64_t i = 0; i < lineSkip; ++i)
       if (!d.readLine(skipped)) throw FormatError("NRRD data file " + dataPath + " ends within its line skip");
     offset = d.tell();
   }

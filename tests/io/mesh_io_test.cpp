@@ -193,3 +193,24 @@ TEST(MeshIoBadInput, EachCorruptFileHasOneClearError) {
   msg = errorOf<IoError>([&] { readMesh(tmp.file("missing.vtp"), id); });
   EXPECT_NE(msg.find("No such file or directory"), std::string::npos) << msg;
 }
+
+TEST(MeshIoBadInput, NumbersThatAreNotNumbers) {
+  TempDir tmp;
+  const glm::dmat4 id(1.0);
+  writeText(tmp.file("comma.obj"), "v , 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  std::string msg = errorOf<FormatError>([&] { readMesh(tmp.file("comma.obj"), id); });
+  EXPECT_NE(msg.find("comma.obj"), std::string::npos) << msg;
+  writeText(tmp.file("far.obj"), "v 1e300 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  msg = errorOf<FormatError>([&] { readMesh(tmp.file("far.obj"), id); });
+  EXPECT_NE(msg.find("far from the volume"), std::string::npos) << msg;
+  writeText(tmp.file("nanlist.ply"),
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 1\nproperty list float int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\nnan 0 1 2\n");
+  msg = errorOf<FormatError>([&] { readMesh(tmp.file("nanlist.ply"), id); });
+  EXPECT_NE(msg.find("bad list length"), std::string::npos) << msg;
+  writeText(tmp.file("bigidx.ply"),
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 1\nproperty list uchar double vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1e300\n");
+  msg = errorOf<FormatError>([&] { readMesh(tmp.file("bigidx.ply"), id); });
+  EXPECT_NE(msg.find("bad vertex index"), std::string::npos) << msg;
+}

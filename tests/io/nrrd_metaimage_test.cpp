@@ -232,3 +232,17 @@ TEST(VolumeRoundTrip, NrrdAndMetaImageKeepSurveyNumbering) {
     }
   }
 }
+
+TEST(NrrdBadInput, SkipFieldsAndHeaderSizeMustBeWholeNumbers) {
+  TempDir tmp;
+  const std::string head = "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n";
+  for (const char* skip : {"byte skip: nan\n", "byte skip: 1e300\n", "line skip: ,\n", "line skip: 1.5\n"}) {
+    writeText(tmp.file("s.nrrd"), head + skip + "\n12345678");
+    const std::string msg = errorOf<FormatError>([&] { readVolume(tmp.file("s.nrrd")); });
+    EXPECT_NE(msg.find("skip"), std::string::npos) << msg;
+  }
+  writeBytes(tmp.file("d.raw"), std::vector<std::uint8_t>(8));
+  writeText(tmp.file("h.mhd"), "NDims = 3\nDimSize = 2 2 2\nElementType = MET_UCHAR\nHeaderSize = nan\nElementDataFile = d.raw\n");
+  const std::string msg = errorOf<FormatError>([&] { readVolume(tmp.file("h.mhd")); });
+  EXPECT_NE(msg.find("HeaderSize"), std::string::npos) << msg;
+}
