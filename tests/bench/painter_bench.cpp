@@ -99,6 +99,24 @@ void BM_BasisMeshFromMask_Ball512_C2(benchmark::State& state) {
 }
 BENCHMARK(BM_BasisMeshFromMask_Ball512_C2)->Unit(benchmark::kMillisecond)->Iterations(3);
 
+// Same resolution as the VTK surface (one vertex per voxel corner), for an equal comparison.
+void BM_BasisMeshFromMask_Ball512_C1(benchmark::State& state) {
+  const Volume& mask = ballMask();
+  double cpu = 0;
+  BasisMeshReport rep;
+  for (auto _ : state) {
+    const double c0 = processCpuSeconds();
+    TriMesh mesh = basisMeshFromMask(mask, 1, &rep);
+    cpu += processCpuSeconds() - c0;
+    benchmark::DoNotOptimize(mesh.triangles.data());
+  }
+  const double oursCpu = cpu / double(state.iterations());
+  state.counters["triangles"] = double(rep.triangles);
+  state.counters["process_cpu_ms"] = oursCpu * 1e3;
+  if (g_vtkCpuSeconds > 0) state.counters["vtk_over_ours_cpu"] = g_vtkCpuSeconds / oursCpu;
+}
+BENCHMARK(BM_BasisMeshFromMask_Ball512_C1)->Unit(benchmark::kMillisecond)->Iterations(2);
+
 // The cells -> mesh stage alone (single-threaded: the CPU column is exact under load).
 void BM_BuildBasisMesh_BallCells256(benchmark::State& state) {
   static const CellGrid cells = cellsFromMask(ballMask(), 2);
