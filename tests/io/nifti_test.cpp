@@ -279,3 +279,23 @@ TEST(NiftiBadInput, NotNiftiAndUnsupportedDatatype) {
   msg = errorOf<FormatError>([&] { readVolume(tmp.file("tiny.nii")); });
   EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
 }
+
+TEST(Nifti, WrittenQformDescribesTheSameGridAsTheSform) {
+  TempDir tmp;
+  glm::dmat4 flipped = obliqueAffine();
+  flipped[2] = -flipped[2];  // left-handed: needs qfac = -1
+  glm::dmat4 halfTurn(1.0);  // 180 degrees about x: quaternion a = 0, the fragile branch
+  halfTurn[1] = glm::dvec4(0, -2, 0, 0);
+  halfTurn[2] = glm::dvec4(0, 0, -3, 0);
+  for (const glm::dmat4& m : {obliqueAffine(), flipped, halfTurn}) {
+    Volume v({3, 3, 3}, VoxelType::UInt8);
+    v.setIndexToWorld(m);
+    writeVolume(tmp.file("q.nii"), v);
+    auto h = readBytes(tmp.file("q.nii"));
+    ASSERT_EQ(get<std::int16_t>(h, 252), 2);
+    EXPECT_EQ(get<float>(h, 76), glm::determinant(glm::dmat3(m)) < 0 ? -1.0f : 1.0f);  // qfac
+    put<std::int16_t>(h, 254, 0);  // drop the sform: the reader must fall back to the qform
+    writeBytes(tmp.file("qonly.nii"), h);
+    expectNearMatrix(readVolume(tmp.file("qonly.nii")).indexToWorld(), m, 1e-5);
+  }
+}
