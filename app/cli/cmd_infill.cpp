@@ -14,7 +14,7 @@
 namespace surfwrap::cli {
 
 int cmdInfill(const Argv& argv, std::ostream& out) {
-  const Args args(argv, {"--points", "--axis", "--target", "--out", "--interpolant", "--null"},
+  const Args args(argv, {"--points", "--axis", "--target", "--out", "--interpolant", "--null", "--step-warning"},
                   {"--no-fill-extent", "--world"});
   if (!args.positionals().empty()) throw ValueError("infill takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string picksPath = args.require("--points");
@@ -30,6 +30,8 @@ int cmdInfill(const Argv& argv, std::ostream& out) {
     throw ValueError("--axis must be inline or crossline, got '" + axis + "'");
   if (auto kind = args.get("--interpolant")) options.interpolant = parseInterpolant(*kind);
   options.fillExtent = !args.has("--no-fill-extent");
+  options.stepThreshold = args.getDouble("--step-warning", options.stepThreshold);
+  if (!(options.stepThreshold >= 0.0)) throw ValueError("--step-warning must be >= 0 samples");
   zgridFormatOf(outPath);  // an unknown output format fails before any work
 
   const Volume grid = readVolume(targetPath);
@@ -47,6 +49,11 @@ int cmdInfill(const Argv& argv, std::ostream& out) {
       << a.toSurvey(double(info.firstLine)) << ".." << a.toSurvey(double(info.lastLine)) << "), " << toString(options.interpolant)
       << " curves -> " << info.filled << " of " << z.size() << " columns defined\n";
   if (readInfo.undefined) out << "skipped " << readInfo.undefined << " picks with the undefined marker\n";
+  for (const auto& st : info.steps)
+    out << "warning: a step of up to " << st.largest << " samples between " << axis << "s "
+        << a.toSurvey(double(st.lineA)) << " and " << a.toSurvey(double(st.lineB)) << " at " << st.positions
+        << " positions: a fault between picked lines? pick a line on each side of it, or the basis may cut "
+           "through the event there\n";
   if (info.outside) out << "warning: " << info.outside << " picks lie outside the target grid and were ignored\n";
   return 0;
 }

@@ -167,6 +167,21 @@ ZGrid infillPicks(std::span<const glm::dvec3> picks, std::int64_t nx, std::int64
     ribs.push_back(std::move(samples));
   }
 
+  // Steps between neighbouring picked lines: where the cross curves must ramp over a drop
+  // whose position between the lines nobody picked.
+  if (options.stepThreshold > 0.0)
+    for (std::size_t r = 0; r + 1 < ribs.size(); ++r) {
+      InfillStep st{lineIdx[r], lineIdx[r + 1], 0, 0.0};
+      for (std::size_t a = 0; a < ribs[r].size(); ++a) {
+        const double d = std::abs(ribs[r + 1][a] - ribs[r][a]);  // NaN compares false
+        if (d > options.stepThreshold) {
+          ++st.positions;
+          st.largest = std::max(st.largest, d);
+        }
+      }
+      if (st.positions) info.steps.push_back(st);
+    }
+
   // Dense curves across the ribs, one per column position along the lines.
   for (std::int64_t a = a0; a <= a1; ++a) {
     std::vector<double> xs, ys;

@@ -85,6 +85,11 @@ TEST(Infill, StepBetweenPickedLinesIsHonouredWithoutUndercut) {
   EXPECT_EQ(info.lastLine, 60);
   // Full grid at voxel spacing over the picks' extent, nothing outside it.
   EXPECT_EQ(info.filled, std::size_t(61 * 43));
+  ASSERT_EQ(info.steps.size(), 1u);  // the drop between lines 30 and 40 is reported
+  EXPECT_EQ(info.steps[0].lineA, 30);
+  EXPECT_EQ(info.steps[0].lineB, 40);
+  EXPECT_EQ(info.steps[0].positions, 43u);
+  EXPECT_DOUBLE_EQ(info.steps[0].largest, 15.0);
   EXPECT_FALSE(z.defined(61, 0));
   EXPECT_FALSE(z.defined(0, 43));
   for (std::int64_t j = 0; j <= 42; ++j)
@@ -139,6 +144,7 @@ TEST(Infill, CrosslineAxisAndSmoothSurface) {
   InfillInfo info;
   const ZGrid z = infillPicks(picks, 61, 49, o, &info);
   EXPECT_EQ(info.lines, 7u);
+  EXPECT_TRUE(info.steps.empty());  // a smooth surface has no steps between lines
   double worst = 0;
   for (std::int64_t j = 0; j <= 48; ++j)
     for (std::int64_t i = 0; i <= 58; ++i) worst = std::max(worst, std::abs(z.at(i, j) - surface(double(i), double(j))));

@@ -54,6 +54,17 @@ struct InfillOptions {
   /// Picks further than this (columns) from a whole line number are rejected: they were
   /// not drawn on a slice of the chosen axis.
   double lineTolerance = 0.25;
+  /// Neighbouring ribs that differ by more than this (samples) at some position are
+  /// reported as a step between picked lines: a fault the infill cannot place, where a
+  /// drape basis may cut through the event (4.1.1.1). 0 disables.
+  double stepThreshold = 3.0;
+};
+
+/// Two neighbouring picked lines whose ribs differ by more than the step threshold.
+struct InfillStep {
+  std::int64_t lineA = 0, lineB = 0;  ///< line indices, lineA < lineB
+  std::size_t positions = 0;          ///< columns along the lines where they differ that much
+  double largest = 0.0;               ///< largest difference, samples
 };
 
 struct InfillInfo {
@@ -62,6 +73,7 @@ struct InfillInfo {
   std::size_t outside = 0;      ///< picks outside the grid's columns (ignored)
   std::int64_t firstLine = 0, lastLine = 0;  ///< index range of the picked lines
   std::size_t filled = 0;       ///< defined columns of the result
+  std::vector<InfillStep> steps;  ///< steps between picked lines (see stepThreshold)
 };
 
 /// Infills index-space picks (i, j, k) onto an nx x ny Z-grid. Throws ValueError when
