@@ -314,6 +314,9 @@ TEST_F(PainterWindowTest, FloodFillFillsAClosedRing) {
   sendMouse(view(), QEvent::MouseButtonRelease, at(40, 35), Qt::LeftButton, Qt::NoButton);
   EXPECT_EQ(model().paintedCellCount(), filled);
   EXPECT_FALSE(window.lastMessage().isEmpty());
+  // The fill is one undo step.
+  QTest::keyClick(view(), Qt::Key_Z, Qt::ControlModifier);
+  EXPECT_EQ(model().paintedCellCount(), ring);
 }
 
 TEST_F(PainterWindowTest, DoneWithNothingPaintedSaysSoAndEmitsNothing) {
@@ -407,6 +410,18 @@ TEST_F(PainterWindowTest, OrientationMenuAndMaximize) {
   EXPECT_FALSE(window.controlPanel()->isVisible());
   view()->maximizeButton()->click();
   EXPECT_TRUE(window.controlPanel()->isVisible());
+}
+
+TEST_F(PainterWindowTest, ColormapChangesTheSliceColours) {
+  model().setCurrentSlice(12);
+  view()->repaint();
+  const QColor grey = view()->sliceImage().pixelColor(1, 1);  // value 50 = the low clip end
+  EXPECT_EQ(grey, QColor(0, 0, 0));
+  window.setColormap(int(painter_gui::Colormap::Seismic));
+  view()->repaint();
+  const QColor seismic = view()->sliceImage().pixelColor(1, 1);
+  EXPECT_GT(seismic.red(), 100);  // the low end of red-white-blue is dark red
+  EXPECT_LT(seismic.blue(), 30);
 }
 
 TEST_F(PainterWindowTest, SetScaleStretchesOneAxis) {

@@ -529,6 +529,12 @@ void MeshPainterWindow::openScaleDialog() {
   view_->setAxisScale({boxes[0]->value(), boxes[1]->value(), boxes[2]->value()});
 }
 
+void MeshPainterWindow::setColormap(int index) {
+  if (index < 0 || index >= colormapCombo_->count()) return;
+  colormapCombo_->setCurrentIndex(index);
+  view_->setColormap(painter_gui::Colormap(index));
+}
+
 bool MeshPainterWindow::addDisplayVolume(const QString& name, const surfwrap::Volume& volume) {
   if (volume.empty() || !(volume.dims() == target_.dims())) {
     say(tr("%1 cannot be the display volume: it must have the target's dimensions (%2 x %3 x %4)")

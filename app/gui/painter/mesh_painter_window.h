@@ -37,6 +37,10 @@ public:
   /// target's dimensions are accepted; otherwise returns false and says why in the status bar.
   bool addDisplayVolume(const QString& name, const surfwrap::Volume& volume);
 
+  /// Colormap of the display volume by menu index (painter_gui::colormapNames()); the main
+  /// window passes the 3D display's colormap here so both start alike (C.3.3.2).
+  void setColormap(int index);
+
   /// Sets the mesh resolution (C.3.3.1). If paint exists, asks the confirm handler first
   /// because the paint is erased; returns false if the user declined or C is invalid.
   bool changeResolution(int cellSize);
