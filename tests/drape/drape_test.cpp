@@ -111,8 +111,8 @@ TEST_F(DrapeFixture, PicksEvery10thInlineInfilledDrapedAndSnappedToTrough) {
               after.meanAbs, after.maxAbs);
   RecordProperty("within_1_sample_percent", std::to_string(100 * within1));
   RecordProperty("within_quarter_sample_percent", std::to_string(100 * within025));
-  EXPECT_GE(within1, 0.95);
-  EXPECT_GE(within025, 0.90);
+  EXPECT_GE(within1, 0.95);   // issue 5 target (the thesis reached 81.27 % on K12CD)
+  EXPECT_GE(within025, 0.93);  // measured 95.6 %: sub-sample snapping, not just the nearest voxel
 }
 
 TEST_F(DrapeFixture, SnappingGivesSubSamplePrecision) {
