@@ -9,24 +9,52 @@ namespace surfwrap::detail {
 void SpatialHash::build(std::span<const glm::vec3> points, float cell) {
   inv_ = 1.0f / cell;
   const std::size_t n = points.size();
-  // Load factor <= 0.5 keeps probe sequences short.
-  const std::size_t capacity = std::bit_ceil(std::max<std::size_t>(16, 2 * n));
-  shift_ = 64 - std::countr_zero(capacity);
-  slotMask_ = capacity - 1;
-  keys_.assign(capacity, kEmpty);
-  heads_.assign(capacity, -1);
   next_.resize(n);
-  pointKeys_.resize(n);
+  pointBlock_.resize(n);
+  pointLocal_.resize(n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t v = r.begin(); v < r.end(); ++v) pointKeys_[v] = pack(cellOf(points[v]));
+    for (std::size_t v = r.begin(); v < r.end(); ++v) {
+      const glm::ivec3 q = cellOf(points[v]);
+      pointBlock_[v] = pack(glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2));
+      pointLocal_[v] = std::uint8_t((q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4));
+    }
   });
-  for (std::size_t v = 0; v < n; ++v) {
-    const std::uint64_t key = pointKeys_[v];
-    std::size_t s = slotOf(key);
-    while (keys_[s] != kEmpty && keys_[s] != key) s = (s + 1) & slotMask_;
-    keys_[s] = key;
-    next_[v] = heads_[s];
-    heads_[s] = std::int32_t(v);
+  // Blocks are at most n; a surface fills a block with several points, so n/4 slots
+  // (load <= 0.5 for n/8 blocks) usually suffice; grow if not.
+  std::size_t capacity = std::bit_ceil(std::max<std::size_t>(64, n / 2));
+  for (;;) {
+    shift_ = 64 - std::countr_zero(capacity);
+    slotMask_ = capacity - 1;
+    keys_.assign(capacity, kEmpty);
+    blockOfSlot_.assign(capacity, -1);
+    heads_.clear();
+    std::size_t blocks = 0;
+    bool full = false;
+    std::uint64_t lastKey = kEmpty;
+    std::int32_t lastBlock = -1;
+    for (std::size_t v = 0; v < n && !full; ++v) {
+      const std::uint64_t key = pointBlock_[v];
+      if (key != lastKey) {
+        std::size_t s = slotOf(key);
+        while (keys_[s] != kEmpty && keys_[s] != key) s = (s + 1) & slotMask_;
+        if (keys_[s] == kEmpty) {
+          if (2 * (blocks + 1) > capacity) {
+            full = true;
+            break;
+          }
+          keys_[s] = key;
+          blockOfSlot_[s] = std::int32_t(blocks++);
+          heads_.resize(blocks * 64, -1);
+        }
+        lastKey = key;
+        lastBlock = blockOfSlot_[s];
+      }
+      std::int32_t& head = heads_[std::size_t(lastBlock) * 64 + pointLocal_[v]];
+      next_[v] = head;
+      head = std::int32_t(v);
+    }
+    if (!full) return;
+    capacity *= 4;
   }
 }
 

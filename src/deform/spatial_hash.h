@@ -1,6 +1,10 @@
 #pragma once
 // Uniform-grid spatial hash over points, for the proximity spheres of Prevent
 // Intersections (thesis 3.6.3). Internal to the deform layer.
+//
+// Cells are grouped in 4x4x4 blocks; a hash table maps a block to its 64 cell heads, so
+// the 27 cells around a point live in one or a few blocks (a few cache lines) instead of
+// 27 scattered slots, and consecutive queries of a mesh (spatially coherent) reuse them.
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -20,15 +24,21 @@ public:
   /// points within `cell` of p).
   template <class F> void forEachNear(const glm::vec3& p, F&& f) const {
     const glm::ivec3 c = cellOf(p);
+    std::uint64_t lastKey = kEmpty;
+    std::int32_t lastBlock = -1;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
-          const std::int32_t head = find(pack(c + glm::ivec3(dx, dy, dz)));
-          for (std::int32_t u = head; u >= 0; u = next_[std::size_t(u)]) f(std::uint32_t(u));
+          const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
+          const glm::ivec3 b(q.x >> 2, q.y >> 2, q.z >> 2);
+          const std::uint64_t key = pack(b);
+          if (key != lastKey) lastKey = key, lastBlock = findBlock(key);
+          if (lastBlock < 0) continue;
+          const int local = (q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4);
+          for (std::int32_t u = heads_[std::size_t(lastBlock) * 64 + std::size_t(local)]; u >= 0; u = next_[std::size_t(u)])
+            f(std::uint32_t(u));
         }
   }
-
-  std::size_t bytes() const { return keys_.capacity() * 8 + heads_.capacity() * 4 + next_.capacity() * 4; }
 
 private:
   static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
@@ -41,9 +51,9 @@ private:
            (((std::uint64_t(c.z) + bias) & mask) << 42);
   }
   std::size_t slotOf(std::uint64_t key) const { return std::size_t((key * 0x9E3779B97F4A7C15ull) >> shift_); }
-  std::int32_t find(std::uint64_t key) const {
+  std::int32_t findBlock(std::uint64_t key) const {
     for (std::size_t s = slotOf(key);; s = (s + 1) & slotMask_) {
-      if (keys_[s] == key) return heads_[s];
+      if (keys_[s] == key) return blockOfSlot_[s];
       if (keys_[s] == kEmpty) return -1;
     }
   }
@@ -51,10 +61,12 @@ private:
   float inv_ = 1.0f;
   int shift_ = 63;
   std::size_t slotMask_ = 0;
-  std::vector<std::uint64_t> keys_;
-  std::vector<std::int32_t> heads_;
-  std::vector<std::int32_t> next_;
-  std::vector<std::uint64_t> pointKeys_;
+  std::vector<std::uint64_t> keys_;         // block keys, open addressing
+  std::vector<std::int32_t> blockOfSlot_;   // block index per slot
+  std::vector<std::int32_t> heads_;         // 64 cell heads per block
+  std::vector<std::int32_t> next_;          // per point: next point in its cell
+  std::vector<std::uint64_t> pointBlock_;
+  std::vector<std::uint8_t> pointLocal_;
 };
 
 }  // namespace surfwrap::detail

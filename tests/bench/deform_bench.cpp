@@ -1,0 +1,252 @@
+// Speed of the deformation (thesis 3.6): one full iteration on a ~1M-vertex mesh against
+// one iteration of vtkWindowedSincPolyDataFilter on the same mesh (measured in the same
+// run), the cost of Prevent Intersections (thesis 3.6.3: "roughly four times"), showing
+// a cached step of a 200k-vertex wrap, and the cache memory of a 200-step wrap.
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <vtkCellArray.h>
+#include <vtkNew.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkWindowedSincPolyDataFilter.h>
+
+#include "surfwrap/core/classification.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/deform/deformer.h"
+#include "surfwrap/deform/iteration_cache.h"
+#include "surfwrap/deform/wrap_session.h"
+#include "surfwrap/painter/basis_mesh.h"
+
+using namespace surfwrap;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Closed torus grid (valence 6 everywhere) around the k axis: nu x nv vertices.
+TriMesh torusMesh(glm::vec3 c, float R, float r, int nu, int nv) {
+  TriMesh m;
+  m.positions.reserve(std::size_t(nu) * std::size_t(nv));
+  for (int a = 0; a < nu; ++a)
+    for (int b = 0; b < nv; ++b) {
+      const double u = 2 * kPi * a / nu, v = 2 * kPi * b / nv;
+      m.positions.push_back(c + glm::vec3(float((R + r * std::cos(v)) * std::cos(u)), float((R + r * std::cos(v)) * std::sin(u)),
+                                          float(r * std::sin(v))));
+    }
+  auto id = [&](int a, int b) { return std::uint32_t(((a + nu) % nu) * nv + (b + nv) % nv); };
+  for (int a = 0; a < nu; ++a)
+    for (int b = 0; b < nv; ++b) {
+      m.triangles.push_back({id(a, b), id(a + 1, b), id(a + 1, b + 1)});
+      m.triangles.push_back({id(a, b), id(a + 1, b + 1), id(a, b + 1)});
+    }
+  return m;
+}
+
+// Torus target (tube radius 20) inside a torus basis (tube radius 30): all vertices free.
+struct TorusCase {
+  Volume volume, labels;
+  TriMesh basis;
+  TorusCase(int nu, int nv) {
+    const Dims d{300, 300, 90};
+    volume = Volume(d, VoxelType::UInt8);
+    const glm::vec3 c(149.5f, 149.5f, 44.5f);
+    for (std::int64_t k = 0; k < d.nz; ++k)
+      for (std::int64_t j = 0; j < d.ny; ++j)
+        for (std::int64_t i = 0; i < d.nx; ++i) {
+          const double q = std::hypot(i - c.x, j - c.y) - 100.0, z = k - c.z;
+          volume.setValue(i, j, k, q * q + z * z <= 400.0 ? 200.0 : 30.0);
+        }
+    labels = classify(volume, Classifier(TargetRange{128, 255}));
+    basis = torusMesh(c, 100.0f, 30.0f, nu, nv);
+  }
+};
+
+TorusCase& bigTorus() {
+  static TorusCase t(2000, 500);  // 1,000,000 vertices, edges ~0.3-0.4 voxel
+  return t;
+}
+
+// Best-of-`repeats` wall time of one Update() with `iterations` smoothing iterations.
+double vtkSincSeconds(const TriMesh& mesh, int iterations, int repeats) {
+  vtkNew<vtkPoints> pts;
+  pts->SetDataTypeToFloat();
+  pts->SetNumberOfPoints(vtkIdType(mesh.positions.size()));
+  for (std::size_t v = 0; v < mesh.positions.size(); ++v)
+    pts->SetPoint(vtkIdType(v), mesh.positions[v].x, mesh.positions[v].y, mesh.positions[v].z);
+  vtkNew<vtkCellArray> polys;
+  for (const auto& t : mesh.triangles) {
+    const vtkIdType ids[3] = {t.x, t.y, t.z};
+    polys->InsertNextCell(3, ids);
+  }
+  vtkNew<vtkPolyData> pd;
+  pd->SetPoints(pts);
+  pd->SetPolys(polys);
+  vtkNew<vtkWindowedSincPolyDataFilter> f;
+  f->SetInputData(pd);
+  f->SetNumberOfIterations(iterations);
+  f->BoundarySmoothingOff();
+  f->FeatureEdgeSmoothingOff();
+  f->NonManifoldSmoothingOff();
+  double best = 1e300;
+  for (int r = 0; r < repeats; ++r) {
+    f->Modified();
+    const auto t0 = std::chrono::steady_clock::now();
+    f->Update();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    best = std::min(best, s);
+  }
+  return best;
+}
+
+// One iteration = normals, projection, centring, voxel test, fixing, permeability (and the
+// guard when on), plus appending the result to the iteration cache.
+double deformIterationSeconds(Deformer& d, IterationCache& cache, const TriMesh& basis, StepStats* out = nullptr) {
+  const std::vector<VertexState> free(basis.positions.size(), VertexState::Free);
+  d.setState(basis.positions, free);  // fresh normals: counted
+  const auto t0 = std::chrono::steady_clock::now();
+  const StepStats st = d.step();
+  cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  cache.truncate(0);
+  if (out) *out = st;
+  return s;
+}
+
+void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
+  TorusCase& t = bigTorus();
+  DeformParams p;
+  Deformer d(t.basis, t.volume, t.labels, p);
+  IterationCache cache;
+  cache.reset(t.basis.positions, std::vector<VertexState>(t.basis.positions.size(), VertexState::Free));
+  double best = 1e300;
+  for (auto _ : state) {
+    const double s = deformIterationSeconds(d, cache, t.basis);
+    best = std::min(best, s);
+    state.SetIterationTime(s);
+  }
+  const double nv = double(t.basis.positions.size());
+  // VTK: one Update() with one iteration (includes the filter's own set-up), and the
+  // marginal cost of one more iteration, (T(11) - T(1)) / 10.
+  const double vtk1 = vtkSincSeconds(t.basis, 1, 3), vtk11 = vtkSincSeconds(t.basis, 11, 3);
+  const double ours = best * 1e9 / nv, vtkCall = vtk1 * 1e9 / nv, vtkIter = (vtk11 - vtk1) / 10.0 * 1e9 / nv;
+  state.counters["vertices"] = nv;
+  state.counters["ns_per_vertex"] = ours;
+  state.counters["vtk_sinc_call_ns_per_vertex"] = vtkCall;
+  state.counters["vtk_sinc_iter_ns_per_vertex"] = vtkIter;
+  state.counters["ratio_vs_vtk_call"] = ours / vtkCall;
+  state.counters["ratio_vs_vtk_iter"] = ours / vtkIter;
+}
+BENCHMARK(BM_DeformIteration_1M_vs_VtkWindowedSinc)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(5);
+
+void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
+  TorusCase& t = bigTorus();
+  DeformParams off, on;
+  on.preventIntersections = true;
+  Deformer d0(t.basis, t.volume, t.labels, off), d1(t.basis, t.volume, t.labels, on);
+  IterationCache cache;
+  cache.reset(t.basis.positions, std::vector<VertexState>(t.basis.positions.size(), VertexState::Free));
+  double bestOff = 1e300, bestOn = 1e300;
+  for (auto _ : state) {
+    bestOff = std::min(bestOff, deformIterationSeconds(d0, cache, t.basis));
+    StepStats st;
+    const double s = deformIterationSeconds(d1, cache, t.basis, &st);
+    bestOn = std::min(bestOn, s);
+    state.counters["reverted"] = double(st.reverted);
+    state.SetIterationTime(s);
+  }
+  const double nv = double(t.basis.positions.size());
+  state.counters["ns_per_vertex_guard"] = bestOn * 1e9 / nv;
+  state.counters["ns_per_vertex_plain"] = bestOff * 1e9 / nv;
+  state.counters["guard_cost_ratio"] = bestOn / bestOff;
+}
+BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(5);
+
+// A realistic 200-step wrap: the MR phantom's brain from its mask dilated by 3 voxels,
+// at cell size 1 (about 200k vertices).
+struct PhantomWrap {
+  SynthVolume sv;
+  std::unique_ptr<WrapSession> session;
+  PhantomWrap() {
+    sv = makeSynthetic("mr-phantom", {200, 1, -1.0});
+    const Dims d = sv.truth.dims();
+    std::vector<std::uint8_t> a(std::size_t(d.count())), b(a.size());
+    for (std::size_t i = 0; i < a.size(); ++i) a[i] = sv.truth.value(std::int64_t(i)) != 0;
+    const std::int64_t stride[3] = {1, d.nx, d.nx * d.ny}, len[3] = {d.nx, d.ny, d.nz};
+    for (int axis = 0; axis < 3; ++axis) {
+      for (std::int64_t l = 0; l < d.count(); ++l) {
+        const std::int64_t c = (l / stride[axis]) % len[axis];
+        std::uint8_t v = 0;
+        for (std::int64_t t = std::max<std::int64_t>(0, c - 3); t <= std::min(len[axis] - 1, c + 3) && !v; ++t)
+          v = a[std::size_t(l + (t - c) * stride[axis])];
+        b[std::size_t(l)] = v;
+      }
+      a.swap(b);
+    }
+    Volume mask = sv.truth.sameGrid(VoxelType::UInt8);
+    std::copy(a.begin(), a.end(), mask.data<std::uint8_t>());
+    DeformParams p;
+    p.maxSteps = 200;
+    p.convergence = 0.0;  // exactly 200 steps unless everything is fixed
+    session = std::make_unique<WrapSession>(painter::basisMeshFromMask(mask, 1), sv.volume, Classifier(sv.range), p);
+    session->run();
+  }
+};
+
+PhantomWrap& phantom() {
+  static PhantomWrap w;
+  return w;
+}
+
+void BM_ShowCachedStep_200kWrap(benchmark::State& state) {
+  WrapSession& s = *phantom().session;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<std::size_t> pick(0, s.stepCount() - 1);
+  std::vector<glm::vec3> pos;
+  double worst = 0.0;
+  for (auto _ : state) {
+    const std::size_t step = pick(rng);
+    const auto t0 = std::chrono::steady_clock::now();
+    s.positionsAt(step, pos);
+    benchmark::DoNotOptimize(pos.data());
+    worst = std::max(worst, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  // The slowest step (the one just before a keyframe): per step the best of 5 tries, so
+  // a preemption on this shared machine does not count as the cost of the step.
+  worst = 0.0;
+  for (std::size_t step = 0; step < s.stepCount(); ++step) {
+    double best = 1e300;
+    for (int r = 0; r < 5; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      s.positionsAt(step, pos);
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    worst = std::max(worst, best);
+  }
+  state.counters["vertices"] = double(s.basis().vertexCount());
+  state.counters["steps"] = double(s.stepCount() - 1);
+  state.counters["worst_ms"] = worst * 1e3;
+}
+BENCHMARK(BM_ShowCachedStep_200kWrap)->Unit(benchmark::kMillisecond);
+
+void BM_CacheMemory_200StepWrap(benchmark::State& state) {
+  WrapSession& s = *phantom().session;
+  for (auto _ : state) benchmark::DoNotOptimize(s.peakCacheBytes());
+  const double full = double(s.stepCount()) * double(s.basis().vertexCount()) * (sizeof(glm::vec3) + 1);
+  state.counters["vertices"] = double(s.basis().vertexCount());
+  state.counters["steps"] = double(s.stepCount() - 1);
+  state.counters["fixed_fraction"] = s.statsAt(s.stepCount() - 1).fixedFraction;
+  state.counters["peak_cache_MB"] = double(s.peakCacheBytes()) / 1e6;
+  state.counters["full_copies_MB"] = full / 1e6;
+  state.counters["fraction_of_full"] = double(s.peakCacheBytes()) / full;
+  state.counters["run_seconds"] = s.lastRun().seconds;
+}
+BENCHMARK(BM_CacheMemory_200StepWrap)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
