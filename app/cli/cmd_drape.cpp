@@ -6,6 +6,7 @@
 // The sheet moves down onto the event from above; --raise moves it up from below.
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <ostream>
@@ -65,6 +66,10 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
   if (!isMeshPath(surfacePath) && !isZGridPath(surfacePath))
     throw ValueError("--surface " + surfacePath + ": unknown format '" + fileExtension(surfacePath) +
                      "' (a Z-grid .xyz .zmap or a mesh .ply .obj .stl .vtp .ts)");
+
+  // Missing inputs fail before the (possibly long) volume read.
+  for (const auto& in : {std::optional<std::string>(surfacePath), args.get("--compare")})
+    if (in && !std::filesystem::is_regular_file(*in)) throw IoError("cannot open " + *in + ": no such file");
 
   // Table C.2 defaults, then the flags shared with `wrap`.
   DeformParams p = DeformParams::drapingDefaults();
