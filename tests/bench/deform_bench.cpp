@@ -166,13 +166,13 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
 }
 BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(5);
 
-// A realistic 200-step wrap: the MR phantom's brain from its mask dilated by 3 voxels,
+// A realistic wrap (at most 200 steps): the MR phantom's brain from its mask dilated by 3 voxels,
 // at cell size 1 (about 200k vertices).
 struct PhantomWrap {
   SynthVolume sv;
   std::unique_ptr<WrapSession> session;
   PhantomWrap() {
-    sv = makeSynthetic("mr-phantom", {200, 1, -1.0});
+    sv = makeSynthetic("mr-phantom", {256, 1, -1.0});
     const Dims d = sv.truth.dims();
     std::vector<std::uint8_t> a(std::size_t(d.count())), b(a.size());
     for (std::size_t i = 0; i < a.size(); ++i) a[i] = sv.truth.value(std::int64_t(i)) != 0;
@@ -202,7 +202,7 @@ PhantomWrap& phantom() {
   return w;
 }
 
-void BM_ShowCachedStep_200kWrap(benchmark::State& state) {
+void BM_ShowCachedStep_PhantomWrap(benchmark::State& state) {
   WrapSession& s = *phantom().session;
   std::mt19937 rng(5);
   std::uniform_int_distribution<std::size_t> pick(0, s.stepCount() - 1);
@@ -231,9 +231,9 @@ void BM_ShowCachedStep_200kWrap(benchmark::State& state) {
   state.counters["steps"] = double(s.stepCount() - 1);
   state.counters["worst_ms"] = worst * 1e3;
 }
-BENCHMARK(BM_ShowCachedStep_200kWrap)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ShowCachedStep_PhantomWrap)->Unit(benchmark::kMillisecond);
 
-void BM_CacheMemory_200StepWrap(benchmark::State& state) {
+void BM_CacheMemory_PhantomWrap(benchmark::State& state) {
   WrapSession& s = *phantom().session;
   for (auto _ : state) benchmark::DoNotOptimize(s.peakCacheBytes());
   const double full = double(s.stepCount()) * double(s.basis().vertexCount()) * (sizeof(glm::vec3) + 1);
@@ -245,7 +245,7 @@ void BM_CacheMemory_200StepWrap(benchmark::State& state) {
   state.counters["fraction_of_full"] = double(s.peakCacheBytes()) / full;
   state.counters["run_seconds"] = s.lastRun().seconds;
 }
-BENCHMARK(BM_CacheMemory_200StepWrap)->Iterations(1);
+BENCHMARK(BM_CacheMemory_PhantomWrap)->Iterations(1);
 
 }  // namespace
 
