@@ -764,6 +764,12 @@ int MainWindow::basisMeshViewId() const {
   return m ? m->viewId : 0;
 }
 
+int MainWindow::importedMeshViewId(const QString& path) const {
+  for (auto& m : meshes_)
+    if ((m->kind == MeshKind::Imported || m->kind == MeshKind::ZGrid) && m->path == path) return m->viewId;
+  return 0;
+}
+
 std::optional<glm::dvec3> MainWindow::shownMeshCentre() const {
   const MeshEntry* m = meshByKind(MeshKind::Wrapped);
   if (!m) m = meshByKind(MeshKind::Basis);

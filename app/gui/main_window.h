@@ -77,6 +77,8 @@ public:
   const WrapSession* session() const { return session_.get(); }
   int wrappedMeshViewId() const;
   int basisMeshViewId() const;
+  /// View id of the mesh imported from `path` (0 if none).
+  int importedMeshViewId(const QString& path) const;
   const Volume* targetVolume() const;
   const QString& lastError() const { return lastError_; }
   bool isDirty() const { return dirty_; }

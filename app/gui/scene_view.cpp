@@ -555,6 +555,11 @@ std::vector<glm::vec3> SceneView::meshPointsForTest(int id) const {
   return out;
 }
 
+std::size_t SceneView::highlightedTrianglesForTest(int id) const {
+  auto it = d_->meshes.find(id);
+  return it == d_->meshes.end() ? 0 : std::size_t(it->second.highlightPoly->GetNumberOfCells());
+}
+
 void SceneView::resetCamera() {
   auto* cam = d_->renderer->GetActiveCamera();
   // Seismic convention: look obliquely from above with k (time) growing downward on screen;

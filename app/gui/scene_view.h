@@ -58,6 +58,8 @@ public:
   void setMeshHighlightedTriangles(int id, const std::vector<std::uint32_t>& triangles);
   /// The positions the VTK poly data currently holds, in index space (tests).
   std::vector<glm::vec3> meshPointsForTest(int id) const;
+  /// Number of triangles drawn in the Show Intersections highlight (tests).
+  std::size_t highlightedTrianglesForTest(int id) const;
 
   void resetCamera();
   /// Seismic: k (time/depth) points down on screen; medical: z points up.

@@ -1,0 +1,175 @@
+// Main window file handling and display options a user reaches with the mouse: drag and
+// drop, recent files, remembered parameters, Cancel, Show Intersections, exports.
+#include <filesystem>
+
+#include <QApplication>
+#include <QCheckBox>
+#include <QMimeData>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QTest>
+#include <QTreeWidget>
+#include <QUrl>
+
+#include <gtest/gtest.h>
+
+#include "main_window.h"
+#include "mesh_tools.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/io/mesh_io.h"
+#include "surfwrap/io/volume_io.h"
+
+using namespace surfwrap;
+using namespace surfwrap::gui;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tempDir(const char* name) {
+  fs::path d = fs::temp_directory_path() / ("surfwrap_guifiles_" + std::string(name));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+QTreeWidgetItem* findItem(QTreeWidget* list, const QString& text) {
+  auto found = list->findItems(text, Qt::MatchExactly | Qt::MatchRecursive);
+  return found.isEmpty() ? nullptr : found.first();
+}
+}  // namespace
+
+TEST(MainWindowFiles, DropAVolumeOpensItAndRemembersIt) {
+  const fs::path dir = tempDir("drop");
+  const fs::path file = dir / "sphere.nii.gz";
+  writeVolume(file.string(), makeSynthetic("sphere").volume);
+  // Real drag and drop needs a platform drag session; call the window's handlers directly.
+  struct DropWindow : MainWindow {
+    using MainWindow::dragEnterEvent;
+    using MainWindow::dropEvent;
+  } w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(QTest::qWaitForWindowExposed(&w));
+  auto* mime = new QMimeData;
+  mime->setUrls({QUrl::fromLocalFile(QString::fromStdString(file.string()))});
+  QDragEnterEvent enter(QPoint(200, 200), Qt::CopyAction, mime, Qt::LeftButton, Qt::NoModifier);
+  enter.setAccepted(false);
+  w.dragEnterEvent(&enter);
+  EXPECT_TRUE(enter.isAccepted()) << "files may be dropped on the window";
+  QDropEvent drop(QPointF(200, 200), Qt::CopyAction, mime, Qt::LeftButton, Qt::NoModifier);
+  w.dropEvent(&drop);
+  ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
+  EXPECT_EQ(w.targetVolume()->nx(), 64);
+  EXPECT_NE(findItem(w.dataList(), "sphere.nii.gz"), nullptr);
+  const QStringList recent = QSettings().value("files/recent").toStringList();
+  ASSERT_FALSE(recent.isEmpty());
+  EXPECT_EQ(recent.first(), QString::fromStdString(file.string()));
+  delete mime;
+}
+
+TEST(MainWindowFiles, OpeningACorruptVolumeSaysWhyAndKeepsTheDemo) {
+  const fs::path dir = tempDir("corrupt");
+  const fs::path file = dir / "broken.nii.gz";
+  {
+    std::FILE* f = std::fopen(file.string().c_str(), "wb");
+    std::fputs("not a volume at all", f);
+    std::fclose(f);
+  }
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  const std::int64_t nx = w.targetVolume()->nx();
+  EXPECT_FALSE(w.openVolume(QString::fromStdString(file.string())));
+  EXPECT_TRUE(w.lastError().contains("broken.nii.gz"));
+  ASSERT_NE(w.targetVolume(), nullptr);
+  EXPECT_EQ(w.targetVolume()->nx(), nx);
+  EXPECT_NE(w.basisMeshViewId(), 0) << "the demo basis survives";
+}
+
+TEST(MainWindowFiles, ParametersAreRememberedAcrossSessions) {
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    DeformParams p = w.processPanel()->params();
+    p.elasticity = 0.8;
+    p.snapUp = SnapMode::Peak;
+    w.processPanel()->setParams(p);
+    w.close();  // closeEvent saves the settings
+  }
+  MainWindow again;
+  EXPECT_DOUBLE_EQ(again.processPanel()->params().elasticity, 0.8);
+  EXPECT_EQ(again.processPanel()->params().snapUp, SnapMode::Peak);
+  // Leave the thesis defaults for the other tests.
+  again.processPanel()->setParams(DeformParams{});
+  again.setInteractive(false);
+  again.close();
+}
+
+TEST(MainWindowFiles, CancelStopsTheRunAndKeepsTheUiUsable) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  ASSERT_TRUE(w.basisFromBox());  // a box takes many steps: time to cancel
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  EXPECT_FALSE(w.processPanel()->findChild<QWidget*>("runButton")->isEnabled());
+  EXPECT_TRUE(w.processPanel()->findChild<QWidget*>("cancelButton")->isEnabled());
+  w.cancelRun();
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  EXPECT_FALSE(w.isRunning());
+  EXPECT_FALSE(done.at(0).at(0).toBool()) << "reported as cancelled";
+  EXPECT_TRUE(w.processPanel()->findChild<QWidget*>("runButton")->isEnabled());
+  EXPECT_FALSE(w.processPanel()->findChild<QWidget*>("cancelButton")->isEnabled());
+}
+
+TEST(MainWindowFiles, ShowIntersectionsHighlightsASelfIntersectingMesh) {
+  const fs::path dir = tempDir("intersect");
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  // Two interpenetrating boxes in one mesh.
+  TriMesh m = makeBoxMesh({10, 10, 10}, {40, 40, 40}, 3.0f);
+  const TriMesh b = makeBoxMesh({25, 25, 25}, {55, 55, 55}, 3.0f);
+  const auto offset = std::uint32_t(m.positions.size());
+  m.positions.insert(m.positions.end(), b.positions.begin(), b.positions.end());
+  for (auto t : b.triangles) m.triangles.push_back(t + glm::uvec3(offset));
+  const QString path = QString::fromStdString((dir / "crossing.ply").string());
+  writeMesh(path.toStdString(), m, w.targetVolume()->indexToWorld());
+  ASSERT_TRUE(w.importMesh(path)) << w.lastError().toStdString();
+  const int id = w.importedMeshViewId(path);
+  ASSERT_NE(id, 0);
+  EXPECT_EQ(w.sceneView()->highlightedTrianglesForTest(id), 0u);
+  w.dataList()->setCurrentItem(findItem(w.dataList(), "crossing.ply"));
+  auto* box = w.findChild<QCheckBox*>("showIntersections");
+  ASSERT_NE(box, nullptr);
+  box->click();
+  EXPECT_GT(w.sceneView()->highlightedTrianglesForTest(id), 0u);
+  box->click();
+  EXPECT_EQ(w.sceneView()->highlightedTrianglesForTest(id), 0u);
+}
+
+TEST(MainWindowFiles, ExportsAfterRun) {
+  const fs::path dir = tempDir("export");
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.wait(60000));
+  const QString mesh = QString::fromStdString((dir / "salt.ply").string());
+  const QString labels = QString::fromStdString((dir / "salt_labels.nii.gz").string());
+  ASSERT_TRUE(w.exportMesh(mesh)) << w.lastError().toStdString();
+  ASSERT_TRUE(w.exportLabels(labels)) << w.lastError().toStdString();
+  const TriMesh back = readMesh(mesh.toStdString(), w.targetVolume()->indexToWorld());
+  EXPECT_EQ(back.vertexCount(), w.session()->basis().vertexCount());
+  const Volume lab = readVolume(labels.toStdString());
+  EXPECT_EQ(lab.dims(), w.targetVolume()->dims());
+  // The wrapped salt is a sizeable part of the volume, not empty and not everything.
+  const double share = double(countTargets(lab)) / double(lab.voxelCount());
+  EXPECT_GT(share, 0.05);
+  EXPECT_LT(share, 0.8);
+  EXPECT_FALSE(w.exportLabels("/nonexistent-dir/labels.nii.gz"));
+  EXPECT_FALSE(w.lastError().isEmpty());
+}
