@@ -17,6 +17,7 @@ namespace surfwrap {
 namespace {
 
 constexpr double kXyzOffNodeTolerance = 0.01;  // column units: tighter than any real pick jitter
+constexpr double kMaxK = 1e9;  // |k| beyond this is no position on any grid (and would overflow float)
 
 std::string lower(std::string_view s) {
   std::string out(s);
@@ -227,7 +228,8 @@ ZGrid readXyzZGrid(const std::string& path, const Volume& grid, ZGridReadInfo* i
   std::vector<double> sum(z.size(), 0.0);
   for (const auto& p : points) {
     const double ri = std::round(p.x), rj = std::round(p.y);
-    if (!z.contains(std::int64_t(ri), std::int64_t(rj)) || !std::isfinite(p.z)) {
+    // Range checks in double before any integer cast (a coordinate of 1e105 is just far away).
+    if (!(ri >= 0.0 && rj >= 0.0 && ri < double(z.nx()) && rj < double(z.ny())) || !(std::abs(p.z) <= kMaxK)) {
       ++info.outside;
       continue;
     }
@@ -442,6 +444,7 @@ ZGrid readZmapZGrid(const std::string& path, const Volume& grid, ZGridReadInfo* 
         }
       if (!ok) continue;
       const double k = world ? grid.toIndex({w.x, w.y, acc}).z : grid.axes()[2].toIndex(acc);
+      if (!(std::abs(k) <= kMaxK)) continue;
       z.set(i, j, float(k));
       ++landed;
     }

@@ -119,7 +119,7 @@ ZGrid infillPicks(std::span<const glm::dvec3> picks, std::int64_t nx, std::int64
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
     const double line = byInline ? p.x : p.y, along = byInline ? p.y : p.x;
     const double rl = std::round(line);
-    if (rl < 0 || rl >= double(nLine) || along < -0.5 || along > double(nAlong) - 0.5) {
+    if (rl < 0 || rl >= double(nLine) || along < -0.5 || along > double(nAlong) - 0.5 || std::abs(p.z) > 1e9) {
       ++info.outside;
       continue;
     }

@@ -84,12 +84,16 @@ ZGrid meshToZGrid(const TriMesh& mesh, std::int64_t nx, std::int64_t ny, const M
       ++info.verticalTriangles;
       continue;
     }
-    const auto lo = [](double p, double q, double r) { return std::min({p, q, r}); };
-    const auto hi = [](double p, double q, double r) { return std::max({p, q, r}); };
-    const std::int64_t i0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(lo(a.x, b.x, c.x) - 1e-6)));
-    const std::int64_t i1 = std::min<std::int64_t>(nx - 1, std::int64_t(std::floor(hi(a.x, b.x, c.x) + 1e-6)));
-    const std::int64_t j0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(lo(a.y, b.y, c.y) - 1e-6)));
-    const std::int64_t j1 = std::min<std::int64_t>(ny - 1, std::int64_t(std::floor(hi(a.y, b.y, c.y) + 1e-6)));
+    // Column range, clamped in double before the integer cast (positions may be anything).
+    const auto first = [](double v, std::int64_t n) {
+      return std::int64_t(std::clamp(std::ceil(v - 1e-6), 0.0, double(n)));
+    };
+    const auto last = [](double v, std::int64_t n) {
+      return std::int64_t(std::clamp(std::floor(v + 1e-6), -1.0, double(n - 1)));
+    };
+    if (!std::isfinite(area) || !std::isfinite(a.z + b.z + c.z)) continue;
+    const std::int64_t i0 = first(std::min({a.x, b.x, c.x}), nx), i1 = last(std::max({a.x, b.x, c.x}), nx);
+    const std::int64_t j0 = first(std::min({a.y, b.y, c.y}), ny), j1 = last(std::max({a.y, b.y, c.y}), ny);
     for (std::int64_t j = j0; j <= j1; ++j)
       for (std::int64_t i = i0; i <= i1; ++i) {
         const double px = double(i), py = double(j);
@@ -99,7 +103,9 @@ ZGrid meshToZGrid(const TriMesh& mesh, std::int64_t nx, std::int64_t ny, const M
         const double wc = 1.0 - wa - wb;
         constexpr double eps = -1e-6;
         if (wa < eps || wb < eps || wc < eps) continue;
-        const float k = float(wa * a.z + wb * b.z + wc * c.z);
+        const double kd = wa * a.z + wb * b.z + wc * c.z;
+        if (!(std::abs(kd) <= 1e30)) continue;
+        const float k = float(kd);
         const std::size_t n = z.index(i, j);
         float& best = z.values()[n];
         float& alt = other[n];

@@ -169,7 +169,7 @@ TEST(Infill, HolesOutsideRibsWhenNotFillingTheExtent) {
 
 TEST(Infill, RejectsEmptyAndOffGridPicks) {
   EXPECT_THROW(infillPicks({}, 10, 10, {}), ValueError);
-  std::vector<glm::dvec3> outside{{-5, 2, 3}, {50, 2, 3}};
+  std::vector<glm::dvec3> outside{{-5, 2, 3}, {50, 2, 3}, {1e105, 2, 3}, {2, 2, 1e200}};
   EXPECT_THROW(infillPicks(outside, 10, 10, {}), ValueError);
   EXPECT_EQ(parseInterpolant("linear"), Interpolant::Linear);
   EXPECT_THROW(parseInterpolant("cubic-ish"), ValueError);

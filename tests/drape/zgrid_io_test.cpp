@@ -145,13 +145,15 @@ TEST(ZGridXyz, RecognisesNullMarkersCommentsAndSparseFiles) {
             "106\t700\t  nan\n"
             "108 700 -99999\n"
             "+110 700 2.44D+02\n"
-            "999 999 300\n");
+            "999 999 300\n"
+            "1.7e105 700 240\n"
+            "102 700 1e-300\n");
   ZGridReadInfo info;
   const ZGrid z = readZGrid(path, g, &info);
-  EXPECT_EQ(info.records, 7u);
+  EXPECT_EQ(info.records, 9u);
   EXPECT_EQ(info.undefined, 4u);
-  EXPECT_EQ(info.outside, 1u);
-  EXPECT_EQ(z.definedCount(), 2u);
+  EXPECT_EQ(info.outside, 2u);  // far away is outside, never wrapped into an integer cast
+  EXPECT_EQ(z.definedCount(), 3u);
   EXPECT_NEAR(z.at(0, 0), 10.0, 1e-6);  // (240 - 200) / 4
   EXPECT_NEAR(z.at(5, 0), 11.0, 1e-6);
 }

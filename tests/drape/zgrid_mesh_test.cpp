@@ -111,4 +111,12 @@ TEST(ZGridMesh, RejectsGridsWithoutASurface) {
   sparse.set(2, 2, 1.0f);
   EXPECT_THROW(zgridToMesh(sparse), ValueError);
   EXPECT_THROW(meshToZGrid(TriMesh{}, 0, 4), ValueError);
+  // Far-away or non-finite vertices are simply off the grid (no overflowing casts).
+  TriMesh wild;
+  wild.positions = {{-3e38f, 0, 1}, {3e38f, 1, 1}, {0, 3e38f, 1}, {0, 0, NAN}, {1, 0, 2}, {0, 1, 2}};
+  wild.triangles = {{0, 1, 2}, {3, 4, 5}};
+  MeshToZGridInfo info;
+  ZGrid z;
+  EXPECT_NO_THROW(z = meshToZGrid(wild, 4, 4, {}, &info));
+  for (float k : z.values()) EXPECT_TRUE(std::isnan(k) || k == 1.0f) << k;  // the NaN triangle is skipped
 }
