@@ -171,3 +171,37 @@ TEST_F(DrapeFixture, HolesInTheBasisStayHoles) {
     }
   EXPECT_EQ(good, total);
 }
+
+TEST_F(DrapeFixture, OpenBordersDoNotShrinkWithoutTheTimeOnlyConstraint) {
+  // Constraint None lets vertices move in x/y too; the border of the open sheet centres
+  // along the border only, so the draped sheet keeps covering the survey.
+  const ZGrid basis = infillPicks(pickInlines(*truth, 10, 3.0), truth->nx(), truth->ny(), {});
+  const ZGridMesh m = zgridToMesh(basis);
+  DeformParams p = DeformParams::drapingDefaults();
+  p.constraint = DeformationConstraint::None;
+  p.expand = true;
+  p.snapDown = SnapMode::Trough;
+  WrapSession session(m.mesh, synth->volume, Classifier(synth->range), p);
+  session.run();
+  const TriMesh out = session.meshAt(session.stepCount() - 1);
+  const MeshTopology& topo = session.topology();
+  double worstInward = 0.0;
+  std::size_t border = 0;
+  for (std::size_t v = 0; v < out.vertexCount(); ++v) {
+    if (!topo.isBorder[v]) continue;
+    ++border;
+    const glm::vec3 d = out.positions[v] - m.mesh.positions[v];
+    worstInward = std::max(worstInward, double(std::hypot(d.x, d.y)));
+  }
+  MeshToZGridInfo info;
+  const ZGrid z = meshToZGrid(out, truth->nx(), truth->ny(), {}, &info);
+  const ZGridComparison c = compareZGrids(z, *truth);
+  std::printf("[ drape ] constraint none: %zu border vertices moved at most %.3f columns in map view; %zu columns "
+              "covered, %zu multi-valued, within 1 sample %.2f%%\n",
+              border, worstInward, info.columnsHit, info.multiValuedColumns, 100 * c.shareWithin(1.0));
+  // Border vertices slide along the border (corners round off by a column or two); they
+  // never pull the sheet in by the tens of columns free centring would.
+  EXPECT_LT(worstInward, 3.0);
+  EXPECT_GE(double(info.columnsHit), 0.99 * double(truth->size()));
+  EXPECT_GE(c.shareWithin(1.0), 0.9);
+}
