@@ -102,4 +102,20 @@ Volume wrapMappedVoxels(std::shared_ptr<const MappedFile> file, std::uint64_t of
   return Volume::wrap(dims, type, std::shared_ptr<void>(std::const_pointer_cast<MappedFile>(file)), data);
 }
 
+Volume tryMapSamples(const std::string& path, std::uint64_t offset, const SampleLayout& layout, std::uint64_t minBytes) {
+  // SampleType's first five enumerators coincide with VoxelType (io_util.h).
+  const bool native = int(layout.type) <= int(SampleType::Float32);
+  if (!native || layout.swapBytes || layout.slope != 1.0 || layout.inter != 0.0) return {};
+  const auto type = VoxelType(int(layout.type));
+  if (!canWrapMapped(offset, type)) return {};
+  const Dims& d = layout.dims;
+  if (d.nx <= 0 || d.ny <= 0 || d.nz <= 0) return {};
+  // Overflow-safe size check against the threshold (dims are validated by the caller).
+  const double bytes = double(d.nx) * double(d.ny) * double(d.nz) * double(voxelSize(type));
+  if (bytes < double(minBytes)) return {};
+  auto file = std::make_shared<const MappedFile>(path);
+  file->adviseSequential();
+  return wrapMappedVoxels(std::move(file), offset, d, type);
+}
+
 }  // namespace surfwrap::detail

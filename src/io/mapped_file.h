@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "io_util.h"
 #include "surfwrap/core/volume.h"
 
 namespace surfwrap::detail {
@@ -56,5 +57,16 @@ Volume wrapMappedVoxels(std::shared_ptr<const MappedFile> file, std::uint64_t of
 /// True when voxels of `type` at `offset` can be used in place: aligned offset (mmap
 /// returns page-aligned memory, so this is offset % voxelSize == 0).
 bool canWrapMapped(std::uint64_t offset, VoxelType type);
+
+/// Volumes at least this big are mapped by tryMapSamples; smaller ones are cheaper to copy
+/// (and a copy cannot SIGBUS if the file is truncated later).
+constexpr std::uint64_t kMapThresholdBytes = 16ull << 20;
+
+/// The readers' entry point for uncompressed data: a Volume over the mapped file when the
+/// samples at `offset` of `path` can be used as they are (a native voxel type, value =
+/// stored, host byte order, aligned offset, at least `minBytes` of voxels), else an empty
+/// Volume and the caller copies as before. Throws FormatError if the file is too short.
+Volume tryMapSamples(const std::string& path, std::uint64_t offset, const SampleLayout& layout,
+                     std::uint64_t minBytes = kMapThresholdBytes);
 
 }  // namespace surfwrap::detail

@@ -6,8 +6,11 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 set(SURFWRAP_FUZZ_SANITIZERS address,undefined)
-# -Wshadow=local is GCC-only; clang would warn about it on every file.
-set(_fuzz_flags -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g -Wno-unknown-warning-option)
+# -Wshadow=local is GCC-only; clang would warn about it on every file. UB checks are built
+# recoverable so the runtime decides: UBSAN_OPTIONS=halt_on_error=1 (scripts/fuzz.sh's
+# default) makes the first UB a crash with its input saved; halt_on_error=0 (fuzz.sh -k)
+# logs every distinct UB site and keeps fuzzing past it.
+set(_fuzz_flags -fno-omit-frame-pointer -fsanitize-recover=undefined -g -Wno-unknown-warning-option)
 
 # The readers use nothing from the painter layer, and the painter uses C++20 features clang
 # 14 lacks (lambdas capturing structured bindings): fuzz builds drop it from io's link
