@@ -53,7 +53,8 @@ ZGridMesh zgridToMesh(const ZGrid& zgrid, const ZGridMeshOptions& options) {
     }
   if (out.mesh.triangles.empty())
     throw ValueError("the Z-grid has no three defined neighbouring columns: no surface to drape (" +
-                     std::to_string(zgrid.definedCount()) + " defined columns)");
+                     std::to_string(zgrid.definedCount()) +
+                     " defined columns; sparse picks need Point Set Infill first)");
   out.isolatedColumns = zgrid.definedCount() - out.mesh.positions.size();
   return out;
 }
