@@ -24,18 +24,24 @@ public:
   /// points within `cell` of p).
   template <class F> void forEachNear(const glm::vec3& p, F&& f) const {
     const glm::ivec3 c = cellOf(p);
-    std::uint64_t lastKey = kEmpty;
-    std::int32_t lastBlock = -1;
+    // The 3x3x3 cells span at most 2 blocks per axis: look each block up once.
+    const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
+    std::int32_t blocks[2][2][2];
+    for (int z = 0; z < 2; ++z)
+      for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 2; ++x) {
+          const glm::ivec3 b = b0 + glm::ivec3(x, y, z);
+          const bool needed = ((c.x + 1) >> 2) >= b.x && ((c.y + 1) >> 2) >= b.y && ((c.z + 1) >> 2) >= b.z;
+          blocks[z][y][x] = needed ? findBlock(pack(b)) : -1;
+        }
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
-          const glm::ivec3 b(q.x >> 2, q.y >> 2, q.z >> 2);
-          const std::uint64_t key = pack(b);
-          if (key != lastKey) lastKey = key, lastBlock = findBlock(key);
-          if (lastBlock < 0) continue;
+          const std::int32_t block = blocks[(q.z >> 2) - b0.z][(q.y >> 2) - b0.y][(q.x >> 2) - b0.x];
+          if (block < 0) continue;
           const int local = (q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4);
-          for (std::int32_t u = heads_[std::size_t(lastBlock) * 64 + std::size_t(local)]; u >= 0; u = next_[std::size_t(u)])
+          for (std::int32_t u = heads_[std::size_t(block) * 64 + std::size_t(local)]; u >= 0; u = next_[std::size_t(u)])
             f(std::uint32_t(u));
         }
   }
