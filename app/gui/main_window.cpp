@@ -48,6 +48,7 @@
 
 #if __has_include("painter/mesh_painter_window.h")
 #include "painter/mesh_painter_window.h"
+#include "surfwrap/painter/painter_model.h"
 #define SURFWRAP_HAVE_PAINTER 1
 #endif
 
@@ -320,9 +321,35 @@ void MainWindow::buildDocks() {
 #ifdef SURFWRAP_HAVE_PAINTER
     try {
       auto* w = new MeshPainterWindow(*t, panel_->classifier(), this);
+      w->setObjectName("meshPainter");
       w->setAttribute(Qt::WA_DeleteOnClose);
-      connect(w, &MeshPainterWindow::basisMeshReady, this, [this](const TriMesh& mesh, int cellSize) {
+      // Continue from the current paint (e.g. a reopened project or an earlier session).
+      if (!paintedCells_.empty() && basisCellSize_ > 0) {
+        w->model().setCellSize(basisCellSize_);
+        painter::CellGrid cells = painter::CellGrid::forVolume(t->dims(), basisCellSize_);
+        for (const auto& c : paintedCells_)
+          if (cells.contains(c[0], c[1], c[2])) cells.set(c[0], c[1], c[2], true);
+        w->model().setCells(cells);
+      }
+      connect(w, &MeshPainterWindow::basisMeshReady, this, [this, w](const TriMesh& mesh, int cellSize) {
         setBasis(mesh, cellSize, QString("Painted basis: cell size %1").arg(cellSize));
+        // Keep the paint itself for the project file (volumes by path + painted cells).
+        const painter::CellGrid& cells = w->model().cells();
+        const auto& d = cells.dims();
+        paintedCells_.clear();
+        cells.forEachBlock([&](std::int64_t bx, std::int64_t by, std::int64_t bz, const painter::CellGrid::Block& bits) {
+          constexpr int S = painter::CellGrid::kBlockSide;
+          for (int z = 0; z < S; ++z) {
+            std::uint64_t word = bits[std::size_t(z)];
+            while (word) {
+              const int bit = __builtin_ctzll(word);
+              word &= word - 1;
+              const std::int64_t a = bx * S + bit % S, b = by * S + bit / S, c = bz * S + z;
+              if (a < d.nx && b < d.ny && c < d.nz)
+                paintedCells_.push_back({std::int32_t(a), std::int32_t(b), std::int32_t(c)});
+            }
+          }
+        });
       });
       w->show();
     } catch (const Error& e) {

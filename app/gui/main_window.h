@@ -83,6 +83,7 @@ public:
   const QString& lastError() const { return lastError_; }
   bool isDirty() const { return dirty_; }
   QTreeWidget* dataList() const { return dataList_; }
+  std::size_t paintedCellCount() const { return paintedCells_.size(); }
   /// Milliseconds from the last steps-slider change to its rendered frame (-1 = none yet).
   double lastScrubMs() const { return lastScrubMs_; }
   /// World-space centre of the wrapped (else basis) mesh's bounding box.

@@ -173,3 +173,45 @@ TEST(MainWindowFiles, ExportsAfterRun) {
   EXPECT_FALSE(w.exportLabels("/nonexistent-dir/labels.nii.gz"));
   EXPECT_FALSE(w.lastError().isEmpty());
 }
+
+#if __has_include("painter/mesh_painter_window.h")
+#include "painter/mesh_painter_window.h"
+#include "surfwrap/io/project_io.h"
+#include "surfwrap/painter/basis_mesh.h"
+#include "surfwrap/painter/painter_model.h"
+
+TEST(MainWindowFiles, PaintButtonOpensThePainterAndDoneSetsTheBasisAndPaint) {
+  const fs::path dir = tempDir("paint");
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  const std::size_t demoCells = w.paintedCellCount();
+  ASSERT_GT(demoCells, 0u);
+  emit w.processPanel()->paintRequested();
+  auto* painter = w.findChild<MeshPainterWindow*>("meshPainter");
+  ASSERT_NE(painter, nullptr) << w.lastError().toStdString();
+  EXPECT_EQ(std::size_t(painter->model().paintedCellCount()), demoCells) << "the painter continues the current paint";
+
+  // The user paints a 3x3x3-cell block and clicks Done.
+  const Volume& t = *w.targetVolume();
+  painter::CellGrid cells = painter::CellGrid::forVolume(t.dims(), 4);
+  for (int c = 5; c < 8; ++c)
+    for (int b = 5; b < 8; ++b)
+      for (int a = 5; a < 8; ++a) cells.set(a, b, c, true);
+  painter->model().setCells(cells);
+  const TriMesh basis = painter::buildBasisMesh(cells, 4, nullptr, t.dims());
+  emit painter->basisMeshReady(basis, 4);
+  EXPECT_EQ(w.paintedCellCount(), 27u);
+  EXPECT_NE(w.basisMeshViewId(), 0);
+  EXPECT_TRUE(w.processPanel()->findChild<QWidget*>("runButton")->isEnabled());
+
+  const QString path = QString::fromStdString((dir / "paint.swproj").string());
+  ASSERT_TRUE(w.saveProjectTo(path));
+  const ProjectFile p = loadProject(path.toStdString());
+  EXPECT_EQ(p.cellSize, 4);
+  ASSERT_EQ(p.paintedCells.size(), 27u);
+  EXPECT_EQ(p.basis.vertexCount(), basis.vertexCount());
+  painter->close();
+}
+#endif

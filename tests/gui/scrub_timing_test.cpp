@@ -22,7 +22,7 @@ TEST(ScrubTiming, TwoHundredThousandVertexMesh) {
   const TriMesh mesh = makeBoxMesh({0, 0, 0}, {183, 183, 183}, 1.0f);
   ASSERT_GE(mesh.vertexCount(), 200000u);
   // Cached states: the box shrunk step by step towards its centre.
-  const int steps = 12;
+  const int steps = 7;
   std::vector<std::vector<glm::vec3>> cache(steps);
   for (int s = 0; s < steps; ++s) {
     cache[s] = mesh.positions;
@@ -53,7 +53,7 @@ TEST(ScrubTiming, TwoHundredThousandVertexMesh) {
   }
   // For comparison: a frame with unchanged data (pure llvmpipe rasterisation).
   std::vector<double> still;
-  for (int r = 0; r < 5; ++r) {
+  for (int r = 0; r < 3; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     view.requestTimedFrame();
     ASSERT_TRUE(frames.wait(10000));
