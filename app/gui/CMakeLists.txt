@@ -17,5 +17,6 @@ surfwrap_warnings(surfwrap_gui_lib)
 vtk_module_autoinit(TARGETS surfwrap_gui_lib MODULES ${VTK_LIBRARIES})
 
 add_executable(surfwrap-gui main.cpp)
-target_link_libraries(surfwrap-gui PRIVATE surfwrap_gui_lib)
+# Qt6::Test for QSignalSpy in --scrub-timing.
+target_link_libraries(surfwrap-gui PRIVATE surfwrap_gui_lib Qt6::Test)
 surfwrap_warnings(surfwrap-gui)

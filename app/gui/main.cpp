@@ -5,7 +5,11 @@
 
 #include <QApplication>
 #include <QCommandLineParser>
+#include <QSignalSpy>
 #include <QTimer>
+
+#include <algorithm>
+#include <vector>
 
 #include "main_window.h"
 #include "process_panel.h"
@@ -38,8 +42,12 @@ int main(int argc, char** argv) {
   QCommandLineOption drape("drape", "Use Surface Draping instead of Surface Wrapping.");
   QCommandLineOption fixed("highlight-fixed", "Turn on Highlight Fixed Vertices for the result.");
   QCommandLineOption distance("distance-to-basis", "Colour the result by its distance to the basis mesh.");
+  QCommandLineOption demoSize("demo-size", "Main dimension of the demo volume in voxels (default: its own).", "N");
+  QCommandLineOption paintCell("paint-cell", "Cell size of the demo's stand-in paint (default 4).", "C");
+  QCommandLineOption scrub("scrub-timing", "After --run, move the steps slider to K positions and log the time "
+                                           "from each slider change to its rendered frame.", "K");
   QCommandLineOption slices("slices", "Slice indices I,J,K of the target volume; -1 hides a slice.", "I,J,K");
-  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices, distance});
+  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices, distance, demoSize, paintCell, scrub});
   cli.process(app);
 
   MainWindow w;
@@ -68,7 +76,8 @@ int main(int argc, char** argv) {
     loaded = in.endsWith(".swproj", Qt::CaseInsensitive) ? w.openProject(in) : w.openVolume(in);
     if (!loaded && batch) return fail(w.lastError());
   } else {
-    loaded = w.loadDemo(cli.isSet(demo) ? cli.value(demo) : QString("salt-dome"));
+    loaded = w.loadDemo(cli.isSet(demo) ? cli.value(demo) : QString("salt-dome"), cli.value(demoSize).toInt(),
+                        cli.isSet(paintCell) ? cli.value(paintCell).toInt() : 4);
     if (!loaded && batch) return fail(w.lastError());
   }
   if (cli.isSet(drape)) w.processPanel()->setMode(surfwrap::gui::ProcessMode::Draping);
@@ -103,6 +112,22 @@ int main(int argc, char** argv) {
         fail(w.lastError());
         QApplication::exit(4);
         return;
+      }
+      if (cli.isSet(scrub)) {
+        // Slider positions spread over the cached steps; each waits for its frame.
+        const int k = std::max(2, cli.value(scrub).toInt());
+        const int last = w.processPanel()->stepCount() - 1;
+        std::vector<double> ms;
+        for (int i = 0; i < k; ++i) {
+          const int target = (i % 2 == 0) ? last * i / (2 * k) : last - last * i / (2 * k);
+          QSignalSpy frame(w.sceneView(), &surfwrap::gui::SceneView::frameRendered);
+          w.processPanel()->setCurrentStep(target);
+          if (frame.count() > 0 || frame.wait(30000)) ms.push_back(w.lastScrubMs());
+        }
+        std::sort(ms.begin(), ms.end());
+        if (!ms.empty())
+          std::printf("scrub timing: %zu slider changes, median %.1f ms, min %.1f ms, max %.1f ms\n", ms.size(),
+                      ms[ms.size() / 2], ms.front(), ms.back());
       }
       if (wantStep >= 0) w.processPanel()->setCurrentStep(wantStep);
       if (cli.isSet(fixed)) w.setHighlightFixed(true);

@@ -557,9 +557,11 @@ void MainWindow::updateTitle() {
 }
 
 // ---------------------------------------------------------------- volumes
-bool MainWindow::loadDemo(const QString& name) {
+bool MainWindow::loadDemo(const QString& name, int size, int paintCell) {
   try {
-    SynthVolume s = makeSynthetic(name.toStdString());
+    SynthOptions opt;
+    opt.size = size;
+    SynthVolume s = makeSynthetic(name.toStdString(), opt);
     clearAll();
     addVolume(s.volume, "demo:" + name, "Demo: " + name);
     panel_->setTargetRanges(s.range, s.range2);
@@ -568,7 +570,7 @@ bool MainWindow::loadDemo(const QString& name) {
     } else if (!s.truth.empty()) {
       // Stand-in for a user's rough paint so Run works at once: the cells of the true
       // object grown by one cell, at cell size 4 (what a quick paint session gives).
-      constexpr int kCell = 4;
+      const int kCell = std::max(1, paintCell);
       painter::CellGrid truthCells = painter::cellsFromMask(s.truth, kCell);
       painter::CellGrid grown(truthCells.dims());
       const auto& d = truthCells.dims();

@@ -53,7 +53,9 @@ public:
   void setInteractive(bool interactive) { interactive_ = interactive; }
 
   // ---- actions (each returns false and reports the error on failure) ----
-  bool loadDemo(const QString& name);  ///< "salt-dome", "mr-phantom", ... (makeSynthetic)
+  /// "salt-dome", "mr-phantom", ... (makeSynthetic); `size` 0 = the default size, `paintCell`
+  /// = cell size of the stand-in paint (the object grown by one cell).
+  bool loadDemo(const QString& name, int size = 0, int paintCell = 4);
   bool openVolume(const QString& path);
   bool importMesh(const QString& path);
   bool importZGrid(const QString& path);
