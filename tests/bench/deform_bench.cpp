@@ -104,28 +104,34 @@ double vtkSincSeconds(const TriMesh& mesh, int iterations, int repeats) {
 }
 
 // One iteration = normals, projection, centring, voxel test, fixing, permeability (and the
-// guard when on), plus appending the result to the iteration cache.
-double deformIterationSeconds(Deformer& d, IterationCache& cache, const TriMesh& basis, StepStats* out = nullptr) {
-  const std::vector<VertexState> free(basis.positions.size(), VertexState::Free);
-  d.setState(basis.positions, free);  // fresh normals: counted
-  const auto t0 = std::chrono::steady_clock::now();
-  const StepStats st = d.step();
-  cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  cache.truncate(0);
-  if (out) *out = st;
-  return s;
-}
+// guard when on), plus appending the result to the iteration cache. Timed in steady state:
+// after a warm-up step from the basis (the normals of a state are computed once, at the
+// end of the step that made it); the torus target is 10 voxels away, so every vertex is
+// still moving in these first steps.
+struct SteadyStepper {
+  Deformer d;
+  IterationCache cache;
+  SteadyStepper(const TorusCase& t, const DeformParams& p) : d(t.basis, t.volume, t.labels, p) {
+    cache.reset(d.positions(), d.states());
+    d.step();
+    cache.append(d.positions(), d.states(), d.moved(), d.restated(), StepStats{});
+  }
+  double stepSeconds(StepStats* out = nullptr) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const StepStats st = d.step();
+    cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (out) *out = st;
+    return s;
+  }
+};
 
 void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   TorusCase& t = bigTorus();
-  DeformParams p;
-  Deformer d(t.basis, t.volume, t.labels, p);
-  IterationCache cache;
-  cache.reset(t.basis.positions, std::vector<VertexState>(t.basis.positions.size(), VertexState::Free));
+  SteadyStepper stepper(t, DeformParams{});
   double best = 1e300;
   for (auto _ : state) {
-    const double s = deformIterationSeconds(d, cache, t.basis);
+    const double s = stepper.stepSeconds();
     best = std::min(best, s);
     state.SetIterationTime(s);
   }
@@ -147,14 +153,12 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   TorusCase& t = bigTorus();
   DeformParams off, on;
   on.preventIntersections = true;
-  Deformer d0(t.basis, t.volume, t.labels, off), d1(t.basis, t.volume, t.labels, on);
-  IterationCache cache;
-  cache.reset(t.basis.positions, std::vector<VertexState>(t.basis.positions.size(), VertexState::Free));
+  SteadyStepper plain(t, off), guarded(t, on);
   double bestOff = 1e300, bestOn = 1e300;
   for (auto _ : state) {
-    bestOff = std::min(bestOff, deformIterationSeconds(d0, cache, t.basis));
+    bestOff = std::min(bestOff, plain.stepSeconds());
     StepStats st;
-    const double s = deformIterationSeconds(d1, cache, t.basis, &st);
+    const double s = guarded.stepSeconds(&st);
     bestOn = std::min(bestOn, s);
     state.counters["reverted"] = double(st.reverted);
     state.SetIterationTime(s);
