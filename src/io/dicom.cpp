@@ -12,7 +12,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <cctype>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -35,7 +38,7 @@ const gdcm::Tag kSeriesUid(0x0020, 0x000e), kSeriesDescription(0x0008, 0x103e), 
     kOrientation(0x0020, 0x0037), kPixelSpacing(0x0028, 0x0030), kRows(0x0028, 0x0010), kColumns(0x0028, 0x0011),
     kFrames(0x0028, 0x0008), kSlope(0x0028, 0x1053), kIntercept(0x0028, 0x1052), kBitsStored(0x0028, 0x0101),
     kBitsAllocated(0x0028, 0x0100), kPixelRepresentation(0x0028, 0x0103), kSamplesPerPixel(0x0028, 0x0002),
-    kImagerPixelSpacing(0x0018, 0x1164);
+    kImagerPixelSpacing(0x0018, 0x1164), kHighBit(0x0028, 0x0102);
 
 // GDCM reports recoverable problems (e.g. incomplete pixel data, which it zero-pads) on
 // stderr; library code must stay silent, so its messages go to a sink we inspect.
@@ -55,6 +58,142 @@ std::ostringstream& gdcmSink() {
     gdcm::Trace::SetErrorStream(sink);
   });
   return sink;
+}
+
+// GDCM (as built by Debian) asserts, i.e. aborts, on some malformed files: a data set
+// truncated before the pixel data sends its reader into a fallback path that asserts on
+// the failed stream. Before GDCM sees a file we walk its part 10 structure ourselves:
+// 128-byte preamble, "DICM", group 0002 (explicit VR little endian), then the data set
+// element by element (sequences and encapsulated pixel data included), every length
+// inside the file. Incomplete trailing pixel data is left to GDCM (reported below).
+class Part10Walker {
+public:
+  explicit Part10Walker(std::string bytes) : b_(std::move(bytes)) {}
+
+  // "" when fine, "not DICOM" without the magic, else what is wrong.
+  std::string check() {
+    if (b_.size() < 132 || b_.compare(128, 4, "DICM") != 0) return "not DICOM";
+    std::uint64_t pos = 132;
+    std::string syntax;
+    bool any = false;
+    while (pos + 8 <= b_.size() && u16(pos) == 0x0002) {
+      Element e;
+      if (!readElement(pos, true, e)) return "truncated or malformed file meta header";
+      if (e.length == kUndefined) return "malformed file meta header (undefined length)";
+      if (e.valuePos + e.length > b_.size()) return "truncated file meta header";
+      if (e.element == 0x0010) syntax = b_.substr(std::size_t(e.valuePos), std::size_t(e.length));
+      pos = e.valuePos + e.length;
+      any = true;
+    }
+    if (!any) return "no file meta header";
+    if (pos + 8 > b_.size()) return "no data set after the file meta header (truncated)";
+    while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
+    if (syntax == "1.2.840.10008.1.2.1.99" || syntax == "1.2.840.10008.1.2.2") return "";  // deflated / big endian: GDCM's job
+    explicit_ = syntax != "1.2.840.10008.1.2";
+    return walk(pos, b_.size(), false) ? "" : "truncated or malformed data set";
+  }
+
+private:
+  static constexpr std::uint64_t kUndefined = 0xffffffffu;
+  struct Element {
+    unsigned group = 0, element = 0;
+    std::uint64_t length = 0, valuePos = 0;
+    bool sequence = false;
+  };
+  unsigned u16(std::uint64_t p) const { return std::uint8_t(b_[p]) | (unsigned(std::uint8_t(b_[p + 1])) << 8); }
+  std::uint64_t u32(std::uint64_t p) const { return std::uint64_t(u16(p)) | (std::uint64_t(u16(p + 2)) << 16); }
+
+  bool readElement(std::uint64_t pos, bool explicitVr, Element& e) const {
+    if (pos + 8 > b_.size()) return false;
+    e.group = u16(pos);
+    e.element = u16(pos + 2);
+    if (e.group == 0xfffe || !explicitVr) {  // items and delimiters never carry a VR
+      e.length = u32(pos + 4);
+      e.valuePos = pos + 8;
+      e.sequence = e.length == kUndefined;
+      return true;
+    }
+    const std::string vr = b_.substr(std::size_t(pos + 4), 2);
+    static const std::string kValid =
+        "AE AS AT CS DA DS DT FL FD IS LO LT OB OD OF OL OV OW PN SH SL SQ SS ST SV TM UC UI UL UN UR US UT UV";
+    static const std::string kLong = "OB OD OF OL OV OW SQ SV UC UN UR UT UV";  // 4-byte lengths
+    if (vr.size() != 2 || !std::isupper(static_cast<unsigned char>(vr[0])) ||
+        !std::isupper(static_cast<unsigned char>(vr[1])) || kValid.find(vr) == std::string::npos)
+      return false;
+    const bool longForm = kLong.find(vr) != std::string::npos;
+    const char a = vr[0], c = vr[1];
+    if (longForm) {
+      if (pos + 12 > b_.size()) return false;
+      e.length = u32(pos + 8);
+      e.valuePos = pos + 12;
+    } else {
+      e.length = u16(pos + 6);
+      e.valuePos = pos + 8;
+    }
+    e.sequence = (a == 'S' && c == 'Q') || e.length == kUndefined;
+    return true;
+  }
+
+  // Elements in [pos, end); with `untilDelimiter` stops after an item delimiter.
+  bool walk(std::uint64_t pos, std::uint64_t end, bool untilDelimiter, std::uint64_t* stop = nullptr, int depth = 0) {
+    if (depth > 64) return false;
+    while (pos < end) {
+      Element e;
+      if (!readElement(pos, explicit_, e)) return false;
+      if (e.group == 0xfffe && e.element == 0xe00d) {  // item delimiter
+        if (stop) *stop = e.valuePos;
+        return untilDelimiter;
+      }
+      if (e.length == kUndefined) {
+        if (!walkItems(e.valuePos, end, pos, depth, false)) return false;
+        continue;
+      }
+      if (e.valuePos + e.length > end) {
+        // Only the pixel data may end early (GDCM pads it and says so; we refuse it later).
+        return e.group == 0x7fe0 && e.element == 0x0010 && !untilDelimiter;
+      }
+      if (e.sequence && e.length > 0) {
+        std::uint64_t unused = 0;
+        if (!walkItems(e.valuePos, e.valuePos + e.length, unused, depth, true)) return false;
+      }
+      pos = e.valuePos + e.length;
+    }
+    return !untilDelimiter;
+  }
+
+  // Items of a sequence (or fragments of encapsulated pixel data) from pos; a defined
+  // range ends at `end`, an undefined one at the sequence delimiter. Sets `next`.
+  bool walkItems(std::uint64_t pos, std::uint64_t end, std::uint64_t& next, int depth, bool definedLength) {
+    while (pos < end) {
+      Element item;
+      if (!readElement(pos, false, item) || item.group != 0xfffe) return false;
+      if (item.element == 0xe0dd) {  // sequence delimiter
+        next = item.valuePos;
+        return true;
+      }
+      if (item.element != 0xe000) return false;
+      if (item.length == kUndefined) {
+        std::uint64_t after = 0;
+        if (!walk(item.valuePos, b_.size(), true, &after, depth + 1)) return false;
+        pos = after;
+      } else {
+        if (item.valuePos + item.length > end) return false;
+        pos = item.valuePos + item.length;
+      }
+    }
+    next = pos;
+    return definedLength && pos == end;  // an undefined length must end with its delimiter
+  }
+
+  std::string b_;
+  bool explicit_ = true;
+};
+
+std::string checkPart10(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return "cannot be opened";
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return Part10Walker(std::move(bytes)).check();
 }
 
 std::string where(const std::string& folder) { return "DICOM folder '" + folder + "': "; }
@@ -157,7 +296,7 @@ Volume toFloat(const Volume& v) {
 
 }  // namespace
 
-Volume readDicomSeries(const std::string& folder, const VolumeReadOptions& options, Progress* progress) {
+static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOptions& options, Progress* progress) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) throw IoError(where(folder) + "not a folder");
@@ -168,14 +307,23 @@ Volume readDicomSeries(const std::string& folder, const VolumeReadOptions& optio
   gdcm::Directory dir;
   dir.Load(folder, true);
   gdcm::Directory::FilenamesType files;
-  for (const auto& f : dir.GetFilenames())
-    if (fs::path(f).filename() != "DICOMDIR") files.push_back(f);
-  if (files.empty()) throw FormatError(where(folder) + "holds no files");
+  std::size_t seen = 0;
+  for (const auto& f : dir.GetFilenames()) {
+    if (fs::path(f).filename() == "DICOMDIR") continue;
+    ++seen;
+    const std::string problem = checkPart10(f);
+    if (problem == "not DICOM") continue;  // notes, thumbnails, pre-part-10 files
+    if (!problem.empty()) throw FormatError(where(folder) + f + ": " + problem);
+    files.push_back(f);
+  }
+  if (seen == 0) throw FormatError(where(folder) + "holds no files");
+  if (files.empty())
+    throw FormatError(where(folder) + "holds no DICOM images (" + std::to_string(seen) + " files checked)");
 
   gdcm::Scanner scanner;
   for (const gdcm::Tag& t : {kSeriesUid, kSeriesDescription, kPosition, kOrientation, kPixelSpacing, kRows, kColumns,
                              kFrames, kSlope, kIntercept, kBitsStored, kBitsAllocated, kPixelRepresentation,
-                             kSamplesPerPixel, kImagerPixelSpacing})
+                             kSamplesPerPixel, kImagerPixelSpacing, kHighBit})
     scanner.AddTag(t);
   if (!scanner.Scan(files)) throw IoError(where(folder) + "cannot scan the files");
 
@@ -240,6 +388,20 @@ Volume readDicomSeries(const std::string& folder, const VolumeReadOptions& optio
                         std::to_string(rows));
     const std::vector<double> o = numbers(scanner.GetValue(c, kOrientation));
     if (o.size() != 6) throw FormatError(where(folder) + f + " has no valid ImageOrientationPatient");
+    // Pixel description: GDCM asserts (aborts) on some impossible combinations.
+    const int allocated = int(number(scanner.GetValue(c, kBitsAllocated), -1));
+    const int stored = int(number(scanner.GetValue(c, kBitsStored), allocated));
+    const int highBit = int(number(scanner.GetValue(c, kHighBit), stored - 1));
+    const int representation = int(number(scanner.GetValue(c, kPixelRepresentation), 0));
+    const int samples = int(number(scanner.GetValue(c, kSamplesPerPixel), 1));
+    if (allocated != bitsAllocated || stored != bitsStored || (representation == 1) != isSigned)
+      throw FormatError(where(folder) + f + " has another pixel format than " + names.front());
+    if ((allocated != 8 && allocated != 16 && allocated != 32) || stored < 1 || stored > allocated || highBit < 0 ||
+        highBit >= allocated || (representation != 0 && representation != 1))
+      throw FormatError(where(folder) + f + ": invalid pixel description (BitsAllocated " + std::to_string(allocated) +
+                        ", BitsStored " + std::to_string(stored) + ", HighBit " + std::to_string(highBit) +
+                        ", PixelRepresentation " + std::to_string(representation) + ")");
+    if (samples != 1) throw UnsupportedError(where(folder) + "colour images (SamplesPerPixel > 1) are not supported");
     for (int n = 0; n < 6; ++n)
       if (std::abs(o[std::size_t(n)] - iop[std::size_t(n)]) > 1e-4)
         throw FormatError(where(folder) + f + " has another slice orientation than " + names.front());
@@ -340,6 +502,19 @@ Volume readDicomSeries(const std::string& folder, const VolumeReadOptions& optio
   vol.sourcePath = folder;
   reportProgress(progress, 1.0, "Reading DICOM slices");
   return vol;
+}
+
+// GDCM throws its own exceptions (std::exception) on some corrupt files: one typed error.
+Volume readDicomSeries(const std::string& folder, const VolumeReadOptions& options, Progress* progress) {
+  try {
+    return readDicomUnguarded(folder, options, progress);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw ResourceError(where(folder) + "out of memory (corrupt image sizes?)");
+  } catch (const std::exception& e) {
+    throw FormatError(where(folder) + "corrupt DICOM data (" + e.what() + ")");
+  }
 }
 
 Volume readDicomSeries(const std::string& folder, Progress* progress) {

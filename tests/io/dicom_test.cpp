@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 
@@ -193,6 +194,39 @@ TEST_F(DicomTest, FolderWithoutImagesAndMissingFolder) {
   const std::string msg = messageOf<FormatError>([&] { detail::readDicomSeries((dir_ / "empty").string(), nullptr); });
   EXPECT_NE(msg.find("no DICOM images"), std::string::npos) << msg;
   EXPECT_THROW(detail::readDicomSeries((dir_ / "nope").string(), nullptr), IoError);
+}
+
+}  // namespace
+
+namespace {
+
+// Random byte corruption of one slice gives a typed error or a volume, never a crash.
+TEST_F(DicomTest, CorruptFilesNeverCrash) {
+  constexpr int kRounds = 200;
+  const auto paths = writeAxial(dir_ / "s", 3, "1.2.3.4", "fuzz");
+  std::string original;
+  {
+    std::ifstream f(paths[1], std::ios::binary);
+    original.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  std::mt19937 rng(99);
+  int errors = 0, reads = 0;
+  for (int round = 0; round < kRounds; ++round) {
+    std::string bytes = original;
+    const int flips = 1 + int(rng() % 4);
+    for (int n = 0; n < flips; ++n) bytes[128 + rng() % (bytes.size() - 128)] = char(rng() & 0xff);
+    if (round % 10 == 0) bytes.resize(rng() % bytes.size());
+    std::ofstream(paths[1], std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
+    try {
+      const Volume v = detail::readDicomSeries((dir_ / "s").string(), nullptr);
+      EXPECT_GT(v.voxelCount(), 0);
+      ++reads;
+    } catch (const Error&) {
+      ++errors;
+    }
+  }
+  EXPECT_GT(errors, 0);
+  EXPECT_EQ(errors + reads, kRounds);
 }
 
 }  // namespace

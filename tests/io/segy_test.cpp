@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -251,6 +253,44 @@ TEST_F(SegyTest, CancelStopsTheRead) {
   CancellableProgress p;
   p.cancel();
   EXPECT_THROW(detail::readSegy(path, {}, &p), CancelledError);
+}
+
+}  // namespace
+
+namespace {
+
+// Corrupting random header bytes must give a typed error or a valid volume, never an
+// abort (segyio asserts on inconsistent sizes) or a crash.
+TEST_F(SegyTest, CorruptHeadersNeverCrash) {
+  const std::string path = make("gap");
+  std::string original;
+  {
+    std::ifstream f(path, std::ios::binary);
+    original.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  std::mt19937 rng(2024);
+  int errors = 0, reads = 0;
+  for (int round = 0; round < 300; ++round) {
+    std::string bytes = original;
+    const int flips = 1 + int(rng() % 6);
+    for (int n = 0; n < flips; ++n) {
+      // Binary header (3200..3599) and the first trace headers, where the decisions are.
+      const std::size_t at = 3200 + rng() % (400 + 3 * 440);
+      bytes[at] = char(rng() & 0xff);
+    }
+    if (round % 10 == 0) bytes.resize(rng() % bytes.size());  // truncation too
+    const std::string p = (dir_ / "fuzz.sgy").string();
+    std::ofstream(p, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
+    try {
+      const Volume v = read(p);
+      EXPECT_GT(v.voxelCount(), 0);
+      ++reads;
+    } catch (const Error&) {
+      ++errors;
+    }
+  }
+  EXPECT_GT(errors, 0);
+  EXPECT_EQ(errors + reads, 300);
 }
 
 }  // namespace
