@@ -5,6 +5,8 @@
 
 #include <QCheckBox>
 #include <QComboBox>
+#include <QDialog>
+#include <QDialogButtonBox>
 #include <QDoubleSpinBox>
 #include <QFormLayout>
 #include <QGroupBox>
@@ -218,7 +220,10 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   connect(processCombo_, &QComboBox::currentIndexChanged, this, [this](int i) {
     setMode(i == 0 ? ProcessMode::Wrapping : ProcessMode::Draping, true);
   });
-  connect(paintButton_, &QPushButton::clicked, this, &ProcessPanel::paintRequested);
+  connect(paintButton_, &QPushButton::clicked, this, [this] {
+    if (mode_ == ProcessMode::Wrapping) emit paintRequested();
+    else openRangeWindow();
+  });
   connect(boxButton_, &QPushButton::clicked, this, &ProcessPanel::basisFromBoxRequested);
   connect(runButton_, &QPushButton::clicked, this, &ProcessPanel::runRequested);
   connect(cancelButton_, &QPushButton::clicked, this, &ProcessPanel::cancelRequested);
@@ -388,6 +393,60 @@ void ProcessPanel::clearSteps() {
   }
   stepPlot_->setStats({});
   updateEnabled();
+}
+
+QWidget* ProcessPanel::openRangeWindow() {
+  auto* dlg = new QDialog(this);
+  dlg->setObjectName("rangeWindow");
+  dlg->setWindowTitle("Set Target Voxel Range");
+  dlg->setAttribute(Qt::WA_DeleteOnClose);
+  auto* form = new QFormLayout(dlg);
+  auto* plot = new HistogramPlot;
+  plot->setHistogram(histogram_->histogram());
+  plot->setMinimumSize(420, 140);
+  form->addRow(plot);
+  auto copy = [](QDoubleSpinBox* from, const char* name) {
+    auto* s = makeDouble(name, from->minimum(), from->maximum(), from->singleStep(), from->decimals(), from->toolTip());
+    s->setValue(from->value());
+    return s;
+  };
+  auto* lo1 = copy(range1Lo_, "dlgRange1Lo");
+  auto* hi1 = copy(range1Hi_, "dlgRange1Hi");
+  auto* on2 = new QCheckBox("Range 2");
+  on2->setChecked(range2Enabled_->isChecked());
+  auto* lo2 = copy(range2Lo_, "dlgRange2Lo");
+  auto* hi2 = copy(range2Hi_, "dlgRange2Hi");
+  auto row = [](QWidget* a, QWidget* b) {
+    auto* h = new QHBoxLayout;
+    h->addWidget(a);
+    h->addWidget(new QLabel("to"));
+    h->addWidget(b);
+    return h;
+  };
+  form->addRow("Range 1", row(lo1, hi1));
+  form->addRow(on2, row(lo2, hi2));
+  auto preview = [=] {
+    std::optional<TargetRange> second;
+    if (on2->isChecked()) second = TargetRange{lo2->value(), hi2->value()};
+    plot->setRanges(TargetRange{lo1->value(), hi1->value()}, second);
+    lo2->setEnabled(on2->isChecked());
+    hi2->setEnabled(on2->isChecked());
+  };
+  for (auto* s : {lo1, hi1, lo2, hi2}) connect(s, &QDoubleSpinBox::valueChanged, dlg, preview);
+  connect(on2, &QCheckBox::toggled, dlg, preview);
+  preview();
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel);
+  form->addRow(buttons);
+  connect(buttons, &QDialogButtonBox::rejected, dlg, &QDialog::reject);
+  connect(buttons, &QDialogButtonBox::accepted, dlg, [=, this] {
+    std::optional<TargetRange> second;
+    if (on2->isChecked()) second = TargetRange{lo2->value(), hi2->value()};
+    setTargetRanges(TargetRange{lo1->value(), hi1->value()}, second);
+    emit rangesChanged();
+    dlg->accept();
+  });
+  dlg->show();
+  return dlg;
 }
 
 int ProcessPanel::currentStep() const { return stepsSlider_->value(); }

@@ -65,6 +65,9 @@ public:
   int stepCount() const { return stepCount_; }
 
   HistogramPlot* histogramPlot() const { return histogram_; }
+  /// Surface Draping's "Set Target Voxel Range" window (C.4.1): the histogram and the
+  /// range(s) in a separate, non-modal window; OK applies them.
+  QWidget* openRangeWindow();
   StepPlot* stepPlot() const { return stepPlot_; }
 
 signals:

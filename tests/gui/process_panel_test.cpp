@@ -1,6 +1,7 @@
 // Process panel (thesis Table C.1 / C.2): defaults, ranges, tooltips and disabled states.
 #include <QCheckBox>
 #include <QComboBox>
+#include <QDialogButtonBox>
 #include <QDoubleSpinBox>
 #include <QPushButton>
 #include <QSignalSpy>
@@ -171,4 +172,22 @@ TEST(ProcessPanel, ParamsRoundTripAndInvertedRangeIsRefused) {
   EXPECT_FALSE(c.isTarget(0));
   child<QDoubleSpinBox>(p, "range1Lo")->setValue(30);  // now 30..20: inverted
   EXPECT_THROW(p.classifier(), ValueError);
+}
+
+TEST(ProcessPanel, DrapingSetTargetVoxelRangeOpensAWindowThatAppliesOnOk) {
+  ProcessPanel p;
+  p.setMode(ProcessMode::Draping);
+  p.setTargetRanges(TargetRange{-100, -0.9}, std::nullopt);
+  QSignalSpy paint(&p, &ProcessPanel::paintRequested);
+  child<QPushButton>(p, "paintButton")->click();
+  EXPECT_EQ(paint.count(), 0) << "draping has no Mesh Painter";
+  auto* win = p.findChild<QWidget*>("rangeWindow");
+  ASSERT_NE(win, nullptr);
+  auto* hi = win->findChild<QDoubleSpinBox*>("dlgRange1Hi");
+  ASSERT_NE(hi, nullptr);
+  hi->setValue(-0.5);
+  EXPECT_DOUBLE_EQ(p.classifier().first().hi, -0.9) << "nothing changes before OK";
+  auto* ok = win->findChild<QDialogButtonBox*>()->button(QDialogButtonBox::Ok);
+  ok->click();
+  EXPECT_DOUBLE_EQ(p.classifier().first().hi, -0.5);
 }
