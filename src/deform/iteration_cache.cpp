@@ -5,7 +5,38 @@
 
 #include "surfwrap/core/error.h"
 
+#include <cstdlib>
+
+#include <tbb/parallel_for.h>
+#include <new>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 namespace surfwrap {
+
+namespace detail {
+
+constexpr std::size_t kHugePage = std::size_t(2) << 20;
+
+void* allocateCacheBlock(std::size_t bytes) {
+  if (bytes >= kHugePage) {
+    const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+    if (void* p = std::aligned_alloc(kHugePage, rounded)) {
+#if defined(__linux__)
+      madvise(p, rounded, MADV_HUGEPAGE);  // a hint: failure just means 4 KB pages
+#endif
+      return p;
+    }
+    throw std::bad_alloc();
+  }
+  if (void* p = std::malloc(bytes ? bytes : 1)) return p;
+  throw std::bad_alloc();
+}
+
+void freeCacheBlock(void* p, std::size_t) noexcept { std::free(p); }
+
+}  // namespace detail
 
 namespace {
 constexpr std::size_t kPerStepOverhead = sizeof(StepStats) + 4 * sizeof(std::vector<int>);
@@ -45,7 +76,9 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
     Delta d;
     d.moved.assign(moved.begin(), moved.end());
     d.positions.resize(moved.size());
-    for (std::size_t k = 0; k < moved.size(); ++k) d.positions[k] = positions[moved[k]];
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, moved.size(), 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t k = r.begin(); k < r.end(); ++k) d.positions[k] = positions[moved[k]];
+    });
     d.restated.assign(restated.begin(), restated.end());
     d.states.resize(restated.size());
     for (std::size_t k = 0; k < restated.size(); ++k) d.states[k] = states[restated[k]];

@@ -119,11 +119,15 @@ struct SteadyStepper {
   double stepSeconds(StepStats* out = nullptr) {
     const auto t0 = std::chrono::steady_clock::now();
     const StepStats st = d.step();
+    const auto t1 = std::chrono::steady_clock::now();
     cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto t2 = std::chrono::steady_clock::now();
+    bestStep = std::min(bestStep, std::chrono::duration<double>(t1 - t0).count());
+    bestAppend = std::min(bestAppend, std::chrono::duration<double>(t2 - t1).count());
     if (out) *out = st;
-    return s;
+    return std::chrono::duration<double>(t2 - t0).count();
   }
+  double bestStep = 1e300, bestAppend = 1e300;  // the two parts, best of the calls
 };
 
 void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
@@ -146,6 +150,8 @@ void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   state.counters["vtk_sinc_iter_ns_per_vertex"] = vtkIter;
   state.counters["ratio_vs_vtk_call"] = ours / vtkCall;
   state.counters["ratio_vs_vtk_iter"] = ours / vtkIter;
+  state.counters["step_only_ns_per_vertex"] = stepper.bestStep * 1e9 / nv;
+  state.counters["cache_append_ns_per_vertex"] = stepper.bestAppend * 1e9 / nv;
 }
 BENCHMARK(BM_DeformIteration_1M_vs_VtkWindowedSinc)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(5);
 

@@ -17,6 +17,23 @@
 
 namespace surfwrap {
 
+namespace detail {
+/// Allocates big blocks on transparent huge pages where the OS offers them (Linux
+/// madvise mode): a wrap writes its cache once, and 4 KB page faults would dominate.
+void* allocateCacheBlock(std::size_t bytes);
+void freeCacheBlock(void* p, std::size_t bytes) noexcept;
+
+template <class T> struct CacheAllocator {
+  using value_type = T;
+  CacheAllocator() = default;
+  template <class U> CacheAllocator(const CacheAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(allocateCacheBlock(n * sizeof(T))); }
+  void deallocate(T* p, std::size_t n) noexcept { freeCacheBlock(p, n * sizeof(T)); }
+  template <class U> bool operator==(const CacheAllocator<U>&) const noexcept { return true; }
+};
+template <class T> using CacheVector = std::vector<T, CacheAllocator<T>>;
+}  // namespace detail
+
 class IterationCache {
 public:
   /// keyframeFactor: delta entries (per vertex) allowed between keyframes. Default 3.
@@ -48,14 +65,14 @@ public:
 private:
   struct Keyframe {
     std::size_t step = 0;
-    std::vector<glm::vec3> positions;
-    std::vector<VertexState> states;
+    detail::CacheVector<glm::vec3> positions;
+    detail::CacheVector<VertexState> states;
   };
   struct Delta {  // M_{step-1} -> M_step; empty for keyframe steps
-    std::vector<std::uint32_t> moved;          // vertices whose position changed
-    std::vector<glm::vec3> positions;          // their new positions
-    std::vector<std::uint32_t> restated;       // vertices whose state changed
-    std::vector<VertexState> states;           // their new states
+    detail::CacheVector<std::uint32_t> moved;     // vertices whose position changed
+    detail::CacheVector<glm::vec3> positions;     // their new positions
+    detail::CacheVector<std::uint32_t> restated;  // vertices whose state changed
+    detail::CacheVector<VertexState> states;      // their new states
     std::size_t bytes() const {
       return moved.size() * 4 + positions.size() * sizeof(glm::vec3) + restated.size() * 4 + states.size();
     }
