@@ -39,6 +39,7 @@ RunResult runInProcess(const std::vector<std::string>& args) {
 
 /// Runs the built binary; stdout and stderr captured separately.
 RunResult binary(const std::string& args, const fs::path& dir) {
+  EXPECT_TRUE(fs::exists(SURFWRAP_CLI_PATH)) << SURFWRAP_CLI_PATH << " missing: build the surfwrap target first";
   const std::string errFile = (dir / "stderr.txt").string();
   const std::string cmd = std::string(SURFWRAP_CLI_PATH) + " " + args + " 2>" + errFile;
   RunResult r;
@@ -197,4 +198,16 @@ TEST_F(InfoSynthCli, SynthBadRequests) {
   r = runInProcess({"synth", "faulted-horizon", "--out", file("f.nii"), "--size", "24"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("range: "), std::string::npos) << r.out;
+}
+
+TEST_F(InfoSynthCli, InfoOnSeismicShowsSurveyNumberingAndMissingTraces) {
+  ASSERT_EQ(runInProcess({"synth", "salt-dome", "--out", file("salt.nrrd"), "--size", "24"}).code, 0);
+  const RunResult r = runInProcess({"info", file("salt.nrrd")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("axis 0: Inline first "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("axis 2: Time first 0 step 4 unit ms last "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("missing traces: 0\n"), std::string::npos) << r.out;
+  const RunResult j = runInProcess({"info", file("salt.nrrd"), "--json"});
+  EXPECT_NE(j.out.find("\"seismic\": true"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"missing_traces\": 0"), std::string::npos) << j.out;
 }
