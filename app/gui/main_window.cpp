@@ -558,6 +558,10 @@ void MainWindow::updateTitle() {
 
 // ---------------------------------------------------------------- volumes
 bool MainWindow::loadDemo(const QString& name, int size, int paintCell) {
+  if (isRunning()) {
+    reportError("Wait for the run to finish (or cancel it) before loading other data.");
+    return false;
+  }
   try {
     SynthOptions opt;
     opt.size = size;
@@ -604,6 +608,10 @@ bool MainWindow::loadDemo(const QString& name, int size, int paintCell) {
 }
 
 bool MainWindow::openVolume(const QString& path) {
+  if (isRunning()) {
+    reportError("Wait for the run to finish (or cancel it) before opening a volume.");
+    return false;
+  }
   try {
     QApplication::setOverrideCursor(Qt::WaitCursor);
     Volume v = readVolume(path.toStdString());
@@ -898,6 +906,7 @@ void MainWindow::refreshMeshColours(MeshEntry& m) {
 
 void MainWindow::onSelectionChanged() {
   if (auto* v = selectedVolume()) {
+    // The run's result belongs to the current target: keep it while running.
     showVolumeOptions(*v);
     const int idx = int(std::find_if(volumes_.begin(), volumes_.end(), [v](auto& p) { return p.get() == v; }) - volumes_.begin());
     if (idx != target_ && !isRunning()) {

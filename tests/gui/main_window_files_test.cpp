@@ -114,6 +114,9 @@ TEST(MainWindowFiles, CancelStopsTheRunAndKeepsTheUiUsable) {
   ASSERT_TRUE(w.startRun());
   EXPECT_FALSE(w.processPanel()->findChild<QWidget*>("runButton")->isEnabled());
   EXPECT_TRUE(w.processPanel()->findChild<QWidget*>("cancelButton")->isEnabled());
+  const std::int64_t nx = w.targetVolume()->nx();
+  EXPECT_FALSE(w.loadDemo("mr-phantom")) << "no new data while the run uses the target";
+  EXPECT_EQ(w.targetVolume()->nx(), nx);
   w.cancelRun();
   ASSERT_TRUE(done.count() == 1 || done.wait(60000));
   EXPECT_FALSE(w.isRunning());
