@@ -218,3 +218,28 @@ TEST(MainWindowFiles, PaintButtonOpensThePainterAndDoneSetsTheBasisAndPaint) {
   painter->close();
 }
 #endif
+
+#include "surfwrap/io/zgrid_io.h"
+
+TEST(MainWindowFiles, DrapingDemoExportsAZGridOfTheHorizon) {
+  const fs::path dir = tempDir("zgrid");
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("faulted-horizon"));
+  EXPECT_EQ(w.processPanel()->mode(), ProcessMode::Draping);
+  ASSERT_TRUE(w.basisFromBox());  // the flat initial surface at the volume top
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.wait(60000));
+  ASSERT_TRUE(done.at(0).at(0).toBool()) << w.lastError().toStdString();
+  const QString path = QString::fromStdString((dir / "horizon.xyz").string());
+  ASSERT_TRUE(w.exportZGrid(path)) << w.lastError().toStdString();
+  const Volume& t = *w.targetVolume();
+  const ZGrid z = readZGrid(path.toStdString(), t);
+  EXPECT_GT(double(z.definedCount()), 0.95 * double(t.nx() * t.ny()));
+  // The draped surface moved down from k = 1 onto the event.
+  const auto [kmin, kmax] = z.kRange();
+  EXPECT_GT(kmin, 2.0f);
+  EXPECT_LT(kmax, float(t.nz()));
+}
