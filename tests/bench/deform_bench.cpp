@@ -47,27 +47,29 @@ TriMesh torusMesh(glm::vec3 c, float R, float r, int nu, int nv) {
   return m;
 }
 
-// Torus target (tube radius 20) inside a torus basis (tube radius 30): all vertices free.
+// Torus target (tube radius 16) inside a torus basis (tube radius 24), ring radius 200 so
+// the grid's edges are nearly uniform (inner/outer spacing 0.78; thesis 3.6.3 assumes even
+// spacing for the proximity spheres): all vertices free for the first steps.
 struct TorusCase {
   Volume volume, labels;
   TriMesh basis;
   TorusCase(int nu, int nv) {
-    const Dims d{300, 300, 90};
+    const Dims d{460, 460, 56};
     volume = Volume(d, VoxelType::UInt8);
-    const glm::vec3 c(149.5f, 149.5f, 44.5f);
+    const glm::vec3 c(229.5f, 229.5f, 27.5f);
     for (std::int64_t k = 0; k < d.nz; ++k)
       for (std::int64_t j = 0; j < d.ny; ++j)
         for (std::int64_t i = 0; i < d.nx; ++i) {
-          const double q = std::hypot(i - c.x, j - c.y) - 100.0, z = k - c.z;
-          volume.setValue(i, j, k, q * q + z * z <= 400.0 ? 200.0 : 30.0);
+          const double q = std::hypot(i - c.x, j - c.y) - 200.0, z = k - c.z;
+          volume.setValue(i, j, k, q * q + z * z <= 256.0 ? 200.0 : 30.0);
         }
     labels = classify(volume, Classifier(TargetRange{128, 255}));
-    basis = torusMesh(c, 100.0f, 30.0f, nu, nv);
+    basis = torusMesh(c, 200.0f, 24.0f, nu, nv);
   }
 };
 
 TorusCase& bigTorus() {
-  static TorusCase t(2000, 500);  // 1,000,000 vertices, edges ~0.3-0.4 voxel
+  static TorusCase t(3200, 313);  // 1,001,600 vertices, edges ~0.4-0.5 voxel
   return t;
 }
 
