@@ -120,7 +120,7 @@ bool ProjectFile::operator==(const ProjectFile& o) const {
          zgridPaths == o.zgridPaths && rangeEq(range, o.range) && process == o.process &&
          parameters == o.parameters && cellSize == o.cellSize && paintedCells == o.paintedCells &&
          basis.positions == o.basis.positions && basis.triangles == o.basis.triangles && step == o.step &&
-         tightenClicks == o.tightenClicks;
+         tightenFrom == o.tightenFrom;
 }
 
 std::string serializeProject(const ProjectFile& p) {
@@ -142,7 +142,9 @@ std::string serializeProject(const ProjectFile& p) {
   os << "process " << p.process << '\n';
   for (const auto& [k, v] : p.parameters) os << "param " << k << ' ' << v << '\n';
   os << "step " << p.step << '\n';
-  os << "tighten " << p.tightenClicks << '\n';
+  os << "tighten " << p.tightenFrom.size();
+  for (auto f : p.tightenFrom) os << ' ' << f;
+  os << '\n';
   os << "cells " << p.cellSize << ' ' << p.paintedCells.size() << '\n';
   for (const auto& c : p.paintedCells) os << c[0] << ' ' << c[1] << ' ' << c[2] << '\n';
   os << "basis " << p.basis.positions.size() << ' ' << p.basis.triangles.size() << '\n';
@@ -200,8 +202,10 @@ ProjectFile parseProject(std::string_view text, const std::string& name) {
       if (w.size() != 2) r.fail("step needs one number");
       p.step = toInt(r, w[1], "step", -1, 100000000);
     } else if (key == "tighten") {
-      if (w.size() != 2) r.fail("tighten needs one number");
-      p.tightenClicks = int(toInt(r, w[1], "tighten clicks", 0, 1000000));
+      if (w.size() < 2) r.fail("tighten needs a count");
+      const auto n = toInt(r, w[1], "tighten count", 0, 1000000);
+      if (std::int64_t(w.size()) != n + 2) r.fail("tighten count does not match its steps");
+      for (std::int64_t i = 0; i < n; ++i) p.tightenFrom.push_back(toInt(r, w[std::size_t(i + 2)], "tighten step", 0, 100000000));
     } else if (key == "cells") {
       if (w.size() != 3) r.fail("cells needs CELLSIZE COUNT");
       p.cellSize = int(toInt(r, w[1], "cell size", 0, 4096));

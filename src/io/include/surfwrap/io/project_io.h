@@ -38,7 +38,9 @@ struct ProjectFile {
   std::vector<std::array<std::int32_t, 3>> paintedCells;  ///< painted cell coordinates
   TriMesh basis;                        ///< basis mesh in the target's index space (may be empty)
   std::int64_t step = -1;               ///< the chosen step of the last Run; -1 = none
-  int tightenClicks = 0;                ///< Tighten Mesh clicks applied on top of `step`
+  /// Tighten Mesh history after Run: the step each click started from, replayed in order
+  /// (each click appends a state), then `step` is shown.
+  std::vector<std::int64_t> tightenFrom;
 
   bool operator==(const ProjectFile& o) const;
 };
