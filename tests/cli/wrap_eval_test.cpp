@@ -140,6 +140,22 @@ TEST_F(WrapEvalCli, WrapsTheSphereWritesMeshLabelsAndReport) {
   EXPECT_LT(worst, 1.6);
 }
 
+TEST_F(WrapEvalCli, BasisMeshFileWorksLikeThePaint) {
+  writeSphere();
+  const CliRun b = run({"basis", "--paint", path("paint.nii.gz"), "--cell-size", "4", "--out", path("basis.obj")});
+  ASSERT_EQ(b.code, 0) << b.err;
+  const CliRun fromMesh = run({"wrap", "--target", path("sphere.nii.gz"), "--range", range_, "--basis", path("basis.obj"),
+                               "--out", path("from_mesh.ply"), "--report", path("from_mesh.json")});
+  ASSERT_EQ(fromMesh.code, 0) << fromMesh.err;
+  auto args = wrapArgs();
+  args.insert(args.end(), {"--report", path("from_paint.json")});
+  ASSERT_EQ(run(args).code, 0);
+  const std::string a = slurp(path("from_mesh.json")), p = slurp(path("from_paint.json"));
+  EXPECT_EQ(jsonNumber(a, "vertices"), jsonNumber(p, "vertices"));
+  EXPECT_NEAR(jsonNumber(a, "fixed_fraction"), jsonNumber(p, "fixed_fraction"), 0.02);
+  EXPECT_NEAR(jsonNumber(a, "steps_computed"), jsonNumber(p, "steps_computed"), 2.0);
+}
+
 TEST_F(WrapEvalCli, StepsAndTightenSelectTheState) {
   writeSphere();
   auto args = wrapArgs();
