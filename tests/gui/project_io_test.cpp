@@ -137,3 +137,33 @@ TEST(ProjectParams, BadValuesAreRefusedByName) {
   const DeformParams p = gui::paramsFromWords(gui::paramsToWords(DeformParams::drapingDefaults()), DeformParams{});
   EXPECT_EQ(p.constraint, DeformationConstraint::TimeOnly);
 }
+
+TEST(ProjectIo, MutatedProjectsParseOrFailCleanly) {
+  // Deterministic mutation fuzzing: flipped bytes, cut lines and huge counts give a
+  // FormatError (or a valid project), never a crash, hang or giant allocation.
+  const std::string good = serializeProject(sample());
+  std::uint32_t state = 12345u;
+  auto next = [&] { return state = state * 1664525u + 1013904223u; };
+  const std::string big(11, '9');
+  int rejected = 0;
+  for (int round = 0; round < 3000; ++round) {
+    std::string t = good;
+    const int edits = 1 + int(next() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t at = next() % t.size();
+      switch (next() % 4) {
+        case 0: t[at] = char(next() % 256); break;
+        case 1: t.erase(at, next() % 40); break;
+        case 2: t.insert(at, big); break;
+        default: t.insert(at, std::size_t(1), '\n'); break;
+      }
+      if (t.empty()) t.push_back('x');
+    }
+    try {
+      parseProject(t, "fuzz");
+    } catch (const FormatError&) {
+      ++rejected;
+    }
+  }
+  EXPECT_GT(rejected, 1000);
+}
