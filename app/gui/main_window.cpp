@@ -305,6 +305,8 @@ void MainWindow::buildDocks() {
     rightDock->setWindowTitle(m == ProcessMode::Wrapping ? "Surface Wrapping" : "Surface Draping");
     resetSession();
     if (auto* b = meshByKind(MeshKind::Basis)) removeMeshEntry(b->uid);
+    paintedCells_.clear();  // paint belongs to the wrapping basis just removed
+    basisCellSize_ = 0;
     panel_->setBasisAvailable(false, m == ProcessMode::Wrapping ? "No bounding mesh" : "No initial surface");
     markDirty();
   });
