@@ -65,7 +65,7 @@ std::ostringstream& gdcmSink() {
 // the failed stream. Before GDCM sees a file we walk its part 10 structure ourselves:
 // 128-byte preamble, "DICM", group 0002 (explicit VR little endian), then the data set
 // element by element (sequences and encapsulated pixel data included), every length
-// inside the file. Incomplete trailing pixel data is left to GDCM (reported below).
+// inside the file.
 class Part10Walker {
 public:
   explicit Part10Walker(std::string bytes) : b_(std::move(bytes)) {}
@@ -144,14 +144,15 @@ private:
         if (stop) *stop = e.valuePos;
         return untilDelimiter;
       }
+      const bool pixelData = e.group == 0x7fe0 && e.element == 0x0010 && depth == 0 && !untilDelimiter;
+      if (pixelData) pixelBytes = e.length == kUndefined ? -1 : std::int64_t(std::min(e.length, end - e.valuePos));
       if (e.length == kUndefined) {
         if (!walkItems(e.valuePos, end, pos, depth, false)) return false;
         continue;
       }
-      if (e.valuePos + e.length > end) {
-        // Only the pixel data may end early (GDCM pads it and says so; we refuse it later).
-        return e.group == 0x7fe0 && e.element == 0x0010 && !untilDelimiter;
-      }
+      // Beyond the end (pixel data included: GDCM would allocate the declared length
+      // and zero-pad, gigabytes for a corrupt length).
+      if (e.valuePos + e.length > end) return false;
       if (e.sequence && e.length > 0) {
         std::uint64_t unused = 0;
         if (!walkItems(e.valuePos, e.valuePos + e.length, unused, depth, true)) return false;
@@ -185,15 +186,30 @@ private:
     return definedLength && pos == end;  // an undefined length must end with its delimiter
   }
 
+public:
+  /// Bytes of native pixel data present in the file; -1 when encapsulated (compressed)
+  /// or not walked; 0 without pixel data.
+  std::int64_t pixelBytes = 0;
+
+private:
   std::string b_;
   bool explicit_ = true;
 };
 
-std::string checkPart10(const std::string& file) {
+struct Part10Check {
+  std::string problem;
+  std::int64_t pixelBytes = -1;
+};
+
+Part10Check checkPart10(const std::string& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) return "cannot be opened";
+  if (!in) return {"cannot be opened", -1};
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return Part10Walker(std::move(bytes)).check();
+  Part10Walker walker(std::move(bytes));
+  Part10Check result;
+  result.problem = walker.check();
+  result.pixelBytes = walker.pixelBytes;
+  return result;
 }
 
 std::string where(const std::string& folder) { return "DICOM folder '" + folder + "': "; }
@@ -307,14 +323,16 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
   gdcm::Directory dir;
   dir.Load(folder, true);
   gdcm::Directory::FilenamesType files;
+  std::map<std::string, std::int64_t> pixelBytesOf;  // native pixel bytes present per file
   std::size_t seen = 0;
   for (const auto& f : dir.GetFilenames()) {
     if (fs::path(f).filename() == "DICOMDIR") continue;
     ++seen;
-    const std::string problem = checkPart10(f);
-    if (problem == "not DICOM") continue;  // notes, thumbnails, pre-part-10 files
-    if (!problem.empty()) throw FormatError(where(folder) + f + ": " + problem);
+    const Part10Check check = checkPart10(f);
+    if (check.problem == "not DICOM") continue;  // notes, thumbnails, pre-part-10 files
+    if (!check.problem.empty()) throw FormatError(where(folder) + f + ": " + check.problem);
     files.push_back(f);
+    pixelBytesOf[f] = check.pixelBytes;
   }
   if (seen == 0) throw FormatError(where(folder) + "holds no files");
   if (files.empty())
@@ -402,6 +420,13 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
                         ", BitsStored " + std::to_string(stored) + ", HighBit " + std::to_string(highBit) +
                         ", PixelRepresentation " + std::to_string(representation) + ")");
     if (samples != 1) throw UnsupportedError(where(folder) + "colour images (SamplesPerPixel > 1) are not supported");
+    // A header claiming more pixels than the file holds is refused before allocating.
+    const std::uint64_t claimed = std::uint64_t(rows) * std::uint64_t(cols) * std::uint64_t(std::max(frames, 1)) *
+                                  std::uint64_t(allocated / 8);
+    const std::int64_t present = pixelBytesOf.count(f) ? pixelBytesOf[f] : -1;
+    if (present >= 0 && std::uint64_t(present) < claimed)
+      throw FormatError(where(folder) + f + ": the header claims " + std::to_string(claimed) +
+                        " bytes of pixel data, the file holds " + std::to_string(present) + " (truncated or corrupt)");
     for (int n = 0; n < 6; ++n)
       if (std::abs(o[std::size_t(n)] - iop[std::size_t(n)]) > 1e-4)
         throw FormatError(where(folder) + f + " has another slice orientation than " + names.front());
