@@ -165,6 +165,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const bool solid = params_.solidBoundary;
   const auto constraint = params_.constraint;
   const float zScale = float(params_.zScale);
+  // Both fold guards (docs/deformation.md, Decisions) only for surfaces that can fold: a
+  // TimeOnly sheet moves in k only, stays a height field and keeps the thesis model exactly.
+  const bool canFold = constraint != DeformationConstraint::TimeOnly && opt.projection;
+  const float forcingLimit = canFold ? float(params_.forcingLimit) : 0.0f;
+  const float tangential = canFold ? float(params_.tangentialRelaxation) : 0.0f;
 
   parallelVertices(nv, [&](std::size_t v) {
     const glm::vec3 p = positions_[v];
@@ -181,12 +186,32 @@ StepStats Deformer::pass(const PassOptions& opt) {
     // r = (p_f (1-c) + p_g c) - p_i = (1-c) 0.5 s w + c (p_g - p_i)   (eqs. 3.2-3.4, DESIGN.md)
     glm::vec3 r = projection * w;
     // Open borders (draping) centre along the border only, so they do not shrink inward.
-    const auto row = topo_.isBorder[v] ? topo_.borderNeighbours.row(v) : topo_.vertexNeighbours.row(v);
+    const bool border = topo_.isBorder[v];
+    const auto row = border ? topo_.borderNeighbours.row(v) : topo_.vertexNeighbours.row(v);
+    if (forcingLimit > 0.0f && !border && !row.empty()) {
+      // Forcing bound: |projection| <= k x mean adjacent edge length. The umbrella centring can
+      // round a crease at most ~c x (edge length) per step; a larger constant inward offset
+      // outruns it, the crease forms a sub-cell shock and folds (a CFL-like condition). Fine or
+      // compressed patches therefore move slower; uncompressed coarse cells keep eq. 3.2.
+      float sumLen = 0.0f;
+      for (auto u : row) sumLen += glm::length(positions_[u] - p);
+      const float bound = forcingLimit * sumLen / float(row.size());
+      if (std::abs(projection) > bound) r = (projection < 0.0f ? -bound : bound) * w;
+    }
     if (!row.empty() && c > 0.0f) {
       glm::vec3 sum(0.0f);
       for (auto u : row) sum += positions_[u];
       const glm::vec3 pg = sum / float(row.size());  // eq. 3.3: mean of the neighbours
-      r += c * (pg - p);
+      const glm::vec3 lap = pg - p;
+      if (tangential > 0.0f && !border && mlen > 0.0f) {
+        // Tangential relaxation: the in-plane part of the centring gets weight c + tau (1 - c),
+        // so spacing evens out (vertices drain away from creases that the inward offset
+        // compresses) while the normal part, i.e. the shape, still follows eq. 3.4.
+        const glm::vec3 lt = lap - glm::dot(lap, w) * w;
+        r += c * lap + tangential * (1.0f - c) * lt;
+      } else {
+        r += c * lap;
+      }
     }
     switch (constraint) {
       case DeformationConstraint::None: r.z *= zScale; break;

@@ -38,6 +38,8 @@ void DeformParams::validate() const {
     throw ValueError("snap backward window must be in 0..1000 voxels (got " + num(snapBwd) + ")");
   if (maxSteps < 0 || maxSteps > 1000000)
     throw ValueError("max steps must be in 0..1000000 (got " + std::to_string(maxSteps) + ")");
+  requireRange(forcingLimit, 0.0, 100.0, "forcing limit");
+  requireRange(tangentialRelaxation, 0.0, 1.0, "tangential relaxation");
   if (!std::isfinite(convergence) || convergence < 0.0)
     throw ValueError("convergence threshold must be >= 0 (got " + num(convergence) + ")");
 }

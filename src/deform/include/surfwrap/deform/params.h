@@ -27,6 +27,25 @@ struct DeformParams {
   double snapBwd = 2.0;         ///< Snap Bwd Window, voxels against it
   int maxSteps = 1000;          ///< Run stops after this many iterations at most
   double convergence = 1e-3;    ///< Run stops once no vertex moves more than this (voxels)
+  /// Fold guard, part 1 (not in the thesis; docs/deformation.md "Decisions"): forcing bound k,
+  /// the projection step (eq. 3.2) is at most k x the vertex's mean adjacent edge length, so the
+  /// creases of a coarse basis painted far from the target do not fold. 0 = the thesis model.
+  double forcingLimit = 0.0;
+  /// Fold guard, part 2: tangential relaxation tau, the in-plane part of the centring term gets
+  /// weight c + tau (1 - c) instead of c; the normal part keeps eqs. 3.2-3.4. 0 = the thesis model.
+  /// Both parts are ignored with TimeOnly (a height field cannot fold) and on open borders.
+  double tangentialRelaxation = 0.0;
+
+  /// The fold guard values measured to wrap a whole-volume box basis cleanly (cells 2-4).
+  static constexpr double kFoldGuardForcing = 0.025;
+  static constexpr double kFoldGuardTangential = 1.0;
+  /// Turns the fold guard on (forcingLimit, tangentialRelaxation = the values above).
+  DeformParams& enableFoldGuard() {
+    forcingLimit = kFoldGuardForcing;
+    tangentialRelaxation = kFoldGuardTangential;
+    return *this;
+  }
+  bool foldGuard() const { return forcingLimit > 0.0 || tangentialRelaxation > 0.0; }
 
   /// Table C.2 defaults for Surface Draping (constraint TimeOnly).
   static DeformParams drapingDefaults();

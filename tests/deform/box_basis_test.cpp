@@ -1,0 +1,159 @@
+// A coarse basis painted far from the target: the whole-volume box ("Basis from Volume Box"
+// in the GUI) contracted onto the synthetic shapes. The thesis model folds there; the fold
+// guard (DeformParams::enableFoldGuard, docs/deformation.md "Decisions") must not.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include <tbb/global_control.h>
+
+#include "surfwrap/core/error.h"
+#include "surfwrap/core/label_metrics.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/core/voxelize.h"
+#include "surfwrap/deform/wrap_session.h"
+#include "surfwrap/painter/basis_mesh.h"
+
+namespace surfwrap {
+namespace {
+
+struct BoxWrap {
+  std::size_t intersecting = 0;
+  LabelMetrics metrics;
+  RunSummary summary;
+  std::vector<glm::vec3> positions;
+};
+
+// Box mask one voxel inside the whole volume, as the GUI's "Basis from Volume Box" paints it.
+TriMesh volumeBoxBasis(const Volume& v, int cell) {
+  Volume mask = v.sameGrid(VoxelType::UInt8);
+  const Dims d = v.dims();
+  for (std::int64_t k = 1; k + 1 < d.nz; ++k)
+    for (std::int64_t j = 1; j + 1 < d.ny; ++j)
+      for (std::int64_t i = 1; i + 1 < d.nx; ++i) mask.setValue(i, j, k, 1);
+  return painter::basisMeshFromMask(mask, cell);
+}
+
+BoxWrap wrapVolumeBox(const SynthVolume& sv, int cell, const DeformParams& params) {
+  WrapSession s(volumeBoxBasis(sv.volume, cell), sv.volume, Classifier(sv.range, sv.range2), params);
+  BoxWrap out;
+  out.summary = s.run();
+  const TriMesh m = s.meshAt(s.stepCount() - 1);
+  out.positions = m.positions;
+  out.intersecting = findSelfIntersections(m).size();
+  out.metrics = compareLabels(voxelize(m, sv.volume.dims()), sv.truth);
+  return out;
+}
+
+DeformParams foldGuard() { return DeformParams{}.enableFoldGuard(); }
+
+bool sameBits(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(glm::vec3)) == 0;
+}
+
+const SynthVolume& sphere() {
+  static const SynthVolume sv = makeSynthetic("sphere", {40, 1, -1.0});
+  return sv;
+}
+
+// The problem being fixed, kept visible: the thesis model (the default) folds this case.
+TEST(BoxBasis, ThesisModelFoldsTheSphereBoxAtCellTwo) {
+  const BoxWrap w = wrapVolumeBox(sphere(), 2, {});
+  EXPECT_GT(w.intersecting, 500u);  // measured 1149
+  EXPECT_LT(w.metrics.dice, 0.6);   // measured 0.363
+}
+
+TEST(BoxBasis, FoldGuardWrapsTheSphereCleanlyAtCellTwoAndFour) {
+  for (int cell : {2, 4}) {
+    const BoxWrap w = wrapVolumeBox(sphere(), cell, foldGuard());
+    EXPECT_TRUE(w.summary.converged) << "cell " << cell;
+    EXPECT_EQ(w.intersecting, 0u) << "cell " << cell;
+    // measured: cell 2 dice 0.992, MSD 0.08; cell 4 dice 0.988, MSD 0.12 (voxels)
+    EXPECT_GT(w.metrics.dice, 0.98) << "cell " << cell;
+    EXPECT_LT(w.metrics.meanSurfaceDistance, 0.25) << "cell " << cell;
+    EXPECT_LE(w.metrics.hausdorff95, 1.0) << "cell " << cell;
+  }
+}
+
+TEST(BoxBasis, FoldGuardWrapsTheSaltDomeCleanlyAtCellFour) {
+  const SynthVolume sv = makeSynthetic("salt-dome");
+  const BoxWrap thesis = wrapVolumeBox(sv, 4, {});
+  EXPECT_GT(thesis.intersecting, 100u);  // measured 1106, dice 0.62
+  const BoxWrap w = wrapVolumeBox(sv, 4, foldGuard());
+  EXPECT_TRUE(w.summary.converged);
+  EXPECT_EQ(w.intersecting, 0u);
+  EXPECT_GT(w.metrics.dice, 0.975);  // measured 0.985
+  EXPECT_LT(w.metrics.meanSurfaceDistance, 0.45);  // measured 0.28 (world units)
+  EXPECT_LE(w.metrics.hausdorff95, 1.5);
+}
+
+TEST(BoxBasis, FoldGuardWrapsTheMrPhantomCleanlyAtCellFour) {
+  const SynthVolume sv = makeSynthetic("mr-phantom");
+  const BoxWrap w = wrapVolumeBox(sv, 4, foldGuard());
+  EXPECT_TRUE(w.summary.converged);
+  EXPECT_EQ(w.intersecting, 0u);
+  EXPECT_GT(w.metrics.dice, 0.985);  // measured 0.993
+  EXPECT_LT(w.metrics.meanSurfaceDistance, 0.35);  // measured 0.20
+}
+
+TEST(BoxBasis, FoldGuardIsDeterministicAndCacheExact) {
+  struct Out {
+    std::size_t steps = 0;
+    std::vector<glm::vec3> last, at37;
+    std::vector<VertexState> states37;
+  };
+  auto runWith = [&](int threads, int maxSteps) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    DeformParams p = foldGuard();
+    p.preventIntersections = true;  // every part of the step
+    p.maxSteps = maxSteps;
+    WrapSession s(volumeBoxBasis(sphere().volume, 2), sphere().volume, Classifier(sphere().range), p);
+    s.run();
+    Out o;
+    o.steps = s.stepCount();
+    s.positionsAt(s.stepCount() - 1, o.last);
+    if (s.stepCount() > 37) {
+      s.positionsAt(37, o.at37);
+      o.states37 = s.statesAt(37);
+    }
+    return o;
+  };
+  const Out one = runWith(1, 1000), two = runWith(2, 1000), fresh = runWith(2, 37);
+  ASSERT_EQ(one.steps, two.steps);
+  ASSERT_GT(one.steps, 40u);
+  EXPECT_TRUE(sameBits(one.last, two.last));
+  ASSERT_EQ(fresh.steps, 38u);
+  EXPECT_TRUE(sameBits(two.at37, fresh.at37));  // cached state == fresh recomputation
+  EXPECT_EQ(two.states37, fresh.states37);
+}
+
+// Draping (TimeOnly) keeps the thesis model bit for bit: a height field cannot fold.
+TEST(BoxBasis, FoldGuardLeavesTimeOnlyAndDefaultsUntouched) {
+  EXPECT_FALSE(DeformParams{}.foldGuard());
+  auto run = [&](DeformParams p) {
+    p.constraint = DeformationConstraint::TimeOnly;
+    p.maxSteps = 40;
+    WrapSession s(volumeBoxBasis(sphere().volume, 4), sphere().volume, Classifier(sphere().range), p);
+    s.run();
+    std::vector<glm::vec3> out;
+    s.positionsAt(s.stepCount() - 1, out);
+    return out;
+  };
+  EXPECT_TRUE(sameBits(run({}), run(foldGuard())));
+}
+
+TEST(BoxBasis, FoldGuardParametersAreValidated) {
+  DeformParams p;
+  p.forcingLimit = -0.1;
+  EXPECT_THROW(p.validate(), ValueError);
+  p = {};
+  p.tangentialRelaxation = 1.5;
+  EXPECT_THROW(p.validate(), ValueError);
+  p = {};
+  p.tangentialRelaxation = std::nan("");
+  EXPECT_THROW(p.validate(), ValueError);
+}
+
+}  // namespace
+}  // namespace surfwrap
