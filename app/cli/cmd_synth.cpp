@@ -1,6 +1,7 @@
-// `surfwrap synth NAME --out VOLUME [--truth MASK] [--size N] [--seed S] [--noise X]`:
+// `surfwrap synth NAME --out VOLUME [--truth MASK] [--truth-horizon ZGRID] [--size N] [--seed S] [--noise X]`:
 // writes one of the synthetic test volumes (core/synth.h) and prints the target range(s)
-// that select its object as `range: LO:HI` / `range2: LO:HI`.
+// that select its object as `range: LO:HI` / `range2: LO:HI`. --truth-horizon writes the
+// faulted horizon's true event (horizonK) as an XYZ or ZMAP+ Z-grid in world coordinates.
 #include <cstdio>
 #include <limits>
 #include <ostream>
@@ -8,7 +9,9 @@
 #include "args.h"
 #include "commands.h"
 #include "surfwrap/core/synth.h"
+#include "surfwrap/core/zgrid.h"
 #include "surfwrap/io/volume_io.h"
+#include "surfwrap/io/zgrid_io.h"
 
 namespace surfwrap::cli {
 namespace {
@@ -20,7 +23,7 @@ std::string num(double v) {
 }
 
 // Value flags and switches of `synth`; new options are added here.
-const std::set<std::string> kValueFlags{"--out", "--truth", "--size", "--seed", "--noise"};
+const std::set<std::string> kValueFlags{"--out", "--truth", "--size", "--seed", "--noise", "--truth-horizon"};
 const std::set<std::string> kSwitches{};
 
 }  // namespace
@@ -59,13 +62,27 @@ int cmdSynth(const Argv& argv, std::ostream& out) {
   if (known && args.has("--truth") && name == "faulted-horizon")
     throw UnsupportedError("faulted-horizon has no mask truth (its truth is a horizon surface); use --truth-horizon");
 
+  if (const auto horizon = args.get("--truth-horizon")) {
+    if (known && name != "faulted-horizon")
+      throw UnsupportedError(name + " has no horizon truth (only faulted-horizon has one); use --truth");
+    zgridFormatOf(*horizon);  // .xyz or .zmap, checked before the generation
+  }
+
   const SynthVolume s = makeSynthetic(name, options);
   writeVolume(outPath, s.volume);
   if (const auto truth = args.get("--truth")) {
     if (s.truth.empty()) throw UnsupportedError(name + " has no mask truth; use --truth-horizon");
     writeVolume(*truth, s.truth, &s.volume);
   }
+  if (const auto horizon = args.get("--truth-horizon")) {
+    // World coordinates (`# x y z` / a world ZMAP+ lattice): they survive every volume
+    // format, survey numbering does not (NIfTI keeps only the transform).
+    ZGridWriteOptions wo;
+    wo.coordinates = ZGridCoordinates::World;
+    writeZGrid(*horizon, ZGrid(s.volume.nx(), s.volume.ny(), s.horizonK), s.volume, wo);
+  }
   out << "wrote: " << outPath << "\n";
+  if (const auto horizon = args.get("--truth-horizon")) out << "truth horizon: " << *horizon << "\n";
   if (const auto truth = args.get("--truth")) out << "truth: " << *truth << "\n";
   out << "range: " << num(s.range.lo) << ":" << num(s.range.hi) << "\n";
   if (s.range2) out << "range2: " << num(s.range2->lo) << ":" << num(s.range2->hi) << "\n";

@@ -175,3 +175,46 @@ TEST_F(DrapeCli, BadInputGivesOneLineOnStderr) {
   EXPECT_FALSE(fs::exists(path("x.xyz")));
   EXPECT_FALSE(fs::exists(path("y.xyz")));
 }
+
+TEST(DrapeCliSynth, SynthTruthHorizonPickedInfilledDraped) {
+  // The whole workflow through the command line, starting from `surfwrap synth`.
+  const fs::path d = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "drape_cli_synth";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  const auto p = [&](const char* n) { return (d / n).string(); };
+  CliRun r = runSurfwrap({"synth", "faulted-horizon", "--out", p("fh.nrrd"), "--truth-horizon", p("truth.xyz")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("truth horizon: "), std::string::npos) << r.out;
+  EXPECT_EQ(std::ifstream(p("truth.xyz")).get(), '#');
+  r = runSurfwrap({"synth", "faulted-horizon", "--out", p("fh2.nii"), "--truth-horizon", p("truth.zmap")});
+  ASSERT_EQ(r.code, 0) << r.err;
+
+  const Volume grid = readVolume(p("fh.nrrd"));
+  const ZGrid truth = readZGrid(p("truth.xyz"), grid);
+  ASSERT_EQ(truth.definedCount(), truth.size());
+  // The ZMAP+ copy next to a NIfTI volume holds the same horizon.
+  const ZGridComparison same = compareZGrids(readZGrid(p("truth.zmap"), readVolume(p("fh2.nii"))), truth);
+  EXPECT_LT(same.maxAbs, 1e-3);
+
+  // An interpreter's picks: every 10th inline, 3 samples above, in survey numbers.
+  std::vector<glm::dvec3> picks;
+  for (std::int64_t i = 0; i < truth.nx(); i += 10)
+    for (std::int64_t j = 0; j < truth.ny(); j += 4) picks.emplace_back(double(i), double(j), truth.at(i, j) - 3.0);
+  writeXyzPoints(p("picks.xyz"), picks, grid);
+  r = runSurfwrap({"infill", "--points", p("picks.xyz"), "--axis", "inline", "--target", p("fh.nrrd"), "--out",
+                   p("basis.zmap")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = runSurfwrap({"drape", "--target", p("fh.nrrd"), "--range", "-100:-0.9", "--surface", p("basis.zmap"), "--snap",
+                   "trough", "--out", p("horizon.xyz"), "--compare", p("truth.xyz"), "--report", p("report.json")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::printf("%s", r.out.c_str());
+  // Picks end at inline 90 / crossline 76: the compared columns are the infilled extent.
+  EXPECT_EQ(reportNumber(p("report.json"), "compared_columns"), 91.0 * 77.0);
+  EXPECT_GE(reportNumber(p("report.json"), "within_1_sample"), 0.95);
+  EXPECT_EQ(reportNumber(p("report.json"), "multi_valued_columns"), 0.0);
+
+  // A truth horizon for a volume that has none is refused before anything is written.
+  r = runSurfwrap({"synth", "sphere", "--out", p("s.nii"), "--truth-horizon", p("s.xyz")});
+  EXPECT_NE(r.code, 0);
+  EXPECT_FALSE(fs::exists(p("s.nii")));
+}
