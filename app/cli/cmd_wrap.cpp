@@ -39,8 +39,8 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
                   {"--target", "--range", "--range2", "--paint", "--cell-size", "--basis", "--elasticity",
                    "--permeability", "--constraint", "--z-scale", "--snap-up", "--snap-down", "--snap-fwd",
                    "--snap-bwd", "--steps", "--tighten", "--out", "--out-labels", "--report", "--max-steps",
-                   "--convergence"},
-                  {"--expand", "--no-solid-boundary", "--prevent-intersections"});
+                   "--convergence", "--forcing-limit", "--tangential-relaxation"},
+                  {"--expand", "--no-solid-boundary", "--prevent-intersections", "--fold-guard"});
   if (!args.positionals().empty()) throw ValueError("wrap takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
   const std::string outPath = args.require("--out");
@@ -68,6 +68,11 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
   params.snapBwd = args.getDouble("--snap-bwd", params.snapBwd);
   params.maxSteps = int(args.getInt("--max-steps", params.maxSteps));
   params.convergence = args.getDouble("--convergence", params.convergence);
+  // Fold guard (docs/deformation.md, Decisions): off = the thesis model; --fold-guard sets the
+  // measured values, the two numeric flags override either part.
+  if (args.has("--fold-guard")) params.enableFoldGuard();
+  params.forcingLimit = args.getDouble("--forcing-limit", params.forcingLimit);
+  params.tangentialRelaxation = args.getDouble("--tangential-relaxation", params.tangentialRelaxation);
   const long steps = args.getInt("--steps", -1);
   if (args.has("--steps") && (steps < 0 || steps > 1000000))
     throw ValueError("--steps must be between 0 and 1000000, got " + std::to_string(steps));
@@ -150,7 +155,8 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
       << ", \"prevent_intersections\": " << (params.preventIntersections ? "true" : "false") << ", \"snap_up\": \""
       << toString(params.snapUp) << "\", \"snap_down\": \"" << toString(params.snapDown)
       << "\", \"snap_fwd\": " << params.snapFwd << ", \"snap_bwd\": " << params.snapBwd
-      << ", \"max_steps\": " << params.maxSteps << "}\n}\n";
+      << ", \"max_steps\": " << params.maxSteps << ", \"forcing_limit\": " << params.forcingLimit
+      << ", \"tangential_relaxation\": " << params.tangentialRelaxation << "}\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
   }
   return 0;
