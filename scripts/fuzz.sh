@@ -54,6 +54,15 @@ max_len_for() {
     *) echo 8192 ;;
   esac
 }
+# OpenVDB allocates whatever a (corrupt) 32-bit metadata length says before noticing the
+# file is short, up to 4 GB; vdb.cpp turns the failure into a ResourceError, but under
+# libFuzzer's default 2 GB limits it is reported as an out-of-memory crash.
+limits_for() {
+  case $1 in
+    fuzz_vdb) echo "-rss_limit_mb=6144 -malloc_limit_mb=4200 -timeout=30" ;;
+    *) echo "-rss_limit_mb=2048 -timeout=10" ;;
+  esac
+}
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:allocator_may_return_null=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/fuzz/lsan.supp:print_suppressions=0}
@@ -77,7 +86,8 @@ for t in "${targets[@]}"; do
   asan=$ASAN_OPTIONS
   [ "$t" = fuzz_mesh_vtp ] && asan="$asan:fast_unwind_on_malloc=0"
   set +e
-  ASAN_OPTIONS=$asan "$exe" "$corpus" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  # shellcheck disable=SC2046 # limits_for prints separate options
+  ASAN_OPTIONS=$asan "$exe" "$corpus" "${seeds[@]}" -max_total_time="$seconds" $(limits_for "$t") \
     -max_len="$(max_len_for "$t")" -print_final_stats=1 \
     -artifact_prefix="$artifacts" >"$log" 2>&1
   rc=$?

@@ -19,6 +19,7 @@
 #include "../../src/io/mapped_file.h"
 #include "io_test_util.h"
 #include "surfwrap/io/mesh_io.h"
+#include "surfwrap/io/project_io.h"
 #include "surfwrap/io/volume_io.h"
 #include "surfwrap/io/zgrid_io.h"
 
@@ -137,6 +138,67 @@ std::vector<std::uint8_t> segyFile(int ns, const std::vector<SegyTrace>& traces,
     b.insert(b.end(), th.begin(), th.end());
   }
   return b;
+}
+
+// A one-slice DICOM file, explicit VR little endian, 4 x 3 16-bit MR (the fuzz seed's
+// layout, tests/fuzz/make_corpus.py). `slope` empty = no Rescale Slope element.
+void dcmElem(std::vector<std::uint8_t>& out, std::uint16_t group, std::uint16_t element, const char* vr,
+             std::string value) {
+  const std::string v(vr);
+  if (value.size() % 2) value += v == "UI" ? '\0' : ' ';
+  auto u16 = [&](std::uint32_t x) {
+    out.push_back(std::uint8_t(x & 0xff));
+    out.push_back(std::uint8_t(x >> 8));
+  };
+  u16(group);
+  u16(element);
+  out.push_back(std::uint8_t(v[0]));
+  out.push_back(std::uint8_t(v[1]));
+  if (v == "OB" || v == "OW") {
+    u16(0);
+    u16(std::uint32_t(value.size()) & 0xffff);
+    u16(std::uint32_t(value.size()) >> 16);
+  } else {
+    u16(std::uint32_t(value.size()));
+  }
+  out.insert(out.end(), value.begin(), value.end());
+}
+std::string le16(std::uint16_t x) { return {char(x & 0xff), char(x >> 8)}; }
+std::vector<std::uint8_t> dicomSlice(const std::string& intercept, const std::string& slope) {
+  const std::string uid = "1.2.826.0.1.3680043.2.1125.1";
+  std::vector<std::uint8_t> meta;
+  dcmElem(meta, 0x0002, 0x0001, "OB", std::string("\0\1", 2));
+  dcmElem(meta, 0x0002, 0x0002, "UI", "1.2.840.10008.5.1.4.1.1.4");
+  dcmElem(meta, 0x0002, 0x0003, "UI", uid + ".3");
+  dcmElem(meta, 0x0002, 0x0010, "UI", "1.2.840.10008.1.2.1");
+  std::vector<std::uint8_t> out(128, 0);
+  for (char c : std::string("DICM")) out.push_back(std::uint8_t(c));
+  const auto n = std::uint32_t(meta.size());
+  dcmElem(out, 0x0002, 0x0000, "UL", std::string{char(n & 0xff), char((n >> 8) & 0xff), char((n >> 16) & 0xff), char(n >> 24)});
+  out.insert(out.end(), meta.begin(), meta.end());
+  dcmElem(out, 0x0008, 0x0016, "UI", "1.2.840.10008.5.1.4.1.1.4");
+  dcmElem(out, 0x0008, 0x0018, "UI", uid + ".3");
+  dcmElem(out, 0x0008, 0x0060, "CS", "MR");
+  dcmElem(out, 0x0020, 0x000D, "UI", uid + ".1");
+  dcmElem(out, 0x0020, 0x000E, "UI", uid + ".2");
+  dcmElem(out, 0x0020, 0x0013, "IS", "1");
+  dcmElem(out, 0x0020, 0x0032, "DS", "10\\-5\\0");
+  dcmElem(out, 0x0020, 0x0037, "DS", "1\\0\\0\\0\\1\\0");
+  dcmElem(out, 0x0028, 0x0002, "US", le16(1));
+  dcmElem(out, 0x0028, 0x0004, "CS", "MONOCHROME2");
+  dcmElem(out, 0x0028, 0x0010, "US", le16(3));
+  dcmElem(out, 0x0028, 0x0011, "US", le16(4));
+  dcmElem(out, 0x0028, 0x0030, "DS", "1.1\\0.9");
+  dcmElem(out, 0x0028, 0x0100, "US", le16(16));
+  dcmElem(out, 0x0028, 0x0101, "US", le16(12));
+  dcmElem(out, 0x0028, 0x0102, "US", le16(11));
+  dcmElem(out, 0x0028, 0x0103, "US", le16(0));
+  if (!intercept.empty()) dcmElem(out, 0x0028, 0x1052, "DS", intercept);
+  if (!slope.empty()) dcmElem(out, 0x0028, 0x1053, "DS", slope);
+  std::string pixels;
+  for (std::uint16_t i = 0; i < 12; ++i) pixels += le16(i);
+  dcmElem(out, 0x7FE0, 0x0010, "OW", pixels);
+  return out;
 }
 
 // ---- MappedFile ------------------------------------------------------------------------
@@ -443,6 +505,48 @@ TEST(FuzzRegression, NiftiVoxOffsetBeyondUint64) {
     expectTypedError([&] { readVolume(tmp.file("far.nii")); });
     gzipBytes(tmp.file("far.nii.gz"), h);
     expectTypedError([&] { readVolume(tmp.file("far.nii.gz")); });
+  }
+}
+
+// fuzz_project, crash-7820c8c9: "volume d\r\r...\r 1" — parseProject strips only a
+// trailing \r, so it accepted a path with carriage returns inside that serializeProject
+// then refuses ("project paths must be non-empty single lines"): a project that loads but
+// can never be saved again. Either the load refuses it, or the save/load round trip holds.
+TEST(FuzzRegression, ProjectThatLoadsCanBeSavedAgain) {
+  const std::string text = "surfwrap-project 1\nvolume d\r\r\r 1\nvolume demo:sphere\ntarget 0\nrange 0 1\n"
+                           "process draping\nstep -1\ntighten 0\ncells 0 0\nbasis 0 0\nend\n";
+  ProjectFile p;
+  try {
+    p = parseProject(text, "cr.swproj");
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("cr.swproj:2:"), std::string::npos) << e.what();
+    return;
+  }
+  std::string saved;
+  ASSERT_NO_THROW(saved = serializeProject(p)) << "a project that loads must save";
+  EXPECT_TRUE(parseProject(saved, "resaved") == p);
+}
+
+// fuzz_dicom, crash-893a495c: Rescale Intercept without Rescale Slope (the slope tag
+// mutated away) — Debian's GDCM is built with assertions and
+// ImageHelper::GetRescaleInterceptSlopeValue asserts `interceptslope[1] != 0.`: abort(),
+// the whole application gone. A slope of 0 does the same. The reader must refuse (or
+// default the slope) before GDCM's image reader sees the file.
+TEST(FuzzRegression, DicomRescaleSlopeMissingOrZeroDoesNotAbort) {
+  TempDir tmp;
+  fs::create_directories(tmp.file("ok"));
+  writeBytes(tmp.file("ok/slice.dcm"), dicomSlice("0", "1"));
+  const Volume ok = readVolume(tmp.file("ok"));  // the builder itself makes a readable slice
+  EXPECT_EQ(ok.dims(), (Dims{4, 3, 1}));
+  for (const auto& [name, slope] : {std::pair<std::string, std::string>{"missing", ""}, {"zero", "0"}}) {
+    fs::create_directories(tmp.file(name));
+    writeBytes(tmp.file(name + "/slice.dcm"), dicomSlice("0", slope));
+    try {
+      const Volume v = readVolume(tmp.file(name));
+      EXPECT_EQ(v.dims(), (Dims{4, 3, 1})) << name;  // read with a default slope: also fine
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+    }
   }
 }
 
