@@ -333,9 +333,9 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
       if (w == u) return true;
     return false;
   };
-  auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv) {
+  auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv, const glm::vec3& pu) {
     if (u == v) return false;
-    const glm::vec3 d = after[u] - pv;
+    const glm::vec3 d = pu - pv;
     const float dn = glm::dot(d, d);
     if (dn >= r2) return false;
     const glm::vec3 d0 = before[u] - before[v];
@@ -343,11 +343,17 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     return !adjacent(v, u);
   };
   // Round 1: every vertex that moved checks the new positions around it.
-  parallelVertices(nv, [&](std::size_t v) {
-    if (!(flags[v] & kMoved)) return;
-    bool hit = false;
-    hash.forEachNear(after[v], [&](std::uint32_t u) { hit = hit || tooClose(std::uint32_t(v), u, after[v]); });
-    if (hit) flag[v].store(1, std::memory_order_relaxed);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
+    detail::SpatialHash::Cursor cursor;  // per range: neighbouring vertices share hash blocks
+    for (std::size_t v = r.begin(); v < r.end(); ++v) {
+      if (!(flags[v] & kMoved)) continue;
+      bool hit = false;
+      // The hash was built from `after`, so its stored position of u is after[u] (no random load).
+      hash.forEachNearWithPosition(cursor, after[v], [&](std::uint32_t u, const glm::vec3& pu) {
+        hit = hit || tooClose(std::uint32_t(v), u, after[v], pu);
+      });
+      if (hit) flag[v].store(1, std::memory_order_relaxed);
+    }
   });
   std::size_t total = 0;
   std::vector<std::uint32_t> reverted;

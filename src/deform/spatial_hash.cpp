@@ -9,7 +9,7 @@ namespace surfwrap::detail {
 void SpatialHash::build(std::span<const glm::vec3> points, float cell) {
   inv_ = 1.0f / cell;
   const std::size_t n = points.size();
-  next_.resize(n);
+  pointCell_.resize(n);
   pointBlock_.resize(n);
   pointLocal_.resize(n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -27,7 +27,6 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell) {
     slotMask_ = capacity - 1;
     keys_.assign(capacity, kEmpty);
     blockOfSlot_.assign(capacity, -1);
-    heads_.clear();
     std::size_t blocks = 0;
     bool full = false;
     std::uint64_t lastKey = kEmpty;
@@ -44,14 +43,25 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell) {
           }
           keys_[s] = key;
           blockOfSlot_[s] = std::int32_t(blocks++);
-          heads_.resize(blocks * 64, -1);
         }
         lastKey = key;
         lastBlock = blockOfSlot_[s];
       }
-      std::int32_t& head = heads_[std::size_t(lastBlock) * 64 + pointLocal_[v]];
-      next_[v] = head;
-      head = std::int32_t(v);
+      pointCell_[v] = std::uint32_t(lastBlock) * 64u + pointLocal_[v];
+    }
+    if (!full) {
+      // Counting sort by cell, stable in point index (so identical for any thread count).
+      cellStart_.assign(blocks * 64 + 1, 0);
+      for (std::size_t v = 0; v < n; ++v) ++cellStart_[pointCell_[v] + 1];
+      for (std::size_t c = 1; c < cellStart_.size(); ++c) cellStart_[c] += cellStart_[c - 1];
+      order_.resize(n);
+      sorted_.resize(n);
+      scatter_.assign(cellStart_.begin(), cellStart_.end() - 1);
+      for (std::size_t v = 0; v < n; ++v) {
+        const std::uint32_t at = scatter_[pointCell_[v]]++;
+        order_[at] = std::uint32_t(v);
+        sorted_[at] = points[v];
+      }
     }
     if (!full) return;
     capacity *= 4;

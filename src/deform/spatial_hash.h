@@ -2,11 +2,15 @@
 // Uniform-grid spatial hash over points, for the proximity spheres of Prevent
 // Intersections (thesis 3.6.3). Internal to the deform layer.
 //
-// Cells are grouped in 4x4x4 blocks; a hash table maps a block to its 64 cell heads, so
-// the 27 cells around a point live in one or a few blocks (a few cache lines) instead of
-// 27 scattered slots, and consecutive queries of a mesh (spatially coherent) reuse them.
+// Cells are grouped in 4x4x4 blocks; a hash table maps a block to its 64 cells, so the 27
+// cells around a point live in one or a few blocks instead of 27 scattered slots. The points
+// are stored sorted by cell (CSR: a counting sort, stable in point index), each with a copy
+// of its position, so a query reads contiguous runs instead of chasing a linked list through
+// 1M random vertex slots (that pointer chase dominated Prevent Intersections).
 #include <cmath>
 #include <cstdint>
+#include <climits>
+#include <cstddef>
 #include <span>
 #include <vector>
 
@@ -22,27 +26,38 @@ public:
 
   /// Calls f(u) for every indexed point u in the 27 cells around p (a superset of the
   /// points within `cell` of p).
-  template <class F> void forEachNear(const glm::vec3& p, F&& f) const {
-    const glm::ivec3 c = cellOf(p);
-    // The 3x3x3 cells span at most 2 blocks per axis: look each block up once.
-    const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
+  /// Remembers the blocks of the last query: consecutive queries of a mesh are spatially
+  /// coherent, so the 8 block look-ups (random reads of the hash table, the main cost of a
+  /// query on 1M points) are mostly skipped. One cursor per thread / range.
+  struct Cursor {
+    glm::ivec3 b0{INT32_MIN};
     std::int32_t blocks[2][2][2];
-    for (int z = 0; z < 2; ++z)
-      for (int y = 0; y < 2; ++y)
-        for (int x = 0; x < 2; ++x) {
-          const glm::ivec3 b = b0 + glm::ivec3(x, y, z);
-          const bool needed = ((c.x + 1) >> 2) >= b.x && ((c.y + 1) >> 2) >= b.y && ((c.z + 1) >> 2) >= b.z;
-          blocks[z][y][x] = needed ? findBlock(pack(b)) : -1;
-        }
+  };
+
+  template <class F> void forEachNear(const glm::vec3& p, F&& f) const {
+    Cursor cur;
+    forEachNearWithPosition(cur, p, [&](std::uint32_t u, const glm::vec3&) { f(u); });
+  }
+
+  /// Same candidates, also passing the indexed position of u (as given to build()).
+  template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& f) const {
+    const glm::ivec3 c = cellOf(p);
+    // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
+    const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
+    if (b0 != cur.b0) {
+      cur.b0 = b0;
+      for (int z = 0; z < 2; ++z)
+        for (int y = 0; y < 2; ++y)
+          for (int x = 0; x < 2; ++x) cur.blocks[z][y][x] = findBlock(pack(b0 + glm::ivec3(x, y, z)));
+    }
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
-          const std::int32_t block = blocks[(q.z >> 2) - b0.z][(q.y >> 2) - b0.y][(q.x >> 2) - b0.x];
+          const std::int32_t block = cur.blocks[(q.z >> 2) - b0.z][(q.y >> 2) - b0.y][(q.x >> 2) - b0.x];
           if (block < 0) continue;
-          const int local = (q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4);
-          for (std::int32_t u = heads_[std::size_t(block) * 64 + std::size_t(local)]; u >= 0; u = next_[std::size_t(u)])
-            f(std::uint32_t(u));
+          const std::size_t cell = std::size_t(block) * 64 + std::size_t((q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4));
+          for (std::uint32_t s = cellStart_[cell], e = cellStart_[cell + 1]; s < e; ++s) f(order_[s], sorted_[s]);
         }
   }
 
@@ -69,10 +84,13 @@ private:
   std::size_t slotMask_ = 0;
   std::vector<std::uint64_t> keys_;         // block keys, open addressing
   std::vector<std::int32_t> blockOfSlot_;   // block index per slot
-  std::vector<std::int32_t> heads_;         // 64 cell heads per block
-  std::vector<std::int32_t> next_;          // per point: next point in its cell
+  std::vector<std::uint32_t> cellStart_;    // 64 cells per block + 1: CSR offsets into order_
+  std::vector<std::uint32_t> order_;        // point indices sorted by cell, ascending within a cell
+  std::vector<glm::vec3> sorted_;           // their positions, same order
+  std::vector<std::uint32_t> pointCell_;    // per point: block * 64 + local cell
   std::vector<std::uint64_t> pointBlock_;
   std::vector<std::uint8_t> pointLocal_;
+  std::vector<std::uint32_t> scatter_;      // scratch cursors of the counting sort
 };
 
 }  // namespace surfwrap::detail
