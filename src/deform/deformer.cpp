@@ -325,9 +325,13 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   const float radius = float(guardRadius_);
   if (!(radius > 0.0f)) return 0;
   const float r2 = radius * radius;
-  detail::SpatialHash hash;
+  // The hash and the flags are reused between steps: rebuilding their buffers every step cost
+  // more in page faults (tens of MB per step on 1M vertices) than the queries.
+  if (!guardHash_) guardHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
+  detail::SpatialHash& hash = *guardHash_;
   hash.build(after, radius);
-  std::vector<std::atomic<std::uint8_t>> flag(nv);
+  guardFlags_.assign(nv, 0);
+  auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
     for (auto w : topo_.vertexNeighbours.row(v))
       if (w == u) return true;
@@ -352,7 +356,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
       hash.forEachNearWithPosition(cursor, after[v], [&](std::uint32_t u, const glm::vec3& pu) {
         hit = hit || tooClose(std::uint32_t(v), u, after[v], pu);
       });
-      if (hit) flag[v].store(1, std::memory_order_relaxed);
+      if (hit) flag(v).store(1, std::memory_order_relaxed);
     }
   });
   std::size_t total = 0;
@@ -360,8 +364,8 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   for (int round = 0; round < 32; ++round) {
     reverted.clear();
     for (std::uint32_t v = 0; v < nv; ++v)
-      if (flag[v].load(std::memory_order_relaxed) == 1) {
-        flag[v].store(2, std::memory_order_relaxed);  // 2 = already sent back
+      if (flag(v).load(std::memory_order_relaxed) == 1) {
+        flag(v).store(2, std::memory_order_relaxed);  // 2 = already sent back
         reverted.push_back(v);
       }
     if (reverted.empty()) break;
@@ -378,14 +382,14 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
       for (std::size_t k = r.begin(); k < r.end(); ++k) {
         const std::uint32_t v = reverted[k];
         hash.forEachNear(before[v], [&](std::uint32_t u) {
-          if (u == v || flag[u].load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
+          if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
           const glm::vec3 d = after[u] - before[v];
           const float dn = glm::dot(d, d);
           if (dn >= r2) return;
           const glm::vec3 d0 = before[u] - before[v];
           if (dn >= glm::dot(d0, d0) || adjacent(v, u)) return;
           std::uint8_t expected = 0;
-          flag[u].compare_exchange_strong(expected, 1, std::memory_order_relaxed);
+          flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed);
         });
       }
     });

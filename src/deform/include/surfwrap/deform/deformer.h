@@ -5,6 +5,7 @@
 // Every result depends only on (positions, states) of M_i, never on the thread count or
 // on earlier calls, so a state restored with setState() steps exactly like the original.
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -15,6 +16,10 @@
 #include "surfwrap/deform/params.h"
 
 namespace surfwrap {
+
+namespace detail {
+class SpatialHash;
+}
 
 /// Per-vertex state of a mesh state M_i (display: Highlight Fixed Vertices, C.6.2).
 enum class VertexState : std::uint8_t {
@@ -102,6 +107,8 @@ private:
   std::vector<VertexState> nextStates_;
   std::vector<std::uint8_t> movedFlags_;
   std::vector<glm::vec3> nextMeanNormals_;
+  std::unique_ptr<detail::SpatialHash, void (*)(detail::SpatialHash*)> guardHash_{nullptr, nullptr};
+  std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
 };
 
 }  // namespace surfwrap
