@@ -1,5 +1,6 @@
 // `surfwrap basis`: mask in, closed manifold mesh out, in world coordinates.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -33,7 +34,7 @@ CliRun runBasis(const std::vector<std::string>& args) {
 class BasisCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "basis_cli";
+    dir_ = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / ("basis_cli_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
   }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }

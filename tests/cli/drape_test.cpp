@@ -1,6 +1,7 @@
 // `surfwrap infill` and `surfwrap drape` as a user runs them: files in, files out, report,
 // one clear line on stderr for bad input.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -49,7 +50,7 @@ double reportNumber(const std::string& path, const std::string& key) {
 class DrapeCli : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
-    dir = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "drape_cli";
+    dir = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / ("drape_cli_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
     const SynthVolume s = makeSynthetic("faulted-horizon");
@@ -178,7 +179,7 @@ TEST_F(DrapeCli, BadInputGivesOneLineOnStderr) {
 
 TEST(DrapeCliSynth, SynthTruthHorizonPickedInfilledDraped) {
   // The whole workflow through the command line, starting from `surfwrap synth`.
-  const fs::path d = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "drape_cli_synth";
+  const fs::path d = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / ("drape_cli_synth_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   const auto p = [&](const char* n) { return (d / n).string(); };

@@ -1,6 +1,7 @@
 // `surfwrap wrap` and `surfwrap eval` end to end: files in, files out, exit codes, the
 // report fields of the command-line contract, and accuracy on synthetic and real data.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
@@ -74,7 +75,7 @@ Volume dilate(const Volume& mask, int r) {
 class WrapEvalCli : public ::testing::Test {
 protected:
   void SetUp() override {
-    dir_ = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / "wrap_eval_cli";
+    dir_ = fs::path(SURFWRAP_BINARY_DIR) / "test-output" / ("wrap_eval_cli_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
   }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }

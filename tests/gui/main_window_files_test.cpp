@@ -12,6 +12,7 @@
 #include <QUrl>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "main_window.h"
 #include "mesh_tools.h"
@@ -25,7 +26,7 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_guifiles_" + std::string(name));
+  fs::path d = fs::temp_directory_path() / ("surfwrap_guifiles_" + std::to_string(::getpid()) + "_" + std::string(name));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -10,6 +10,7 @@
 #include <QTest>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "main_window.h"
 #include "surfwrap/io/project_io.h"
@@ -21,7 +22,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_gui_" + std::string(name));
+  fs::path d = fs::temp_directory_path() / ("surfwrap_gui_" + std::to_string(::getpid()) + "_" + std::string(name));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "project_params.h"
 #include "surfwrap/core/error.h"
@@ -15,7 +16,7 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_project_" + std::string(name));
+  fs::path d = fs::temp_directory_path() / ("surfwrap_project_" + std::to_string(::getpid()) + "_" + std::string(name));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
