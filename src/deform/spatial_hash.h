@@ -24,8 +24,6 @@ public:
   /// order, so the structure (and every query) is the same for any thread count.
   void build(std::span<const glm::vec3> points, float cell);
 
-  /// Calls f(u) for every indexed point u in the 27 cells around p (a superset of the
-  /// points within `cell` of p).
   /// Remembers the blocks of the last query: consecutive queries of a mesh are spatially
   /// coherent, so the 8 block look-ups (random reads of the hash table, the main cost of a
   /// query on 1M points) are mostly skipped. One cursor per thread / range.
@@ -34,13 +32,15 @@ public:
     std::int32_t blocks[2][2][2];
   };
 
+  /// Calls f(u) for every indexed point u in those of the 27 cells around p that come within
+  /// (1.005 x) `cell` of p (a superset of the points within `cell` of p).
   template <class F> void forEachNear(const glm::vec3& p, F&& f) const {
     Cursor cur;
     forEachNearWithPosition(cur, p, [&](std::uint32_t u, const glm::vec3&) { f(u); });
   }
 
   /// Same candidates, also passing the indexed position of u (as given to build()).
-  template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& f) const {
+  template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& fn) const {
     const glm::ivec3 c = cellOf(p);
     // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
     const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
@@ -50,15 +50,28 @@ public:
         for (int y = 0; y < 2; ++y)
           for (int x = 0; x < 2; ++x) cur.blocks[z][y][x] = findBlock(pack(b0 + glm::ivec3(x, y, z)));
     }
+    // Squared gap (in cell units) from p to the neighbour cells on each side, per axis: a cell
+    // whose box is farther than one cell (the query radius) holds no candidate within it. The
+    // 1% margin dwarfs float rounding of p * inv_ (~1e-4 cell at 1000 cells), so no point that
+    // the caller's own distance test would accept is skipped.
+    const glm::vec3 f = p * inv_ - glm::vec3(c);
+    const float gap[3][3] = {{f.x * f.x, 0.0f, (1.0f - f.x) * (1.0f - f.x)},
+                             {f.y * f.y, 0.0f, (1.0f - f.y) * (1.0f - f.y)},
+                             {f.z * f.z, 0.0f, (1.0f - f.z) * (1.0f - f.z)}};
+    constexpr float kLimit = 1.01f;
     for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
+      for (int dy = -1; dy <= 1; ++dy) {
+        const float gyz = gap[2][dz + 1] + gap[1][dy + 1];
+        if (gyz > kLimit) continue;
         for (int dx = -1; dx <= 1; ++dx) {
+          if (gyz + gap[0][dx + 1] > kLimit) continue;
           const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
           const std::int32_t block = cur.blocks[(q.z >> 2) - b0.z][(q.y >> 2) - b0.y][(q.x >> 2) - b0.x];
           if (block < 0) continue;
           const std::size_t cell = std::size_t(block) * 64 + std::size_t((q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4));
-          for (std::uint32_t s = cellStart_[cell], e = cellStart_[cell + 1]; s < e; ++s) f(order_[s], sorted_[s]);
+          for (std::uint32_t s = cellStart_[cell], e = cellStart_[cell + 1]; s < e; ++s) fn(order_[s], sorted_[s]);
         }
+      }
   }
 
 private:
