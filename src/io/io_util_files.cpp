@@ -7,6 +7,7 @@
 #include <zlib.h>
 
 #include "io_util.h"
+#include "mapped_file.h"
 
 namespace surfwrap::detail {
 
@@ -262,6 +263,11 @@ Volume readPayload(const std::string& dataPath, std::uint64_t offset, bool compr
   if (!compressed) {
     if (offset == kFromEnd) offset = f.size() >= claimed ? f.size() - claimed : 0;
     checkRawClaim(claimed, f.size() > offset ? f.size() - offset : 0, dataPath);
+    // Big native-order voxels are used in place from a private mapping (issue 8 item 4).
+    if (Volume mapped = tryMapSamples(dataPath, offset, layout); !mapped.empty()) {
+      note.clear();
+      return mapped;
+    }
     f.seek(offset);
     return readSamples(layout, [&](void* dst, std::size_t n) { f.readExact(dst, n, "voxels"); }, note, dataPath, progress);
   }

@@ -8,6 +8,7 @@
 
 #include "formats.h"
 #include "io_util.h"
+#include "mapped_file.h"
 
 namespace surfwrap::detail {
 namespace {
@@ -304,8 +305,13 @@ Volume readNifti(const std::string& path, Progress* progress) {
     gzf->skip(voxOffset - hdr.size(), "NIfTI extensions");
     v = readSamples(layout, [&](void* dst, std::size_t n) { gzf->readExact(dst, n, "voxels"); }, note, path, progress);
   } else {
-    raw->seek(voxOffset);
-    v = readSamples(layout, [&](void* dst, std::size_t n) { raw->readExact(dst, n, "voxels"); }, note, path, progress);
+    // Big native-order voxels are used in place from a private mapping: no copy, pages
+    // load on demand (issue 8 item 4, mapped_file.h); anything else is copied as before.
+    v = tryMapSamples(path, voxOffset, layout);
+    if (v.empty()) {
+      raw->seek(voxOffset);
+      v = readSamples(layout, [&](void* dst, std::size_t n) { raw->readExact(dst, n, "voxels"); }, note, path, progress);
+    }
   }
 
   glm::dmat4 m(1.0);

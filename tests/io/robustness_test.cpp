@@ -627,6 +627,51 @@ void expectMappedOrRefused(const std::string& path, Dims dims) {
   }
 }
 
+/// Overwrites the last uint16 of `path` with `value` (the file, not any mapping of it).
+void pokeLastUint16(const std::string& path, std::uint64_t size, std::uint16_t value) {
+  std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekp(std::streamoff(size - 2));
+  f.write(reinterpret_cast<const char*>(&value), 2);
+}
+
+// Item 4: uncompressed native-order .nii, .nhdr raw and .mhd raw data of 16 MiB or more is
+// mapped (Volume::wrap over a MappedFile), not copied: the heap does not grow by the
+// volume's size, and a later write to the file shows through (Linux: a private mapping
+// sees the file's pages until this process writes to them).
+TEST(BigVolume, RawNiftiNrrdAndMetaImageAreMappedNotCopied) {
+  TempDir tmp;
+  const Dims d{4096, 4096, 2};  // 64 MiB of uint16
+  const std::uint64_t voxelBytes = std::uint64_t(d.count()) * 2;
+  auto h = nifti1Header(std::int16_t(d.nx), std::int16_t(d.ny), std::int16_t(d.nz), 512, 16);
+  writeBytes(tmp.file("m.nii"), h);
+  extendSparse(tmp.file("m.nii"), h.size() + voxelBytes);
+  writeText(tmp.file("m.nhdr"), "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 4096 4096 2\nendian: little\n"
+                                "encoding: raw\ndata file: m.raw\n\n");
+  writeBytes(tmp.file("m.raw"), {});
+  extendSparse(tmp.file("m.raw"), voxelBytes);
+  writeText(tmp.file("m.mhd"), "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n"
+                               "DimSize = 4096 4096 2\nElementType = MET_USHORT\nElementDataFile = m.raw\n");
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"m.nii", "m.nii"}, {"m.nhdr", "m.raw"}, {"m.mhd", "m.raw"}};
+  std::uint16_t poke = 40;
+  for (const auto& [header, data] : cases) {
+    const std::uint64_t before = rssAnonBytes();
+    const Volume v = readVolume(tmp.file(header));
+    ASSERT_EQ(v.dims(), d) << header;
+    EXPECT_LT(rssAnonBytes(), before + (32ull << 20)) << header << ": 64 MiB of voxels were copied";
+    const std::uint64_t size = fs::file_size(tmp.file(data));
+    pokeLastUint16(tmp.file(data), size, ++poke);
+    EXPECT_EQ(v.value(v.voxelCount() - 1), double(poke)) << header << ": the volume does not see the file";
+  }
+  // Foreign byte order cannot be used in place: copied (and swapped), so the poke is not seen.
+  writeText(tmp.file("big_endian.nhdr"), "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 4096 4096 2\nendian: big\n"
+                                         "encoding: raw\ndata file: m.raw\n\n");
+  const Volume swapped = readVolume(tmp.file("big_endian.nhdr"));
+  const double last = swapped.value(swapped.voxelCount() - 1);
+  pokeLastUint16(tmp.file("m.raw"), voxelBytes, 0);
+  EXPECT_EQ(swapped.value(swapped.voxelCount() - 1), last);
+}
+
 TEST(BiggerThanMemory, SparseNiftiNrrdAndMetaImage) {
   TempDir tmp;
   const std::uint64_t avail = availableMemoryBytes();
