@@ -102,6 +102,14 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
     const openvdb::CoordBBox box = base->evalActiveVoxelBoundingBox();
     if (box.empty()) throw FormatError(where(path) + "grid '" + name + "' has no active voxels");
     const openvdb::Coord dim = box.dim();
+    // A tiny corrupt file can decode into a few voxels at absurd coordinates: refuse a
+    // dense box over 16M voxels that is more than 1000x the active voxel count.
+    const double dense = double(dim.x()) * double(dim.y()) * double(dim.z());
+    const double active = double(base->activeVoxelCount());
+    if (dense > 16.0 * 1024 * 1024 && dense > 1000.0 * active)
+      throw FormatError(where(path) + "grid '" + name + "' has " + std::to_string(std::uint64_t(active)) +
+                        " active voxels spread over a " + std::to_string(dim.x()) + " x " + std::to_string(dim.y()) +
+                        " x " + std::to_string(dim.z()) + " box; refusing to make that dense (corrupt file?)");
     checkAllocation(std::uint64_t(dim.x()) * std::uint64_t(dim.y()) * std::uint64_t(dim.z()) * sizeof(float),
                     "dense copy of OpenVDB grid '" + name + "' (" + std::to_string(dim.x()) + " x " +
                         std::to_string(dim.y()) + " x " + std::to_string(dim.z()) + " voxels)");

@@ -144,6 +144,19 @@ TEST_F(VdbTest, EmptyGridIsRefused) {
   EXPECT_THROW(detail::readVdb(path("e.vdb"), nullptr), FormatError);
 }
 
+TEST_F(VdbTest, FewVoxelsInAHugeBoxAreRefused) {
+  auto g = openvdb::FloatGrid::create(0.0f);
+  g->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+  g->tree().setValue(openvdb::Coord(5000, 5000, 0), 1.0f);  // 25M dense voxels for 2 active
+  write(path("far.vdb"), {g});
+  try {
+    detail::readVdb(path("far.vdb"), nullptr);
+    FAIL() << "no exception";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("2 active voxels"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(VdbTest, CorruptTruncatedAndMissingFiles) {
   {
     std::ofstream f(path("junk.vdb"), std::ios::binary);
