@@ -1022,6 +1022,12 @@ bool MainWindow::basisFromBox() {
       float spacing = 0;
       TriMesh m = volumeBoxBasis(*t, &spacing);
       setBasis(m, 0, QString("Volume box, vertex spacing %1 voxels").arg(spacing));
+      // The box is far from any target: without the fold guard its edges fold while contracting.
+      DeformParams p = panel_->params();
+      if (!p.foldGuard()) {
+        panel_->setParams(p.enableFoldGuard());
+        statusBar()->showMessage("Prevent Folding switched on for the volume box basis", 8000);
+      }
     } else {
       const int stride = int(std::max<std::int64_t>(1, std::int64_t(std::ceil(std::sqrt(double(t->nx() * t->ny()) / 40000.0)))));
       TriMesh m = flatDrapeSurface(*t, 1.0f, stride);

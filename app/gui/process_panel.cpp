@@ -149,6 +149,14 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   preventIntersections_->setToolTip("Stops the mesh from passing through itself (C.5.3). Slows the "
                                     "pre-processing; try Show Intersections first. Default Off.");
   form->addRow(preventIntersections_);
+  // Not in Table C.1: the engine's opt-in fold guard (docs/deformation.md "Decisions"), for a
+  // coarse basis far from the target such as the volume box. Off = the thesis model.
+  preventFolding_ = new QCheckBox("Prevent Folding");
+  preventFolding_->setObjectName("preventFolding");
+  preventFolding_->setToolTip("Limits the inward push to a fraction of the local edge length and spreads vertices "
+                              "along the surface, so a coarse basis painted far from the target (or the volume box) "
+                              "contracts without folding. Takes more steps. Not used for draping. Default Off.");
+  form->addRow(preventFolding_);
   snapUp_ = makeSnapCombo("snapUp", "Snap Up: snapping for vertices whose normal points up when they become "
                                     "fixed: to the nearest Peak or Trough of the trace. Default None.");
   form->addRow("Snap Up", snapUp_);
@@ -239,7 +247,7 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   connect(stepsSpin_, &QSpinBox::valueChanged, stepsSlider_, &QSlider::setValue);
   for (auto* s : {permeability_, elasticity_, zScale_, snapFwd_, snapBwd_})
     connect(s, &QDoubleSpinBox::valueChanged, this, &ProcessPanel::parametersChanged);
-  for (auto* c : {expand_, solidBoundary_, preventIntersections_})
+  for (auto* c : {expand_, solidBoundary_, preventIntersections_, preventFolding_})
     connect(c, &QCheckBox::toggled, this, &ProcessPanel::parametersChanged);
   for (auto* c : {constraint_, snapUp_, snapDown_})
     connect(c, &QComboBox::currentIndexChanged, this, &ProcessPanel::parametersChanged);
@@ -290,6 +298,7 @@ DeformParams ProcessPanel::params() const {
   p.zScale = zScale_->value();
   p.solidBoundary = solidBoundary_->isChecked();
   p.preventIntersections = preventIntersections_->isChecked();
+  if (preventFolding_->isChecked()) p.enableFoldGuard();
   p.snapUp = SnapMode(snapUp_->currentData().toInt());
   p.snapDown = SnapMode(snapDown_->currentData().toInt());
   p.snapFwd = snapFwd_->value();
@@ -306,6 +315,7 @@ void ProcessPanel::setParams(const DeformParams& p) {
   zScale_->setValue(p.zScale);
   solidBoundary_->setChecked(p.solidBoundary);
   preventIntersections_->setChecked(p.preventIntersections);
+  preventFolding_->setChecked(p.foldGuard());
   snapUp_->setCurrentIndex(snapUp_->findData(int(p.snapUp)));
   snapDown_->setCurrentIndex(snapDown_->findData(int(p.snapDown)));
   snapFwd_->setValue(p.snapFwd);

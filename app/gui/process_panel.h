@@ -108,6 +108,7 @@ private:
   QDoubleSpinBox* zScale_;
   QCheckBox* solidBoundary_;
   QCheckBox* preventIntersections_;
+  QCheckBox* preventFolding_;
   QComboBox* snapUp_;
   QComboBox* snapDown_;
   QDoubleSpinBox* snapFwd_;

@@ -35,6 +35,7 @@ ParamWords paramsToWords(const DeformParams& p) {
           {"z-scale", num(p.zScale)},
           {"solid-boundary", p.solidBoundary ? "on" : "off"},
           {"prevent-intersections", p.preventIntersections ? "on" : "off"},
+          {"fold-guard", p.foldGuard() ? "on" : "off"},
           {"snap-up", toString(p.snapUp)},
           {"snap-down", toString(p.snapDown)},
           {"snap-fwd", num(p.snapFwd)},
@@ -54,6 +55,10 @@ DeformParams paramsFromWords(const ParamWords& words, DeformParams p) {
     else if (k == "z-scale") p.zScale = toDouble(k, v);
     else if (k == "solid-boundary") p.solidBoundary = toBool(k, v);
     else if (k == "prevent-intersections") p.preventIntersections = toBool(k, v);
+    else if (k == "fold-guard") {
+      if (toBool(k, v)) p.enableFoldGuard();
+      else p.forcingLimit = p.tangentialRelaxation = 0.0;
+    }
     else if (k == "snap-up" || k == "snap-down") {
       SnapMode m;
       try { m = parseSnapMode(v); } catch (const Error&) { throw ValueError("parameter " + k + ": unknown value '" + v + "'"); }

@@ -244,3 +244,24 @@ TEST(MainWindowFiles, DrapingDemoExportsAZGridOfTheHorizon) {
   EXPECT_GT(kmin, 2.0f);
   EXPECT_LT(kmax, float(t.nz()));
 }
+
+TEST(MainWindowFiles, VolumeBoxBasisWrapsTheDemoWithoutFolding) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  ASSERT_FALSE(w.processPanel()->params().foldGuard());
+  ASSERT_TRUE(w.basisFromBox());
+  // The box is far from the salt: the panel switches the fold guard on, else its edges fold.
+  EXPECT_TRUE(w.processPanel()->params().foldGuard());
+  EXPECT_TRUE(w.processPanel()->findChild<QCheckBox*>("preventFolding")->isChecked());
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.count() == 1 || done.wait(240000));
+  ASSERT_TRUE(done.at(0).at(0).toBool()) << w.lastError().toStdString();
+  ASSERT_NE(w.session(), nullptr);
+  const TriMesh last = w.session()->meshAt(w.session()->stepCount() - 1);
+  EXPECT_TRUE(findSelfIntersections(last).empty());
+  // Leave the thesis defaults for the other tests.
+  w.processPanel()->setParams(DeformParams{});
+}

@@ -34,6 +34,8 @@ TEST(ProcessPanel, WrappingDefaultsAreTableC1) {
   EXPECT_DOUBLE_EQ(child<QDoubleSpinBox>(p, "zScale")->value(), 1.0);
   EXPECT_TRUE(child<QCheckBox>(p, "solidBoundary")->isChecked());      // On
   EXPECT_FALSE(child<QCheckBox>(p, "preventIntersections")->isChecked());
+  EXPECT_FALSE(child<QCheckBox>(p, "preventFolding")->isChecked());  // not in C.1: the thesis model by default
+  EXPECT_FALSE(p.params().foldGuard());
   EXPECT_EQ(child<QComboBox>(p, "snapUp")->currentText(), "None");
   EXPECT_EQ(child<QComboBox>(p, "snapDown")->currentText(), "None");
   EXPECT_DOUBLE_EQ(child<QDoubleSpinBox>(p, "snapFwd")->value(), 8.0);
@@ -80,7 +82,7 @@ TEST(ProcessPanel, RangesClampToTheThesisLimits) {
 TEST(ProcessPanel, EveryParameterHasATooltip) {
   ProcessPanel p;
   for (const char* name : {"expand", "permeability", "elasticity", "constraint", "zScale", "solidBoundary",
-                           "preventIntersections", "snapUp", "snapDown", "snapFwd", "snapBwd", "stepsSlider",
+                           "preventIntersections", "preventFolding", "snapUp", "snapDown", "snapFwd", "snapBwd", "stepsSlider",
                            "tightenButton", "runButton", "paintButton"}) {
     QWidget* w = p.findChild<QWidget*>(name);
     ASSERT_NE(w, nullptr) << name;
