@@ -23,8 +23,8 @@
 #include <vector>
 
 #include <gdcmDirectory.h>
-#include <gdcmImage.h>
-#include <gdcmImageReader.h>
+#include <gdcmPixmap.h>
+#include <gdcmPixmapReader.h>
 #include <gdcmScanner.h>
 #include <gdcmTag.h>
 #include <gdcmTrace.h>
@@ -38,7 +38,7 @@ const gdcm::Tag kSeriesUid(0x0020, 0x000e), kSeriesDescription(0x0008, 0x103e), 
     kOrientation(0x0020, 0x0037), kPixelSpacing(0x0028, 0x0030), kRows(0x0028, 0x0010), kColumns(0x0028, 0x0011),
     kFrames(0x0028, 0x0008), kSlope(0x0028, 0x1053), kIntercept(0x0028, 0x1052), kBitsStored(0x0028, 0x0101),
     kBitsAllocated(0x0028, 0x0100), kPixelRepresentation(0x0028, 0x0103), kSamplesPerPixel(0x0028, 0x0002),
-    kImagerPixelSpacing(0x0018, 0x1164), kHighBit(0x0028, 0x0102);
+    kImagerPixelSpacing(0x0018, 0x1164), kHighBit(0x0028, 0x0102), kSpacingBetween(0x0018, 0x0088);
 
 // GDCM reports recoverable problems (e.g. incomplete pixel data, which it zero-pads) on
 // stderr; library code must stay silent, so its messages go to a sink we inspect.
@@ -341,7 +341,7 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
   gdcm::Scanner scanner;
   for (const gdcm::Tag& t : {kSeriesUid, kSeriesDescription, kPosition, kOrientation, kPixelSpacing, kRows, kColumns,
                              kFrames, kSlope, kIntercept, kBitsStored, kBitsAllocated, kPixelRepresentation,
-                             kSamplesPerPixel, kImagerPixelSpacing, kHighBit})
+                             kSamplesPerPixel, kImagerPixelSpacing, kHighBit, kSpacingBetween})
     scanner.AddTag(t);
   if (!scanner.Scan(files)) throw IoError(where(folder) + "cannot scan the files");
 
@@ -475,11 +475,13 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
   std::vector<char> buffer;
   for (std::size_t s = 0; s < n; ++s) {
     reportProgress(progress, double(s) / double(n), "Reading DICOM slices");
-    gdcm::ImageReader reader;
+    // PixmapReader, not ImageReader: the latter asserts (aborts) on a missing or zero
+    // RescaleSlope; rescaling is ours anyway (from the scanned attributes).
+    gdcm::PixmapReader reader;
     reader.SetFileName(slices[s].file.c_str());
     sink.str("");
     if (!reader.Read()) throw FormatError(where(folder) + "cannot read the image in " + slices[s].file);
-    const gdcm::Image& img = reader.GetImage();
+    const gdcm::Pixmap& img = reader.GetPixmap();
     if (sink.str().find("Incomplete Pixel Data") != std::string::npos)
       throw FormatError(where(folder) + slices[s].file + ": pixel data is incomplete (truncated file)");
     const std::uint64_t expect = sliceVoxels * std::uint64_t(frames > 1 ? frames : 1);
@@ -495,8 +497,8 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
       throw FormatError(where(folder) + "cannot decode the pixel data of " + slices[s].file +
                         " (truncated, or a compression this GDCM build lacks)");
     if (frames > 1) {  // one multi-frame file: GDCM gives the frame geometry
-      const double* sp = img.GetSpacing();
-      step = normal * (sp && sp[2] > 0 ? sp[2] : 1.0);
+      const double between = number(scanner.GetValue(slices[s].file.c_str(), kSpacingBetween), 0.0);
+      step = normal * (between > 0 ? between : 1.0);
     }
     const std::size_t count = std::size_t(expect);
     const std::int64_t offset = std::int64_t(s) * std::int64_t(sliceVoxels);

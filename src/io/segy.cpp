@@ -306,8 +306,20 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
 
   // Our own (inline, crossline) -> trace index.
   const Progression pi = progressionOf(il), pj = progressionOf(xl);
+  // Counts reach 2^32 for numbers spanning the int32 range: compare in double so the
+  // bin count cannot wrap past the checks below.
+  const double binsExact = double(pi.count) * double(pj.count);
+  const auto describeGrid = [&] {
+    std::ostringstream msg;
+    msg << "inline numbers " << pi.first << ".." << pi.last << " (step " << pi.step << ") and crossline numbers "
+        << pj.first << ".." << pj.last << " (step " << pj.step << ") make " << pi.count << " x " << pj.count
+        << " bins";
+    return msg.str();
+  };
+  if (binsExact * double(ns) * double(voxelSize(voxelTypeFor(format))) > 9.0e18)
+    throw ResourceError(where(path) + describeGrid() + " of " + std::to_string(ns) + " samples, far beyond memory");
   const std::uint64_t bins = std::uint64_t(pi.count) * std::uint64_t(pj.count);
-  if (double(traceCount) < options.segyMinLiveFraction * double(bins)) {
+  if (double(traceCount) < options.segyMinLiveFraction * binsExact) {
     std::ostringstream msg;
     msg << where(path) << "inline numbers " << pi.first << ".." << pi.last << " (step " << pi.step
         << ") and crossline numbers " << pj.first << ".." << pj.last << " (step " << pj.step << ") make "
@@ -318,8 +330,7 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   }
   const VoxelType type = voxelTypeFor(format);
   const std::uint64_t voxelBytes = bins * std::uint64_t(ns) * voxelSize(type);
-  checkAllocation(voxelBytes, "SEG-Y volume of " + std::to_string(pi.count) + " x " + std::to_string(pj.count) +
-                                  " x " + std::to_string(ns) + " samples");
+  checkAllocation(voxelBytes, "SEG-Y volume (" + describeGrid() + ") of " + std::to_string(ns) + " samples");
 
   const std::int64_t nx = pi.count, ny = pj.count;
   std::vector<std::int32_t> traceOf(std::size_t(bins), -1);

@@ -1,6 +1,7 @@
 // OpenVDB .vdb reader: one float (or double) grid, its active-voxel bounding box made
 // dense. OpenVDB headers stay in this file (they are heavy to compile).
 #include <algorithm>
+#include <climits>
 #include <filesystem>
 #include <mutex>
 #include <sstream>
@@ -101,6 +102,13 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
                              ") transform; only linear transforms are supported");
     const openvdb::CoordBBox box = base->evalActiveVoxelBoundingBox();
     if (box.empty()) throw FormatError(where(path) + "grid '" + name + "' has no active voxels");
+    // Extents in 64 bits: a box spanning the int32 range does not fit openvdb::Coord.
+    const std::int64_t ex = std::int64_t(box.max().x()) - box.min().x() + 1,
+                       ey = std::int64_t(box.max().y()) - box.min().y() + 1,
+                       ez = std::int64_t(box.max().z()) - box.min().z() + 1;
+    if (ex > INT32_MAX || ey > INT32_MAX || ez > INT32_MAX)
+      throw ResourceError(where(path) + "grid '" + name + "' spans " + std::to_string(ex) + " x " + std::to_string(ey) +
+                          " x " + std::to_string(ez) + " voxels; cannot be made dense");
     const openvdb::Coord dim = box.dim();
     // A tiny corrupt file can decode into a few voxels at absurd coordinates: refuse a
     // dense box over 16M voxels that is more than 1000x the active voxel count.
