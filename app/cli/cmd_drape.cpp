@@ -14,6 +14,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "read_options.h"
 #include "surfwrap/core/zgrid.h"
 #include "surfwrap/deform/params.h"
 #include "surfwrap/deform/wrap_session.h"
@@ -50,9 +51,9 @@ std::string jsonNumber(double v) {
 
 int cmdDrape(const Argv& argv, std::ostream& out) {
   const Args args(argv,
-                  {"--target", "--range", "--range2", "--surface", "--shift", "--out", "--report", "--elasticity",
+                  withReadFlags({"--target", "--range", "--range2", "--surface", "--shift", "--out", "--report", "--elasticity",
                    "--permeability", "--constraint", "--z-scale", "--snap", "--snap-up", "--snap-down", "--snap-fwd",
-                   "--snap-bwd", "--steps", "--tighten", "--max-steps", "--compare"},
+                   "--snap-bwd", "--steps", "--tighten", "--max-steps", "--compare"}),
                   {"--raise", "--expand", "--no-solid-boundary", "--prevent-intersections", "--world"});
   if (!args.positionals().empty()) throw ValueError("drape takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
@@ -94,7 +95,7 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
   if (tightenPasses < 0 || tightenPasses > 100000) throw ValueError("--tighten must be in 0..100000");
   p.validate();
 
-  const Volume volume = readVolume(targetPath);
+  const Volume volume = readVolume(targetPath, readOptions(args));
   const AxisNumbering& vertical = volume.axes()[2];
   const double shiftK = args.getDouble("--shift", 0.0) / vertical.step;  // DZ in survey units (ms or m)
 

@@ -7,6 +7,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "read_options.h"
 #include "surfwrap/io/volume_io.h"
 #include "surfwrap/io/zgrid_io.h"
 #include "surfwrap/painter/infill.h"
@@ -14,7 +15,7 @@
 namespace surfwrap::cli {
 
 int cmdInfill(const Argv& argv, std::ostream& out) {
-  const Args args(argv, {"--points", "--axis", "--target", "--out", "--interpolant", "--null", "--step-warning"},
+  const Args args(argv, withReadFlags({"--points", "--axis", "--target", "--out", "--interpolant", "--null", "--step-warning"}),
                   {"--no-fill-extent", "--world"});
   if (!args.positionals().empty()) throw ValueError("infill takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string picksPath = args.require("--points");
@@ -34,7 +35,7 @@ int cmdInfill(const Argv& argv, std::ostream& out) {
   if (!(options.stepThreshold >= 0.0)) throw ValueError("--step-warning must be >= 0 samples");
   zgridFormatOf(outPath);  // an unknown output format fails before any work
 
-  const Volume grid = readVolume(targetPath);
+  const Volume grid = readVolume(targetPath, readOptions(args));
   ZGridReadInfo readInfo;
   const auto picks = readXyzPoints(picksPath, grid, &readInfo);
   InfillInfo info;

@@ -7,6 +7,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "read_options.h"
 #include "surfwrap/io/volume_io.h"
 
 namespace surfwrap::cli {
@@ -44,13 +45,9 @@ std::int64_t missingTraces(const Volume& v) {
 }  // namespace
 
 int cmdInfo(const Argv& argv, std::ostream& out) {
-  // Extend the flag lists here when new options appear (e.g. SEG-Y byte positions).
-  const Args args(argv, {"--inline-byte", "--crossline-byte"}, {"--json"});
+  const Args args(argv, withReadFlags({}), {"--json"});
   if (args.positionals().size() != 1) throw ValueError("info needs exactly one VOLUME (usage: surfwrap info VOLUME)");
-  VolumeReadOptions options;
-  options.inlineByte = int(args.getInt("--inline-byte", options.inlineByte));
-  options.crosslineByte = int(args.getInt("--crossline-byte", options.crosslineByte));
-  const Volume v = readVolume(args.positionals()[0], options);
+  const Volume v = readVolume(args.positionals()[0], readOptions(args));
 
   const auto [lo, hi] = v.valueRange();
   const glm::dvec3 sp = v.spacing();

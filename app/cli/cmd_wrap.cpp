@@ -11,6 +11,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "read_options.h"
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/voxelize.h"
 #include "surfwrap/deform/wrap_session.h"
@@ -36,10 +37,10 @@ void checkExtension(const std::string& flag, const std::string& path, std::initi
 
 int cmdWrap(const Argv& argv, std::ostream& out) {
   const Args args(argv,
-                  {"--target", "--range", "--range2", "--paint", "--cell-size", "--basis", "--elasticity",
+                  withReadFlags({"--target", "--range", "--range2", "--paint", "--cell-size", "--basis", "--elasticity",
                    "--permeability", "--constraint", "--z-scale", "--snap-up", "--snap-down", "--snap-fwd",
                    "--snap-bwd", "--steps", "--tighten", "--out", "--out-labels", "--report", "--max-steps",
-                   "--convergence", "--forcing-limit", "--tangential-relaxation"},
+                   "--convergence", "--forcing-limit", "--tangential-relaxation"}),
                   {"--expand", "--no-solid-boundary", "--prevent-intersections", "--fold-guard"});
   if (!args.positionals().empty()) throw ValueError("wrap takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
@@ -86,7 +87,7 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
   params.validate();
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Volume target = readVolume(targetPath);
+  const Volume target = readVolume(targetPath, readOptions(args));
   TriMesh basis;
   if (auto maskPath = args.get("--paint")) {
     const Volume mask = readVolume(*maskPath);

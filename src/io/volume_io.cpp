@@ -28,13 +28,13 @@ Volume readVolume(const std::string& path, const VolumeReadOptions& options, Pro
   struct stat st {};
   errno = 0;
   if (::stat(path.c_str(), &st) != 0) detail::throwIoError("cannot open", path);
-  if (S_ISDIR(st.st_mode)) return detail::readDicomSeries(path, progress);
+  if (S_ISDIR(st.st_mode)) return detail::readDicomSeries(path, options, progress);
   const std::string ext = fileExtension(path);
   if (ext == ".nii" || ext == ".nii.gz") return detail::readNifti(path, progress);
   if (ext == ".nrrd" || ext == ".nhdr") return detail::readNrrd(path, progress);
   if (ext == ".mha" || ext == ".mhd") return detail::readMetaImage(path, progress);
   if (ext == ".sgy" || ext == ".segy") return detail::readSegy(path, options, progress);
-  if (ext == ".vdb") return detail::readVdb(path, progress);
+  if (ext == ".vdb") return detail::readVdb(path, options, progress);
   throw UnsupportedError("unknown volume format '" + (ext.empty() ? std::string("(no extension)") : ext) + "' of " +
                          path + "; supported: " + kReadable);
 }
