@@ -436,6 +436,10 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
     s.file = f;
     s.position = glm::dvec3(p[0], p[1], p[2]);
     s.along = glm::dot(s.position, normal);
+    // Debian's GDCM asserts (aborts the program) on a Rescale Intercept whose Rescale Slope
+    // is missing or empty (fuzz_dicom crash-893a495c): refuse such a slice first.
+    if (scanner.GetValue(c, kIntercept) && numbers(scanner.GetValue(c, kSlope)).empty())
+      throw FormatError(where(folder) + f + " has a Rescale Intercept but no Rescale Slope");
     s.slope = number(scanner.GetValue(c, kSlope), 1.0);
     if (s.slope == 0.0) s.slope = 1.0;
     s.intercept = number(scanner.GetValue(c, kIntercept), 0.0);

@@ -178,6 +178,9 @@ ProjectFile parseProject(std::string_view text, const std::string& name) {
     } else if (key == "volume" || key == "mesh" || key == "zgrid") {
       std::string path = restAfterKey(line, key);
       if (path.empty()) r.fail(std::string(key) + " needs a path");
+      // Only a trailing \r is a line ending; one inside would make a project that loads but
+      // can never be saved (serializeProject refuses it; fuzz_project crash-7820c8c9).
+      if (path.find('\r') != std::string::npos) r.fail(std::string(key) + " path contains a carriage return");
       (key == "volume" ? p.volumePaths : key == "mesh" ? p.meshPaths : p.zgridPaths).push_back(path);
     } else if (key == "target") {
       if (w.size() != 2) r.fail("target needs one index");
