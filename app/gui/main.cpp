@@ -47,7 +47,9 @@ int main(int argc, char** argv) {
   QCommandLineOption scrub("scrub-timing", "After --run, move the steps slider to K positions and log the time "
                                            "from each slider change to its rendered frame.", "K");
   QCommandLineOption slices("slices", "Slice indices I,J,K of the target volume; -1 hides a slice.", "I,J,K");
-  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices, distance, demoSize, paintCell, scrub});
+  QCommandLineOption boxBasis("box-basis", "With --run: start from the volume box (Basis from Volume Box) even "
+                                           "when a basis exists.");
+  cli.addOptions({screenshot, size, run, step, demo, drape, fixed, slices, distance, demoSize, paintCell, scrub, boxBasis});
   cli.process(app);
 
   MainWindow w;
@@ -135,7 +137,7 @@ int main(int argc, char** argv) {
       finish();
     });
     QTimer::singleShot(0, &w, [&] {
-      if (w.basisMeshViewId() == 0 && !w.basisFromBox()) {
+      if ((w.basisMeshViewId() == 0 || cli.isSet(boxBasis)) && !w.basisFromBox()) {
         if (batch) QApplication::exit(fail(w.lastError()));
         return;
       }
