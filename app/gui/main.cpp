@@ -69,6 +69,8 @@ int main(int argc, char** argv) {
     wantStep = cli.value(step).toInt(&ok);
     if (!ok || wantStep < 0) return fail("--step expects a non-negative integer, got '" + cli.value(step) + "'");
   }
+  // Batch runs (screenshots) neither autosave nor offer recovery: they are not the user's work.
+  if (batch) w.setAutosavePath(QString());
   w.show();
 
   const QStringList inputs = cli.positionalArguments();
@@ -82,6 +84,7 @@ int main(int argc, char** argv) {
                         cli.isSet(paintCell) ? cli.value(paintCell).toInt() : 4);
     if (!loaded && batch) return fail(w.lastError());
   }
+  if (!batch) QTimer::singleShot(0, &w, [&w] { w.offerRecovery(); });
   if (cli.isSet(drape)) w.processPanel()->setMode(surfwrap::gui::ProcessMode::Draping);
   if (cli.isSet(slices)) {
     const QStringList ijk = cli.value(slices).split(',');

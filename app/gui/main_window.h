@@ -38,6 +38,8 @@ class QThread;
 class QTreeWidget;
 class QTreeWidgetItem;
 
+class QTimer;
+
 namespace surfwrap::gui {
 
 struct RunJob;
@@ -96,6 +98,20 @@ public:
   void setShowIntersections(bool on);
   /// Colours the wrapped mesh by its distance to the basis mesh (or clears it).
   void setDistanceToBasis(bool on);
+
+  // ---- autosave and recovery (issue 8: nothing lost after a crash) ----
+  /// Where the autosave goes (default: the user's application data folder; empty = none).
+  void setAutosavePath(const QString& path) { autosavePath_ = path; }
+  const QString& autosavePath() const { return autosavePath_; }
+  /// Writes the current work (including paint in an open Mesh Painter) to the autosave file
+  /// if anything changed since the last autosave; true if it wrote.
+  bool autosaveNow();
+  /// True if an autosave from a session that did not close normally exists.
+  bool hasRecoverableWork() const;
+  /// Opens the autosave as unsaved work (the user saves it under a name); false on failure.
+  bool restoreAutosave();
+  /// Asks the user whether to restore (interactive) or restores silently (tests).
+  void offerRecovery();
 
 signals:
   void runFinished(bool ok);
@@ -157,7 +173,8 @@ private:
   void showVolumeOptions(VolumeEntry& v);
   void applyVolumeDisplay(VolumeEntry& v);
   void resetSession();
-  void markDirty() { dirty_ = true; updateTitle(); }
+  void markDirty() { dirty_ = autosaveDirty_ = true; updateTitle(); }
+  void removeAutosave();
   void updateTitle();
   void addRecent(const QString& path);
   void rebuildRecentMenu();
@@ -168,6 +185,9 @@ private:
 
   bool interactive_ = true;
   bool dirty_ = false;
+  bool autosaveDirty_ = false;  // changed since the last autosave
+  QString autosavePath_;
+  QTimer* autosaveTimer_ = nullptr;
   QString lastError_;
   QString projectPath_;
 

@@ -265,3 +265,46 @@ TEST(MainWindowFiles, VolumeBoxBasisWrapsTheDemoWithoutFolding) {
   // Leave the thesis defaults for the other tests.
   w.processPanel()->setParams(DeformParams{});
 }
+
+// Issue 8: killing the application mid-painting and restarting offers the work back.
+TEST(MainWindowFiles, AutosaveKeepsPaintFromAnOpenPainterAndRestoresIt) {
+  const fs::path dir = tempDir("autosave");
+  const QString autosave = QString::fromStdString((dir / "autosave.swproj").string());
+  std::int64_t painted = 0;
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    w.setAutosavePath(autosave);
+    w.show();
+    ASSERT_TRUE(w.loadDemo("salt-dome"));
+    // Open the Mesh Painter and paint one dab, as a user would, then "crash": the window
+    // is destroyed without closeEvent, so nothing removes the autosave.
+    emit w.processPanel()->paintRequested();
+    auto* painter = w.findChild<MeshPainterWindow*>("meshPainter");
+    ASSERT_NE(painter, nullptr);
+    painter::PainterModel& m = painter->model();
+    m.setCellSize(4);
+    m.setCells(painter::CellGrid::forVolume(w.targetVolume()->dims(), 4));
+    m.setCurrentSlice(painter::Orientation::Time, 40);
+    m.setRange(painter::Orientation::Time, 32, 47);
+    m.beginStroke(painter::Tool::Brush);
+    m.dab(painter::Orientation::Time, 48.0, 40.0, 10.0);
+    m.endStroke();
+    painted = m.paintedCellCount();
+    ASSERT_GT(painted, 0);
+    ASSERT_TRUE(w.autosaveNow());
+    EXPECT_TRUE(QFileInfo::exists(autosave));
+  }
+  MainWindow again;
+  again.setInteractive(false);
+  again.setAutosavePath(autosave);
+  again.show();
+  ASSERT_TRUE(again.hasRecoverableWork());
+  ASSERT_TRUE(again.restoreAutosave()) << again.lastError().toStdString();
+  EXPECT_EQ(std::int64_t(again.paintedCellCount()), painted);
+  EXPECT_NE(again.basisMeshViewId(), 0) << "the basis is rebuilt from the recovered paint";
+  EXPECT_TRUE(again.isDirty()) << "restored work is unsaved work";
+  // A clean quit removes the autosave: the next start has nothing to recover.
+  again.close();
+  EXPECT_FALSE(QFileInfo::exists(autosave));
+}
