@@ -442,7 +442,10 @@ EditResult PainterModel::floodFill(Orientation o, double u, double v, Progress* 
     res.reason = "the click is outside the slice";
     return res;
   }
-  const auto [w0, w1] = slabCells(o);
+  // Plain locals, not a structured binding: the lambdas below capture them (clang 14, the
+  // fuzz build's compiler, cannot capture structured bindings).
+  const auto slab = slabCells(o);
+  const std::int64_t w0 = slab.first, w1 = slab.second;
   const std::int64_t sa = iu / C, sb = iv / C, sw = currentSlice(o) / C;
   auto cellAt = [&](std::int64_t a, std::int64_t b, std::int64_t w) {
     std::int64_t p[3];
