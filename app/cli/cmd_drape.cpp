@@ -14,6 +14,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "deform_flags.h"
 #include "read_options.h"
 #include "surfwrap/core/zgrid.h"
 #include "surfwrap/deform/params.h"
@@ -51,10 +52,9 @@ std::string jsonNumber(double v) {
 
 int cmdDrape(const Argv& argv, std::ostream& out) {
   const Args args(argv,
-                  withReadFlags({"--target", "--range", "--range2", "--surface", "--shift", "--out", "--report", "--elasticity",
-                   "--permeability", "--constraint", "--z-scale", "--snap", "--snap-up", "--snap-down", "--snap-fwd",
-                   "--snap-bwd", "--steps", "--tighten", "--max-steps", "--compare"}),
-                  {"--raise", "--expand", "--no-solid-boundary", "--prevent-intersections", "--world"});
+                  withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--surface", "--shift", "--out",
+                                                      "--report", "--snap", "--steps", "--tighten", "--compare"})),
+                  withDeformSwitches({"--raise", "--expand", "--world"}));
   if (!args.positionals().empty()) throw ValueError("drape takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
   const std::string surfacePath = args.require("--surface");
@@ -74,23 +74,13 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
 
   // Table C.2 defaults, then the flags shared with `wrap`.
   DeformParams p = DeformParams::drapingDefaults();
-  p.elasticity = args.getDouble("--elasticity", p.elasticity);
-  p.permeability = args.getDouble("--permeability", p.permeability);
-  if (auto c = args.get("--constraint")) p.constraint = parseConstraint(*c);
-  p.zScale = args.getDouble("--z-scale", p.zScale);
-  p.solidBoundary = !args.has("--no-solid-boundary");
-  p.preventIntersections = args.has("--prevent-intersections");
+  applyDeformFlags(args, p);
   const bool raise = args.has("--raise");
   // The basis normals face the drape direction, so the sheet always moves along +normal
   // (s = +1); --expand is accepted for symmetry with `wrap` and changes nothing.
   p.expand = true;
-  if (auto s = args.get("--snap-up")) p.snapUp = parseSnapMode(*s);
-  if (auto s = args.get("--snap-down")) p.snapDown = parseSnapMode(*s);
   // --snap: the mode for the direction the sheet moves (Snap Down when draping down).
   if (auto s = args.get("--snap")) (raise ? p.snapUp : p.snapDown) = parseSnapMode(*s);
-  p.snapFwd = args.getDouble("--snap-fwd", p.snapFwd);
-  p.snapBwd = args.getDouble("--snap-bwd", p.snapBwd);
-  p.maxSteps = int(args.getInt("--max-steps", p.maxSteps));
   const long tightenPasses = args.getInt("--tighten", 0);
   if (tightenPasses < 0 || tightenPasses > 100000) throw ValueError("--tighten must be in 0..100000");
   p.validate();

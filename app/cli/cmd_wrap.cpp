@@ -11,6 +11,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "deform_flags.h"
 #include "read_options.h"
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/voxelize.h"
@@ -37,11 +38,10 @@ void checkExtension(const std::string& flag, const std::string& path, std::initi
 
 int cmdWrap(const Argv& argv, std::ostream& out) {
   const Args args(argv,
-                  withReadFlags({"--target", "--range", "--range2", "--paint", "--cell-size", "--basis", "--elasticity",
-                   "--permeability", "--constraint", "--z-scale", "--snap-up", "--snap-down", "--snap-fwd",
-                   "--snap-bwd", "--steps", "--tighten", "--out", "--out-labels", "--report", "--max-steps",
-                   "--convergence", "--forcing-limit", "--tangential-relaxation"}),
-                  {"--expand", "--no-solid-boundary", "--prevent-intersections", "--fold-guard"});
+                  withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--paint", "--cell-size",
+                                                      "--basis", "--steps", "--tighten", "--out", "--out-labels",
+                                                      "--report"})),
+                  withDeformSwitches({"--expand"}));
   if (!args.positionals().empty()) throw ValueError("wrap takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
   const std::string outPath = args.require("--out");
@@ -57,23 +57,7 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
   const Classifier classifier(range, range2);
   DeformParams params;
   params.expand = args.has("--expand");
-  params.elasticity = args.getDouble("--elasticity", params.elasticity);
-  params.permeability = args.getDouble("--permeability", params.permeability);
-  if (auto c = args.get("--constraint")) params.constraint = parseConstraint(*c);
-  params.zScale = args.getDouble("--z-scale", params.zScale);
-  params.solidBoundary = !args.has("--no-solid-boundary");
-  params.preventIntersections = args.has("--prevent-intersections");
-  if (auto m = args.get("--snap-up")) params.snapUp = parseSnapMode(*m);
-  if (auto m = args.get("--snap-down")) params.snapDown = parseSnapMode(*m);
-  params.snapFwd = args.getDouble("--snap-fwd", params.snapFwd);
-  params.snapBwd = args.getDouble("--snap-bwd", params.snapBwd);
-  params.maxSteps = int(args.getInt("--max-steps", params.maxSteps));
-  params.convergence = args.getDouble("--convergence", params.convergence);
-  // Fold guard (docs/deformation.md, Decisions): off = the thesis model; --fold-guard sets the
-  // measured values, the two numeric flags override either part.
-  if (args.has("--fold-guard")) params.enableFoldGuard();
-  params.forcingLimit = args.getDouble("--forcing-limit", params.forcingLimit);
-  params.tangentialRelaxation = args.getDouble("--tangential-relaxation", params.tangentialRelaxation);
+  applyDeformFlags(args, params);
   const long steps = args.getInt("--steps", -1);
   if (args.has("--steps") && (steps < 0 || steps > 1000000))
     throw ValueError("--steps must be between 0 and 1000000, got " + std::to_string(steps));

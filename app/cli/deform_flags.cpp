@@ -1,0 +1,36 @@
+#include "deform_flags.h"
+
+namespace surfwrap::cli {
+
+std::set<std::string> withDeformValueFlags(std::set<std::string> flags) {
+  flags.insert({"--elasticity", "--permeability", "--constraint", "--z-scale", "--snap-up", "--snap-down", "--snap-fwd",
+                "--snap-bwd", "--max-steps", "--convergence", "--forcing-limit", "--tangential-relaxation"});
+  return flags;
+}
+
+std::set<std::string> withDeformSwitches(std::set<std::string> switches) {
+  switches.insert({"--no-solid-boundary", "--prevent-intersections", "--fold-guard"});
+  return switches;
+}
+
+void applyDeformFlags(const Args& args, DeformParams& p) {
+  p.elasticity = args.getDouble("--elasticity", p.elasticity);
+  p.permeability = args.getDouble("--permeability", p.permeability);
+  if (auto c = args.get("--constraint")) p.constraint = parseConstraint(*c);
+  p.zScale = args.getDouble("--z-scale", p.zScale);
+  if (args.has("--no-solid-boundary")) p.solidBoundary = false;
+  if (args.has("--prevent-intersections")) p.preventIntersections = true;
+  if (auto m = args.get("--snap-up")) p.snapUp = parseSnapMode(*m);
+  if (auto m = args.get("--snap-down")) p.snapDown = parseSnapMode(*m);
+  p.snapFwd = args.getDouble("--snap-fwd", p.snapFwd);
+  p.snapBwd = args.getDouble("--snap-bwd", p.snapBwd);
+  p.maxSteps = int(args.getInt("--max-steps", p.maxSteps));
+  p.convergence = args.getDouble("--convergence", p.convergence);
+  // Fold guard (docs/deformation.md, Decisions): off = the thesis model; --fold-guard sets the
+  // measured values, the two numeric flags override either part.
+  if (args.has("--fold-guard")) p.enableFoldGuard();
+  p.forcingLimit = args.getDouble("--forcing-limit", p.forcingLimit);
+  p.tangentialRelaxation = args.getDouble("--tangential-relaxation", p.tangentialRelaxation);
+}
+
+}  // namespace surfwrap::cli
