@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_run.h"
 #include "commands.h"
 #include "surfwrap/core/trimesh.h"
 #include "surfwrap/io/mesh_io.h"
@@ -18,17 +19,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
+using surfwrap::testing::CliRun;
 
 CliRun runBasis(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
   std::vector<std::string> argv{"basis"};
   argv.insert(argv.end(), args.begin(), args.end());
-  const int code = cli::runCli(argv, out, err);
-  return {code, out.str(), err.str()};
+  return surfwrap::testing::runSurfwrap(argv);
 }
 
 class BasisCli : public ::testing::Test {

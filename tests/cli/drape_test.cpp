@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 
+#include "cli_run.h"
 #include "commands.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/core/zgrid.h"
@@ -23,16 +24,8 @@ using namespace surfwrap;
 
 namespace {
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
-
-CliRun runSurfwrap(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = cli::runCli(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using surfwrap::testing::CliRun;
+using surfwrap::testing::runSurfwrap;
 
 double reportNumber(const std::string& path, const std::string& key) {
   std::ifstream in(path);

@@ -10,6 +10,7 @@
 #include <regex>
 #include <sstream>
 
+#include "cli_run.h"
 #include "commands.h"
 #include "surfwrap/core/label_metrics.h"
 #include "surfwrap/core/synth.h"
@@ -22,16 +23,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
-
-CliRun run(const std::vector<std::string>& argv) {
-  std::ostringstream out, err;
-  const int code = cli::runCli(argv, out, err);
-  return {code, out.str(), err.str()};
-}
+using surfwrap::testing::CliRun;
+using surfwrap::testing::runSurfwrap;
+CliRun run(const std::vector<std::string>& argv) { return runSurfwrap(argv); }
 
 std::string slurp(const std::string& path) {
   std::ifstream f(path);

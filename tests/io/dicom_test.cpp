@@ -9,6 +9,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
+
+#include "io_test_util.h"
 #include <unistd.h>
 
 #include "../../src/io/formats.h"
@@ -65,19 +67,6 @@ protected:
   fs::path dir_;
 };
 
-template <class E, class F> std::string messageOf(F&& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "wrong exception type: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "no exception";
-  return {};
-}
-
 TEST_F(DicomTest, ShuffledAxialSeriesSortedWithRasGeometry) {
   writeAxial(dir_ / "s", 5, "1.2.826.0.1.3680043.2.1125.1", "axial");
   const Volume v = detail::readDicomSeries((dir_ / "s").string(), nullptr);
@@ -115,7 +104,7 @@ TEST_F(DicomTest, Int16OverflowUpgradesToFloat) {
 TEST_F(DicomTest, TwoSeriesAreNamedAndNoneIsPicked) {
   writeAxial(dir_ / "s", 3, "1.2.3.111", "T1 axial");
   writeAxial(dir_ / "s" / "sub", 4, "1.2.3.222", "T2 axial");
-  const std::string msg = messageOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
   EXPECT_NE(msg.find("2 series"), std::string::npos) << msg;
   EXPECT_NE(msg.find("1.2.3.111 'T1 axial' (3 files)"), std::string::npos) << msg;
   EXPECT_NE(msg.find("1.2.3.222 'T2 axial' (4 files)"), std::string::npos) << msg;
@@ -129,7 +118,7 @@ TEST_F(DicomTest, TwoSeriesAreNamedAndNoneIsPicked) {
 TEST_F(DicomTest, MissingSliceIsRefused) {
   const auto paths = writeAxial(dir_ / "s", 5, "1.2.3.4", "gap");
   fs::remove(paths[2]);  // positions -10, -7.5, (gap), -2.5, 0
-  const std::string msg = messageOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
   EXPECT_NE(msg.find("not uniform"), std::string::npos) << msg;
 }
 
@@ -164,7 +153,7 @@ TEST_F(DicomTest, SagittalSortedAlongTheNormal) {
 TEST_F(DicomTest, SamePositionTwiceIsRefused) {
   const auto paths = writeAxial(dir_ / "s", 3, "1.2.3.4", "echo");
   fs::copy_file(paths[1], dir_ / "s" / "copy.dcm");
-  const std::string msg = messageOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
   EXPECT_NE(msg.find("same position"), std::string::npos) << msg;
 }
 
@@ -177,7 +166,7 @@ TEST_F(DicomTest, DifferentImageSizesAreRefused) {
   s.position = {-100.0, 50.0, 20.0};
   s.seriesUid = "1.2.3.4";
   writeDicomSlice((dir_ / "s" / "odd.dcm").string(), s);
-  const std::string msg = messageOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { detail::readDicomSeries((dir_ / "s").string(), nullptr); });
   EXPECT_NE(msg.find("2 x 2 pixels"), std::string::npos) << msg;
 }
 
@@ -191,7 +180,7 @@ TEST_F(DicomTest, FolderWithoutImagesAndMissingFolder) {
   fs::create_directories(dir_ / "empty");
   EXPECT_THROW(detail::readDicomSeries((dir_ / "empty").string(), nullptr), FormatError);
   std::ofstream(dir_ / "empty" / "notes.txt") << "not DICOM";
-  const std::string msg = messageOf<FormatError>([&] { detail::readDicomSeries((dir_ / "empty").string(), nullptr); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { detail::readDicomSeries((dir_ / "empty").string(), nullptr); });
   EXPECT_NE(msg.find("no DICOM images"), std::string::npos) << msg;
   EXPECT_THROW(detail::readDicomSeries((dir_ / "nope").string(), nullptr), IoError);
 }

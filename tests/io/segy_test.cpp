@@ -11,6 +11,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "io_test_util.h"
+
 #include "../../src/io/formats.h"
 
 namespace fs = std::filesystem;
@@ -36,19 +38,6 @@ std::string be32(std::int64_t v) {
 }
 // Byte offset of a 1-based trace header byte of trace t (IEEE/IBM float fixtures).
 std::uint64_t traceHeaderOffset(int t, int byte) { return 3600 + std::uint64_t(t) * (240 + 4 * kNs) + byte - 1; }
-
-template <class E, class F> std::string expectThrowMessage(F&& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "wrong exception type: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "no exception";
-  return {};
-}
 
 class SegyTest : public ::testing::Test {
 protected:
@@ -150,7 +139,7 @@ TEST_F(SegyTest, ShuffledTraceOrderIsSortedByHeaders) {
 TEST_F(SegyTest, CustomInlineCrosslineBytes) {
   const std::string path = make("custom");
   // Bytes 189/193 are all zero: every trace lands in one bin, which must be refused.
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg.find("both have inline 0, crossline 0"), std::string::npos) << msg;
   VolumeReadOptions o;
   o.inlineByte = 9;
@@ -162,19 +151,19 @@ TEST_F(SegyTest, ByteThatIsNotAFieldStartIsRefused) {
   const std::string path = make("ieee");
   VolumeReadOptions o;
   o.inlineByte = 190;
-  const std::string msg = expectThrowMessage<ValueError>([&] { read(path, o); });
+  const std::string msg = iotest::errorOf<ValueError>([&] { read(path, o); });
   EXPECT_NE(msg.find("190"), std::string::npos) << msg;
   o.inlineByte = 300;
-  expectThrowMessage<ValueError>([&] { read(path, o); });
+  iotest::errorOf<ValueError>([&] { read(path, o); });
 }
 
 TEST_F(SegyTest, DuplicateBinIsRefused) {
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(make("duplicate")); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(make("duplicate")); });
   EXPECT_NE(msg.find("inline 14, crossline 101"), std::string::npos) << msg;
 }
 
 TEST_F(SegyTest, TraceHeaderSampleCountDifferingIsRefused) {
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(make("badlen")); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(make("badlen")); });
   EXPECT_NE(msg.find("inconsistent trace lengths"), std::string::npos) << msg;
   EXPECT_NE(msg.find("trace 3"), std::string::npos) << msg;
   EXPECT_NE(msg.find("40 samples"), std::string::npos) << msg;
@@ -183,43 +172,43 @@ TEST_F(SegyTest, TraceHeaderSampleCountDifferingIsRefused) {
 TEST_F(SegyTest, BinaryHeaderSampleCountDifferingIsRefused) {
   const std::string path = make("ieee");
   patchBytes(path, 3220, be16(60));  // binary header says 60 samples, traces hold 50
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg.find("inconsistent trace lengths"), std::string::npos) << msg;
   // Without the trace header's count only the file size can tell.
   for (int t = 0; t < 19; ++t) patchBytes(path, traceHeaderOffset(t, 115), be16(0));
-  const std::string msg2 = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg2 = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg2.find("not a whole number"), std::string::npos) << msg2;
 }
 
 TEST_F(SegyTest, TruncatedFileIsRefused) {
   const std::string path = make("ieee");
   fs::resize_file(path, fs::file_size(path) - 100);  // last trace cut short
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
   fs::resize_file(path, 3000);  // not even the headers
-  const std::string msg2 = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg2 = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg2.find("shorter than"), std::string::npos) << msg2;
   fs::resize_file(path, 3700);  // headers and part of one trace header
-  expectThrowMessage<FormatError>([&] { read(path); });
+  iotest::errorOf<FormatError>([&] { read(path); });
 }
 
 TEST_F(SegyTest, AbsurdNumberingIsRefusedBeforeAllocating) {
   const std::string path = make("ieee");
   patchBytes(path, traceHeaderOffset(5, 193), be32(2000000000));  // one corrupt crossline number
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg.find("check the inline/crossline byte positions"), std::string::npos) << msg;
   VolumeReadOptions o;
   o.segyMinLiveFraction = 0;  // past the sanity check, the allocation check must still refuse
-  expectThrowMessage<ResourceError>([&] { read(path, o); });
+  iotest::errorOf<ResourceError>([&] { read(path, o); });
 }
 
 TEST_F(SegyTest, UnknownOrUnsupportedFormatCode) {
   const std::string path = make("ieee");
   patchBytes(path, 3224, be16(7));
-  const std::string msg = expectThrowMessage<FormatError>([&] { read(path); });
+  const std::string msg = iotest::errorOf<FormatError>([&] { read(path); });
   EXPECT_NE(msg.find("format code 7"), std::string::npos) << msg;
   patchBytes(path, 3224, be16(4));
-  expectThrowMessage<UnsupportedError>([&] { read(path); });
+  iotest::errorOf<UnsupportedError>([&] { read(path); });
 }
 
 TEST_F(SegyTest, IntegerSampleFormatsKeepTheirType) {
@@ -245,7 +234,7 @@ TEST_F(SegyTest, DepthOption) {
 }
 
 TEST_F(SegyTest, MissingFileIsAnIoError) {
-  expectThrowMessage<IoError>([&] { read((dir_ / "nope.sgy").string()); });
+  iotest::errorOf<IoError>([&] { read((dir_ / "nope.sgy").string()); });
 }
 
 TEST_F(SegyTest, CancelStopsTheRead) {
