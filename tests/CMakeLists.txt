@@ -6,7 +6,7 @@ set(SURFWRAP_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 # One GoogleTest executable per folder; every *.cpp in it is part of the suite.
 function(surfwrap_test_suite name dir)
-  cmake_parse_arguments(T "" "" "LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "" "LIBS;LABELS;LOCK" ${ARGN})
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
   if(NOT srcs)
     return()
@@ -20,8 +20,14 @@ function(surfwrap_test_suite name dir)
     SURFWRAP_BINARY_DIR="${CMAKE_BINARY_DIR}")
   surfwrap_warnings(${name})
   # PRE_TEST discovery: GUI suites need the X server of the test run, not of the build.
+  # LOCK: tests sharing one X display run one at a time (a window of one test process would
+  # otherwise take the keyboard focus, and with it the shortcuts, from another).
+  set(props LABELS "${T_LABELS}")
+  if(T_LOCK)
+    list(APPEND props RESOURCE_LOCK "${T_LOCK}")
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${T_LABELS}")
+    PROPERTIES ${props})
 endfunction()
 
 surfwrap_test_suite(core_tests core LIBS surfwrap_core LABELS core)
@@ -33,7 +39,7 @@ surfwrap_test_suite(cli_tests cli LIBS surfwrap_cli LABELS cli)
 if(SURFWRAP_BUILD_GUI)
   # Imported Qt targets are directory-scoped: app/gui's find_package is not visible here.
   find_package(Qt6 REQUIRED COMPONENTS Widgets Test)
-  surfwrap_test_suite(gui_tests gui LIBS surfwrap_gui_lib Qt6::Test LABELS gui)
+  surfwrap_test_suite(gui_tests gui LIBS surfwrap_gui_lib Qt6::Test LABELS gui LOCK x_display)
 endif()
 
 if(SURFWRAP_BUILD_BENCH)
