@@ -15,7 +15,6 @@
 #include <QDoubleSpinBox>
 #include <QDragEnterEvent>
 #include <QDropEvent>
-#include <QDateTime>
 #include <QDir>
 #include <QFile>
 #include <QFileDialog>
@@ -34,7 +33,6 @@
 #include <QSlider>
 #include <QStackedWidget>
 #include <QStatusBar>
-#include <QStandardPaths>
 #include <QThread>
 #include <QTimer>
 #include <QTreeWidget>
@@ -47,6 +45,7 @@
 #include "surfwrap/io/zgrid_io.h"
 #include "surfwrap/painter/basis_mesh.h"
 
+#include "autosave.h"
 #include "mesh_tools.h"
 #include "plots.h"
 #include "project_params.h"
@@ -59,26 +58,6 @@
 
 namespace surfwrap::gui {
 
-namespace {
-/// The painted cells as the project file lists them.
-std::vector<std::array<std::int32_t, 3>> paintedCellList(const painter::CellGrid& cells) {
-  std::vector<std::array<std::int32_t, 3>> out;
-  const auto& d = cells.dims();
-  cells.forEachBlock([&](std::int64_t bx, std::int64_t by, std::int64_t bz, const painter::CellGrid::Block& bits) {
-    constexpr int S = painter::CellGrid::kBlockSide;
-    for (int z = 0; z < S; ++z) {
-      std::uint64_t word = bits[std::size_t(z)];
-      while (word) {
-        const int bit = __builtin_ctzll(word);
-        word &= word - 1;
-        const std::int64_t a = bx * S + bit % S, b = by * S + bit / S, c = bz * S + z;
-        if (a < d.nx && b < d.ny && c < d.nz) out.push_back({std::int32_t(a), std::int32_t(b), std::int32_t(c)});
-      }
-    }
-  });
-  return out;
-}
-}  // namespace
 
 // Work handed to the run thread; the UI thread reads it back once the thread finished.
 struct RunJob {
@@ -146,13 +125,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   buildMenus();
   statusBar()->showMessage("Open a volume (Ctrl+O), or use the demo: Basis from Volume Box, then Run (Ctrl+R).");
   restoreSettings();
-  // Autosave every two minutes when something changed (and after each Run): a crash or a
-  // killed process never costs more than that. Removed again on a clean quit.
-  autosavePath_ = QStandardPaths::writableLocation(QStandardPaths::AppDataLocation) + "/autosave.swproj";
-  autosaveTimer_ = new QTimer(this);
-  autosaveTimer_->setInterval(120000);
-  connect(autosaveTimer_, &QTimer::timeout, this, [this] { autosaveNow(); });
-  autosaveTimer_->start();
+  setupAutosave();  // autosave.cpp
 }
 
 MainWindow::~MainWindow() {
@@ -350,38 +323,46 @@ void MainWindow::buildDocks() {
   connect(panel_, &ProcessPanel::stepChanged, this, &MainWindow::onStepChanged);
   connect(panel_, &ProcessPanel::parametersChanged, this, [this] { markDirty(); });
   connect(panel_, &ProcessPanel::rangesChanged, this, [this] { markDirty(); });
-  connect(panel_, &ProcessPanel::paintRequested, this, [this] {
-    const Volume* t = targetVolume();
-    if (!t) return reportError("Open a target volume first.");
-#ifdef SURFWRAP_HAVE_PAINTER
-    try {
-      auto* w = new MeshPainterWindow(*t, panel_->classifier(), this);
-      w->setObjectName("meshPainter");
-      w->setAttribute(Qt::WA_DeleteOnClose);
-      // Continue from the current paint (e.g. a reopened project or an earlier session).
-      if (!paintedCells_.empty() && basisCellSize_ > 0) {
-        w->model().setCellSize(basisCellSize_);
-        painter::CellGrid cells = painter::CellGrid::forVolume(t->dims(), basisCellSize_);
-        for (const auto& c : paintedCells_)
-          if (cells.contains(c[0], c[1], c[2])) cells.set(c[0], c[1], c[2], true);
-        w->model().setCells(cells);
-      }
-      connect(w, &MeshPainterWindow::basisMeshReady, this, [this, w](const TriMesh& mesh, int cellSize) {
-        setBasis(mesh, cellSize, QString("Painted basis: cell size %1").arg(cellSize));
-        // Keep the paint itself for the project file (volumes by path + painted cells).
-        paintedCells_ = paintedCellList(w->model().cells());
-      });
-      w->show();
-    } catch (const Error& e) {
-      reportError(e.what());
-    }
-#else
-    reportError("The Mesh Painter is not part of this build; use Basis from Volume Box.");
-#endif
-  });
+  connect(panel_, &ProcessPanel::paintRequested, this, [this] { openPainter(); });
 
   connect(dataList_, &QTreeWidget::itemSelectionChanged, this, &MainWindow::onSelectionChanged);
   connect(dataList_, &QTreeWidget::itemChanged, this, &MainWindow::onItemChanged);
+}
+
+MeshPainterWindow* MainWindow::openPainter() {
+  const Volume* t = targetVolume();
+  if (!t) {
+    reportError("Open a target volume first.");
+    return nullptr;
+  }
+#ifdef SURFWRAP_HAVE_PAINTER
+  try {
+    auto* w = new MeshPainterWindow(*t, panel_->classifier(), this);
+    w->setObjectName("meshPainter");
+    w->setAttribute(Qt::WA_DeleteOnClose);
+    // Continue from the current paint (e.g. a reopened project or an earlier session).
+    if (!paintedCells_.empty() && basisCellSize_ > 0) {
+      w->model().setCellSize(basisCellSize_);
+      painter::CellGrid cells = painter::CellGrid::forVolume(t->dims(), basisCellSize_);
+      for (const auto& c : paintedCells_)
+        if (cells.contains(c[0], c[1], c[2])) cells.set(c[0], c[1], c[2], true);
+      w->model().setCells(cells);
+    }
+    connect(w, &MeshPainterWindow::basisMeshReady, this, [this, w](const TriMesh& mesh, int cellSize) {
+      setBasis(mesh, cellSize, QString("Painted basis: cell size %1").arg(cellSize));
+      // Keep the paint itself for the project file (volumes by path + painted cells).
+      paintedCells_ = paintedCellList(w->model().cells());
+    });
+    w->show();
+    return w;
+  } catch (const Error& e) {
+    reportError(e.what());
+    return nullptr;
+  }
+#else
+  reportError("The Mesh Painter is not part of this build; use Basis from Volume Box.");
+  return nullptr;
+#endif
 }
 
 void MainWindow::buildMenus() {
@@ -1393,62 +1374,6 @@ void MainWindow::closeEvent(QCloseEvent* e) {
   saveSettings();
   removeAutosave();  // a clean quit: nothing to recover
   e->accept();
-}
-
-bool MainWindow::autosaveNow() {
-  MeshPainterWindow* painter = findChild<MeshPainterWindow*>("meshPainter");
-  const bool painting = painter && painter->model().paintedCellCount() > 0;
-  if (autosavePath_.isEmpty() || (!autosaveDirty_ && !painting) || volumes_.empty()) return false;
-  try {
-    ProjectFile p = currentProject();
-    if (painting) {
-      // Mid-painting: keep the painter's cells; the basis is rebuilt from them on restore.
-      p.cellSize = painter->model().cellSize();
-      p.paintedCells = paintedCellList(painter->model().cells());
-      p.basis = TriMesh{};
-      p.step = -1;
-      p.tightenFrom.clear();
-    }
-    QDir().mkpath(QFileInfo(autosavePath_).absolutePath());
-    saveProject(autosavePath_.toStdString(), p);
-    autosaveDirty_ = false;
-    return true;
-  } catch (const Error& e) {
-    // Never interrupt the user for an autosave; say it in the status bar.
-    statusBar()->showMessage(QString("Autosave failed: %1").arg(e.what()), 10000);
-    return false;
-  }
-}
-
-bool MainWindow::hasRecoverableWork() const { return !autosavePath_.isEmpty() && QFileInfo::exists(autosavePath_); }
-
-bool MainWindow::restoreAutosave() {
-  if (!hasRecoverableWork()) return false;
-  if (!openProject(autosavePath_)) return false;
-  // Restored work is unsaved work: Save asks for a name, and quitting asks to save.
-  projectPath_.clear();
-  markDirty();
-  return true;
-}
-
-void MainWindow::offerRecovery() {
-  if (!hasRecoverableWork()) return;
-  const QString when = QFileInfo(autosavePath_).lastModified().toString("yyyy-MM-dd hh:mm");
-  if (interactive_ &&
-      QMessageBox::question(this, "Restore work",
-                            QString("Surface Wrapping did not close normally. Restore the work autosaved at %1?")
-                                .arg(when),
-                            QMessageBox::Yes | QMessageBox::No, QMessageBox::Yes) != QMessageBox::Yes) {
-    removeAutosave();
-    return;
-  }
-  if (restoreAutosave()) statusBar()->showMessage("Restored the work autosaved at " + when, 10000);
-}
-
-void MainWindow::removeAutosave() {
-  if (autosavePath_.isEmpty()) return;
-  QFile::remove(autosavePath_);
-  QFile::remove(autosavePath_ + ".bak");
 }
 
 void MainWindow::dragEnterEvent(QDragEnterEvent* e) {

@@ -39,6 +39,7 @@ class QTreeWidget;
 class QTreeWidgetItem;
 
 class QTimer;
+class MeshPainterWindow;
 
 namespace surfwrap::gui {
 
@@ -62,6 +63,9 @@ public:
   bool importMesh(const QString& path);
   bool importZGrid(const QString& path);
   bool basisFromBox();
+  /// Opens the Mesh Painter on the target, continuing from the current paint ("Paint Initial
+  /// Bounding Mesh...", Ctrl+P); its Done sets the basis. nullptr (error reported) if impossible.
+  MeshPainterWindow* openPainter();
   void setBasis(const TriMesh& mesh, int cellSize, const QString& description);
   bool startRun();
   void cancelRun();
@@ -88,6 +92,8 @@ public:
   bool isDirty() const { return dirty_; }
   QTreeWidget* dataList() const { return dataList_; }
   std::size_t paintedCellCount() const { return paintedCells_.size(); }
+  /// Cell size (mesh resolution) of the painted basis; 0 if the basis is not from paint.
+  int basisCellSize() const { return basisCellSize_; }
   /// Milliseconds from the last steps-slider change to its rendered frame (-1 = none yet).
   double lastScrubMs() const { return lastScrubMs_; }
   /// World-space centre of the wrapped (else basis) mesh's bounding box.
@@ -103,6 +109,9 @@ public:
   /// Where the autosave goes (default: the user's application data folder; empty = none).
   void setAutosavePath(const QString& path) { autosavePath_ = path; }
   const QString& autosavePath() const { return autosavePath_; }
+  /// Seconds between autosaves (default kDefaultAutosaveSeconds = 120; at least 1).
+  void setAutosaveInterval(int seconds);
+  int autosaveIntervalSeconds() const;
   /// Writes the current work (including paint in an open Mesh Painter) to the autosave file
   /// if anything changed since the last autosave; true if it wrote.
   bool autosaveNow();
@@ -174,6 +183,7 @@ private:
   void applyVolumeDisplay(VolumeEntry& v);
   void resetSession();
   void markDirty() { dirty_ = autosaveDirty_ = true; updateTitle(); }
+  void setupAutosave();
   void removeAutosave();
   void updateTitle();
   void addRecent(const QString& path);
