@@ -106,9 +106,11 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
   } else {
     basis = readMesh(surfacePath, volume.indexToWorld());
     for (auto& q : basis.positions) q.z += float(shiftK);
-    const int facing = meshFacing(basis);
-    if (facing == 0) throw ValueError("--surface " + surfacePath + " has no horizontal extent to drape");
-    if (facing != (raise ? -1 : 1)) flipWinding(basis);
+    try {
+      orientForDraping(basis, raise);
+    } catch (const ValueError&) {
+      throw ValueError("--surface " + surfacePath + " has no horizontal extent to drape");
+    }
     basisWhat = "mesh";
   }
 

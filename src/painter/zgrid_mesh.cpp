@@ -73,6 +73,14 @@ void flipWinding(TriMesh& mesh) {
   for (auto& t : mesh.triangles) std::swap(t.y, t.z);
 }
 
+bool orientForDraping(TriMesh& basis, bool raise) {
+  const int facing = meshFacing(basis);
+  if (facing == 0) throw ValueError("the draping surface has no horizontal extent");
+  if (facing == (raise ? -1 : 1)) return false;
+  flipWinding(basis);
+  return true;
+}
+
 ZGrid meshToZGrid(const TriMesh& mesh, std::int64_t nx, std::int64_t ny, const MeshToZGridOptions& options,
                   MeshToZGridInfo* infoOut) {
   ZGrid z(nx, ny);

@@ -49,6 +49,22 @@ TEST(ZGridMesh, OneVertexPerColumnTwoTrianglesPerQuadNormalsDown) {
     EXPECT_FLOAT_EQ(r.mesh.positions[v].z, z.values()[r.column[v]] - 2.5f);
 }
 
+TEST(ZGridMesh, OrientForDrapingFacesTheDrapeDirection) {
+  ZGridMesh m = zgridToMesh(plane(6, 5));  // normals down
+  const auto before = m.mesh.triangles;
+  EXPECT_FALSE(orientForDraping(m.mesh, false)) << "already faces down";
+  EXPECT_EQ(m.mesh.triangles, before);
+  EXPECT_TRUE(orientForDraping(m.mesh, true));
+  EXPECT_EQ(meshFacing(m.mesh), -1) << "Raise Mesh: normals up";
+  EXPECT_TRUE(orientForDraping(m.mesh, false));
+  EXPECT_EQ(m.mesh.triangles, before);
+  // A vertical wall has no horizontal extent: nothing to drape.
+  TriMesh wall;
+  wall.positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}};
+  wall.triangles = {{0, 1, 2}};
+  EXPECT_THROW(orientForDraping(wall, false), ValueError);
+}
+
 TEST(ZGridMesh, HolesStayHoles) {
   ZGrid z = plane(10, 10);
   for (std::int64_t j = 3; j <= 5; ++j)

@@ -37,6 +37,12 @@ ZGridMesh zgridToMesh(const ZGrid& zgrid, const ZGridMeshOptions& options = {});
 int meshFacing(const TriMesh& mesh);
 /// Reverses every triangle's winding (flips all normals).
 void flipWinding(TriMesh& mesh);
+/// Winds an open draping basis to face the drape direction: normals down, or up with Raise
+/// Mesh. `surfwrap drape` and the window share this convention, so the sheet always moves
+/// along +normal (DeformParams::expand = true) and Snap Down applies when it drapes down.
+/// Returns whether the winding was flipped; throws ValueError when the mesh has no
+/// horizontal extent (a vertical wall cannot be draped).
+bool orientForDraping(TriMesh& basis, bool raise);
 
 struct MeshToZGridOptions {
   /// Where a column crosses the mesh more than once (not single-Z): keep the shallowest
