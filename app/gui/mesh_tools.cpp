@@ -1,8 +1,10 @@
 #include "mesh_tools.h"
 
+#include "surfwrap/core/voxelize.h"
+#include "surfwrap/painter/zgrid_mesh.h"
+
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <limits>
 #include <unordered_map>
 
@@ -72,106 +74,36 @@ TriMesh volumeBoxBasis(const Volume& volume, float* spacingOut) {
   return makeBoxMesh(lo, hi, spacing);
 }
 
-namespace {
-// Grid mesh over (i,j) nodes with per-node k (NaN = missing); normals toward -k.
-TriMesh gridMesh(std::int64_t cols, std::int64_t rows, const std::function<glm::vec3(std::int64_t, std::int64_t)>& at) {
-  TriMesh mesh;
-  std::vector<std::uint32_t> id(std::size_t(cols * rows), std::numeric_limits<std::uint32_t>::max());
-  for (std::int64_t r = 0; r < rows; ++r)
-    for (std::int64_t c = 0; c < cols; ++c) {
-      glm::vec3 p = at(c, r);
-      if (std::isnan(p.z)) continue;
-      id[std::size_t(c + cols * r)] = std::uint32_t(mesh.positions.size());
-      mesh.positions.push_back(p);
-    }
-  constexpr auto none = std::numeric_limits<std::uint32_t>::max();
-  for (std::int64_t r = 0; r + 1 < rows; ++r)
-    for (std::int64_t c = 0; c + 1 < cols; ++c) {
-      const std::uint32_t p00 = id[std::size_t(c + cols * r)], p10 = id[std::size_t(c + 1 + cols * r)];
-      const std::uint32_t p01 = id[std::size_t(c + cols * (r + 1))], p11 = id[std::size_t(c + 1 + cols * (r + 1))];
-      // (p00, p01, p10): (0,1,0) x (1,0,0) = -k, i.e. the normal points up.
-      if (p00 != none && p01 != none && p10 != none) mesh.triangles.push_back({p00, p01, p10});
-      if (p10 != none && p01 != none && p11 != none) mesh.triangles.push_back({p10, p01, p11});
-    }
-  return mesh;
-}
-}  // namespace
-
 TriMesh flatDrapeSurface(const Volume& volume, float k, int stride) {
   if (volume.empty()) throw ValueError("no target volume");
   stride = std::max(1, stride);
   const std::int64_t cols = (volume.nx() - 1) / stride + 1, rows = (volume.ny() - 1) / stride + 1;
-  return gridMesh(cols, rows, [&](std::int64_t c, std::int64_t r) {
-    return glm::vec3(float(std::min<std::int64_t>(c * stride, volume.nx() - 1)),
-                     float(std::min<std::int64_t>(r * stride, volume.ny() - 1)), k);
-  });
-}
-
-TriMesh zgridToMesh(const ZGrid& grid) {
-  TriMesh mesh = gridMesh(grid.nx(), grid.ny(), [&](std::int64_t i, std::int64_t j) {
-    return glm::vec3(float(i), float(j), grid.at(i, j));
-  });
-  if (mesh.positions.size() < 3 || mesh.triangles.empty()) throw ValueError("the Z-grid has too few defined nodes");
+  ZGrid flat(cols, rows);
+  for (std::int64_t r = 0; r < rows; ++r)
+    for (std::int64_t c = 0; c < cols; ++c) flat.set(c, r, k);
+  // The draping library's own Z-grid mesh, then spread its nodes `stride` columns apart.
+  TriMesh mesh = gui::zgridToMesh(flat);
+  for (auto& p : mesh.positions) {
+    p.x = float(std::min<std::int64_t>(std::int64_t(p.x) * stride, volume.nx() - 1));
+    p.y = float(std::min<std::int64_t>(std::int64_t(p.y) * stride, volume.ny() - 1));
+  }
   return mesh;
 }
 
-namespace {
-// Calls f(i, j, k) for every column centre that the xy projection of triangle abc covers.
-// Sample points are nudged by a tiny epsilon (inward at the last column/row) so rays never
-// hit an edge or vertex exactly and a grid-aligned mesh still covers the border columns.
-template <class F> void rasterize(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c, std::int64_t nx,
-                                  std::int64_t ny, F&& f) {
-  constexpr double ex = 1.37e-4, ey = 2.11e-4;
-  auto sx = [&](std::int64_t i) { return double(i) + (i == nx - 1 ? -ex : ex); };
-  auto sy = [&](std::int64_t j) { return double(j) + (j == ny - 1 ? -ey : ey); };
-  const double minx = std::min({a.x, b.x, c.x}), maxx = std::max({a.x, b.x, c.x});
-  const double miny = std::min({a.y, b.y, c.y}), maxy = std::max({a.y, b.y, c.y});
-  const std::int64_t i0 = std::max<std::int64_t>(0, std::int64_t(std::floor(minx)));
-  const std::int64_t i1 = std::min<std::int64_t>(nx - 1, std::int64_t(std::ceil(maxx)));
-  const std::int64_t j0 = std::max<std::int64_t>(0, std::int64_t(std::floor(miny)));
-  const std::int64_t j1 = std::min<std::int64_t>(ny - 1, std::int64_t(std::ceil(maxy)));
-  const double det = (double(b.x) - a.x) * (double(c.y) - a.y) - (double(c.x) - a.x) * (double(b.y) - a.y);
-  if (std::abs(det) < 1e-12) return;  // vertical triangle: no column crosses it
-  for (std::int64_t j = j0; j <= j1; ++j)
-    for (std::int64_t i = i0; i <= i1; ++i) {
-      const double px = sx(i), py = sy(j);
-      const double w1 = ((px - a.x) * (double(c.y) - a.y) - (double(c.x) - a.x) * (py - a.y)) / det;
-      const double w2 = ((double(b.x) - a.x) * (py - a.y) - (px - a.x) * (double(b.y) - a.y)) / det;
-      const double w0 = 1.0 - w1 - w2;
-      if (w0 < 0 || w1 < 0 || w2 < 0) continue;
-      f(i, j, w0 * a.z + w1 * b.z + w2 * c.z);
-    }
+TriMesh zgridToMesh(const ZGrid& grid) {
+  ZGridMeshOptions o;
+  o.raise = true;  // normals up (toward smaller k), as the window's draping run expects
+  return surfwrap::zgridToMesh(grid, o).mesh;
 }
-}  // namespace
 
 ZGrid meshToZGrid(const TriMesh& mesh, const Volume& volume) {
-  ZGrid grid(volume.nx(), volume.ny());
-  for (const auto& t : mesh.triangles)
-    rasterize(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]], volume.nx(), volume.ny(),
-              [&](std::int64_t i, std::int64_t j, double k) {
-                const float old = grid.at(i, j);
-                if (std::isnan(old) || k < old) grid.set(i, j, float(k));
-              });
-  return grid;
+  return surfwrap::meshToZGrid(mesh, volume.nx(), volume.ny());
 }
 
 Volume voxelizeMesh(const TriMesh& mesh, const Volume& grid) {
   Volume labels = grid.sameGrid(VoxelType::UInt8);
-  std::vector<std::vector<float>> hits(std::size_t(grid.nx() * grid.ny()));
-  for (const auto& t : mesh.triangles)
-    rasterize(mesh.positions[t[0]], mesh.positions[t[1]], mesh.positions[t[2]], grid.nx(), grid.ny(),
-              [&](std::int64_t i, std::int64_t j, double k) { hits[std::size_t(i + grid.nx() * j)].push_back(float(k)); });
-  auto* out = labels.data<std::uint8_t>();
-  for (std::int64_t j = 0; j < grid.ny(); ++j)
-    for (std::int64_t i = 0; i < grid.nx(); ++i) {
-      auto& h = hits[std::size_t(i + grid.nx() * j)];
-      std::sort(h.begin(), h.end());
-      for (std::size_t p = 0; p + 1 < h.size(); p += 2) {  // even-odd: inside between pairs
-        const std::int64_t k0 = std::max<std::int64_t>(0, std::int64_t(std::ceil(h[p])));
-        const std::int64_t k1 = std::min<std::int64_t>(grid.nz() - 1, std::int64_t(std::floor(h[p + 1])));
-        for (std::int64_t k = k0; k <= k1; ++k) out[labels.linearIndex(i, j, k)] = 1;
-      }
-    }
+  const Volume inside = voxelize(mesh, grid.dims());
+  std::copy_n(inside.data<std::uint8_t>(), inside.voxelCount(), labels.data<std::uint8_t>());
   return labels;
 }
 

@@ -1,5 +1,6 @@
 // Toolkit-free helpers behind "Basis from Volume Box", "Export Labels", "Export Z-grid"
 // and the distance colouring.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -38,6 +39,12 @@ TEST(MeshTools, VoxelizedBoxCountsItsVoxels) {
   EXPECT_EQ(labels.value(10, 12, 6), 0.0);
 }
 
+TEST(MeshTools, ExportLabelsOfAnOpenSurfaceIsRefused) {
+  // An open draping sheet encloses nothing: Export Labels says so instead of guessing.
+  Volume grid(Dims{12, 9, 30}, VoxelType::UInt8);
+  EXPECT_THROW(voxelizeMesh(flatDrapeSurface(grid, 5.0f), grid), ValueError);
+}
+
 TEST(MeshTools, FlatSurfaceAndZGridRoundTrip) {
   Volume grid(Dims{12, 9, 30}, VoxelType::UInt8);
   const TriMesh flat = flatDrapeSurface(grid, 5.0f);
@@ -50,6 +57,13 @@ TEST(MeshTools, FlatSurfaceAndZGridRoundTrip) {
   const TriMesh back = zgridToMesh(z);
   EXPECT_EQ(back.vertexCount(), flat.vertexCount());
   EXPECT_EQ(back.triangleCount(), flat.triangleCount());
+  // Every second column: nodes two columns apart (12 x 9 columns: i 0..10, j 0..8).
+  const TriMesh coarse = flatDrapeSurface(grid, 5.0f, 2);
+  EXPECT_EQ(coarse.vertexCount(), 6u * 5u);
+  float maxX = 0, maxY = 0;
+  for (const auto& p : coarse.positions) maxX = std::max(maxX, p.x), maxY = std::max(maxY, p.y);
+  EXPECT_EQ(maxX, 10.0f);
+  EXPECT_EQ(maxY, 8.0f);
 }
 
 TEST(MeshTools, DistanceBetweenNestedBoxes) {
