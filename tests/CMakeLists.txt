@@ -40,6 +40,9 @@ if(SURFWRAP_BUILD_GUI)
   # Imported Qt targets are directory-scoped: app/gui's find_package is not visible here.
   find_package(Qt6 REQUIRED COMPONENTS Widgets Test)
   surfwrap_test_suite(gui_tests gui LIBS surfwrap_gui_lib Qt6::Test LABELS gui LOCK x_display)
+  # tests/gui/crash_recovery_test.cpp starts the real application as a child process.
+  add_dependencies(gui_tests surfwrap-gui)
+  target_compile_definitions(gui_tests PRIVATE SURFWRAP_GUI_PATH="$<TARGET_FILE:surfwrap-gui>")
 endif()
 
 if(SURFWRAP_BUILD_BENCH)
