@@ -76,6 +76,23 @@ void MappedFile::adviseSequential() const {
   if (data_) ::madvise(data_, std::size_t(size_), MADV_SEQUENTIAL);
 }
 
+void* scratchMap(std::size_t bytes) {
+  if (bytes == 0) return nullptr;
+  void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED)
+    throw ResourceError("cannot allocate a " + std::to_string(bytes >> 20) + " MiB buffer: " + std::strerror(errno));
+  return p;
+}
+
+void scratchUnmap(void* p, std::size_t bytes) noexcept {
+  if (p) ::munmap(p, bytes);
+}
+
+void scratchZero(void* p, std::size_t bytes) {
+  // MADV_DONTNEED on private anonymous memory: the next touch reads zero pages.
+  if (p && ::madvise(p, bytes, MADV_DONTNEED) != 0) std::memset(p, 0, bytes);
+}
+
 bool canWrapMapped(std::uint64_t offset, VoxelType type) { return offset % voxelSize(type) == 0; }
 
 Volume wrapMappedVoxels(std::shared_ptr<const MappedFile> file, std::uint64_t offset, Dims dims, VoxelType type) {

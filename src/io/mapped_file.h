@@ -48,6 +48,31 @@ private:
   std::string path_;
 };
 
+/// Anonymous zeroed memory straight from mmap (see ScratchBuffer); ResourceError if refused.
+void* scratchMap(std::size_t bytes);
+void scratchUnmap(void* p, std::size_t bytes) noexcept;
+/// Zeroes the memory again (pages handed back, re-faulted as zero pages: cheap).
+void scratchZero(void* p, std::size_t bytes);
+
+/// A zeroed scratch buffer of `count` T straight from mmap (not the malloc heap), so a big
+/// temporary buffer of a conversion goes back to the system when it is destroyed instead
+/// of lingering in the process's heap (glibc keeps freed blocks below its dynamic mmap
+/// threshold, which grows to 32 MB).
+template <class T> class ScratchBuffer {
+public:
+  explicit ScratchBuffer(std::size_t count) : bytes_(count * sizeof(T)), data_(static_cast<T*>(scratchMap(bytes_))) {}
+  ~ScratchBuffer() { scratchUnmap(data_, bytes_); }
+  ScratchBuffer(const ScratchBuffer&) = delete;
+  ScratchBuffer& operator=(const ScratchBuffer&) = delete;
+  T* data() const { return data_; }
+  std::size_t size() const { return bytes_ / sizeof(T); }
+  void clear() { scratchZero(data_, bytes_); }
+
+private:
+  std::size_t bytes_;
+  T* data_;
+};
+
 /// Wraps `count` voxels of `type` that start `offset` bytes into the mapping as a Volume
 /// sharing the mapping (no copy). The voxels must be in host byte order and the offset
 /// aligned to the voxel size. Throws FormatError if the file is too short for the voxels

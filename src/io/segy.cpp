@@ -17,7 +17,13 @@
 
 #include <segyio/segy.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include "formats.h"
+#include "io_util.h"
+#include "mapped_file.h"
+#include "volume_cache.h"
 
 namespace surfwrap::detail {
 namespace {
@@ -162,26 +168,101 @@ void scatterBatch(T* volume, const T* staged, const std::int64_t* columns, int c
   }
 }
 
-template <class T>
-void readTraces(segy_file* fp, Volume& vol, const std::vector<std::int64_t>& columnOf, int format, int ns, int trsize,
-                long trace0, std::size_t stagingBytes, const std::string& path, Progress* progress) {
-  const int traceCount = int(columnOf.size());
-  // Bounded staging buffer (default 64 MB): the only data held besides the voxels.
-  const int batch = int(std::clamp<std::int64_t>(std::int64_t(stagingBytes / (std::size_t(ns) * sizeof(T))), 1, traceCount));
-  std::vector<T> staged(std::size_t(batch) * std::size_t(ns));
-  std::vector<char> raw(static_cast<std::size_t>(trsize));
-  const std::int64_t plane = vol.nx() * vol.ny();
-  for (int t0 = 0; t0 < traceCount; t0 += batch) {
-    reportProgress(progress, 0.3 + 0.7 * t0 / traceCount, "Reading SEG-Y traces");
-    const int count = std::min(batch, traceCount - t0);
-    for (int b = 0; b < count; ++b) {
-      if (segy_readtrace(fp, t0 + b, raw.data(), trace0, trsize) != SEGY_OK)
-        throw FormatError("SEG-Y '" + path + "': cannot read trace " + std::to_string(t0 + b + 1) + " (truncated?)");
-      segy_to_native(format, ns, raw.data());
-      stageTrace(staged.data() + std::int64_t(b) * ns, raw.data(), format, ns);
-    }
-    scatterBatch(vol.data<T>(), staged.data(), columnOf.data() + t0, count, ns, plane);
+// Raw access to the trace data with large sequential reads (pread of many whole traces at
+// a time) instead of one fseek + fread per trace: pass 2 reads the file front to back once
+// per slab of samples. Sample bytes are turned into segyio's MSB layout and converted by
+// segy_to_native, so values are exactly what segy_readtrace + segy_to_native give.
+struct TraceSource {
+  int fd = -1;
+  std::uint64_t trace0 = 0, block = 0;  // first trace's offset; header + samples bytes
+  int format = 0, ns = 0, elementSize = 4;
+  bool lsb = false;
+  std::string path;
+  ~TraceSource() {
+    if (fd >= 0) ::close(fd);
   }
+};
+
+void preadAll(const TraceSource& src, char* out, std::uint64_t n, std::uint64_t offset, int firstTrace) {
+  std::uint64_t done = 0;
+  while (done < n) {
+    const ssize_t r = ::pread(src.fd, out + done, std::size_t(n - done), off_t(offset + done));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0)
+      throw FormatError("SEG-Y '" + src.path + "': cannot read trace " + std::to_string(firstTrace + 1) +
+                        (r < 0 ? std::string(" (") + std::strerror(errno) + ")" : std::string(" (truncated?)")));
+    done += std::uint64_t(r);
+  }
+}
+
+// Reads samples [k0, k1) of every trace into `dest`, which holds planes k0..k1-1 of the
+// volume (plane = nx*ny voxels); bins without a trace are left as they are (zero).
+template <class T>
+void readWindow(const TraceSource& src, const std::vector<std::int64_t>& columnOf, int k0, int k1, T* dest,
+                std::int64_t plane, std::size_t stagingBytes, Progress* progress, double p0, double p1) {
+  const int traceCount = int(columnOf.size());
+  const int w = k1 - k0;
+  // Bounded staging buffer (default 64 MB) of converted windows, scattered in batches.
+  const int batch = int(std::clamp<std::int64_t>(std::int64_t(stagingBytes / (std::size_t(w) * sizeof(T))), 1, traceCount));
+  ScratchBuffer<T> staged(std::size_t(batch) * std::size_t(w));
+  // About 8 MB of whole traces per read.
+  const int perRead = int(std::clamp<std::uint64_t>((8ull << 20) / src.block, 1, std::uint64_t(traceCount)));
+  ScratchBuffer<char> chunk(std::size_t(std::uint64_t(perRead) * src.block));
+  std::vector<char> conv(std::size_t(w) * std::size_t(src.elementSize));
+  int inBatch = 0, batchFirst = 0;
+  for (int t0 = 0; t0 < traceCount; t0 += perRead) {
+    reportProgress(progress, p0 + (p1 - p0) * double(t0) / traceCount, "Reading SEG-Y traces");
+    const int count = std::min(perRead, traceCount - t0);
+    preadAll(src, chunk.data(), std::uint64_t(count) * src.block, src.trace0 + std::uint64_t(t0) * src.block, t0);
+    for (int b = 0; b < count; ++b) {
+      const char* samples = chunk.data() + std::uint64_t(b) * src.block + kTraceHeader +
+                            std::uint64_t(k0) * std::uint64_t(src.elementSize);
+      std::memcpy(conv.data(), samples, conv.size());
+      if (src.lsb && src.elementSize > 1) swapBytes(conv.data(), std::size_t(w), std::size_t(src.elementSize));
+      segy_to_native(src.format, w, conv.data());
+      stageTrace(staged.data() + std::int64_t(inBatch) * w, conv.data(), src.format, w);
+      if (++inBatch == batch) {
+        scatterBatch(dest, staged.data(), columnOf.data() + batchFirst, inBatch, w, plane);
+        batchFirst += inBatch;
+        inBatch = 0;
+      }
+    }
+  }
+  if (inBatch > 0) scatterBatch(dest, staged.data(), columnOf.data() + batchFirst, inBatch, w, plane);
+}
+
+// Pass 2 into the native cache (issue 8 item 4): slabs of whole sample planes, each filled
+// from one sequential read of the traces and appended to the cache file, so memory stays
+// at one slab however big the volume. Returns the cache file mapped.
+template <class T>
+Volume convertToCache(const TraceSource& src, const std::vector<std::int64_t>& columnOf, bool gaps,
+                      VolumeCacheWriter& writer, const VolumeHeader& hdr, std::uint64_t slabBudget,
+                      std::size_t stagingBytes, const std::string& path, Progress* progress) {
+  const std::int64_t plane = hdr.dims.nx * hdr.dims.ny;
+  const std::uint64_t planeBytes = std::uint64_t(plane) * sizeof(T);
+  const int ns = int(hdr.dims.nz);
+  const int planesPerSlab = int(std::clamp<std::uint64_t>(slabBudget / planeBytes, 1, std::uint64_t(ns)));
+  checkAllocation(std::uint64_t(planesPerSlab) * planeBytes + stagingBytes,
+                  "SEG-Y conversion buffer (" + std::to_string(planesPerSlab) + " sample planes)");
+  ScratchBuffer<T> slab(std::size_t(plane) * std::size_t(planesPerSlab));
+  const int passes = (ns + planesPerSlab - 1) / planesPerSlab;
+  for (int pass = 0; pass < passes; ++pass) {
+    const int k0 = pass * planesPerSlab, k1 = std::min(ns, k0 + planesPerSlab);
+    if (gaps && pass > 0) slab.clear();
+    const double p0 = 0.3 + 0.7 * pass / passes, p1 = 0.3 + 0.7 * (pass + 1) / passes;
+    readWindow(src, columnOf, k0, k1, slab.data(), plane, stagingBytes, progress, p0, p1);
+    writer.write(std::uint64_t(k0) * planeBytes, slab.data(), std::size_t(std::uint64_t(k1 - k0) * planeBytes));
+  }
+  return writer.commit(path);
+}
+
+// Everything that changes the volume read from the same file: part of the cache key.
+// Bump "segy-cache-1" when the conversion changes.
+std::string cacheTag(const VolumeReadOptions& o) {
+  std::ostringstream s;
+  s << "segy-cache-1 inline " << o.inlineByte << " crossline " << o.crosslineByte << " depth " << o.segyDepth
+    << " min-live " << o.segyMinLiveFraction;
+  return s.str();
 }
 
 }  // namespace
@@ -198,6 +279,19 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   for (int byte : {options.inlineByte, options.crosslineByte})
     if (byte < 1 || byte > kTraceHeader - 3)
       throw ValueError("SEG-Y header byte " + std::to_string(byte) + " is outside the 240-byte trace header");
+
+  // A converted copy of this very file (same path, size, mtime, options) is just mapped.
+  const bool useCache = options.volumeCacheMinBytes != UINT64_MAX;
+  std::string cacheFolder;
+  VolumeCacheKey cacheKey;
+  if (useCache) {
+    cacheFolder = volumeCacheFolder(options);
+    cacheKey = volumeCacheKey(path, cacheTag(options));
+    if (Volume cached = openVolumeCache(cacheFolder, cacheKey, path); !cached.empty()) {
+      reportProgress(progress, 1.0, "Reading SEG-Y traces");
+      return cached;
+    }
+  }
 
   SegyHandle h;
   h.fp = segy_open(path.c_str(), "rb");
@@ -330,43 +424,58 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   }
   const VoxelType type = voxelTypeFor(format);
   const std::uint64_t voxelBytes = bins * std::uint64_t(ns) * voxelSize(type);
-  checkAllocation(voxelBytes, "SEG-Y volume (" + describeGrid() + ") of " + std::to_string(ns) + " samples");
+  const std::string what = "SEG-Y volume (" + describeGrid() + ") of " + std::to_string(ns) + " samples";
+  // Big volumes go through the native cache (converted once, then memory-mapped); when it
+  // cannot be written they are read into memory if they fit, else refused with both reasons.
+  bool toCache = useCache && voxelBytes >= options.volumeCacheMinBytes;
+  if (toCache) {
+    const std::string problem = volumeCacheProblem(cacheFolder, voxelBytes + (1u << 20));
+    if (!problem.empty()) {
+      const std::uint64_t avail = availableMemoryBytes();
+      if (voxelBytes > avail / 10 * 9)
+        throw ResourceError(where(path) + what + " needs " + formatByteCount(voxelBytes) + " but only " +
+                            formatByteCount(avail) + " of memory is available, and it cannot be cached on disk: " +
+                            problem);
+      toCache = false;
+    }
+  }
+  if (!toCache) checkAllocation(voxelBytes, what);
 
   const std::int64_t nx = pi.count, ny = pj.count;
-  std::vector<std::int32_t> traceOf(std::size_t(bins), -1);
+  // One byte per bin: which bins hold a trace (becomes the column mask when some do not).
+  checkAllocation(bins + std::uint64_t(nTraces) * sizeof(std::int64_t), "SEG-Y trace index (" + describeGrid() + ")");
+  std::vector<std::uint8_t> occupied(std::size_t(bins), 0);
   std::vector<std::int64_t> columnOf(nTraces);
   for (int t = 0; t < traceCount; ++t) {
     const std::int64_t i = (il[std::size_t(t)] - pi.first) / pi.step, j = (xl[std::size_t(t)] - pj.first) / pj.step;
     const std::int64_t c = i + nx * j;
-    if (traceOf[std::size_t(c)] >= 0)
-      throw FormatError(where(path) + "traces " + std::to_string(traceOf[std::size_t(c)] + 1) + " and " +
-                        std::to_string(t + 1) + " both have inline " + std::to_string(il[std::size_t(t)]) +
-                        ", crossline " + std::to_string(xl[std::size_t(t)]) +
+    if (occupied[std::size_t(c)]) {
+      const auto earlier = std::find(columnOf.begin(), columnOf.begin() + t, c) - columnOf.begin();
+      throw FormatError(where(path) + "traces " + std::to_string(earlier + 1) + " and " + std::to_string(t + 1) +
+                        " both have inline " + std::to_string(il[std::size_t(t)]) + ", crossline " +
+                        std::to_string(xl[std::size_t(t)]) +
                         " (pre-stack gathers are not supported; or wrong inline/crossline byte positions)");
-    traceOf[std::size_t(c)] = t;
+    }
+    occupied[std::size_t(c)] = 1;
     columnOf[std::size_t(t)] = c;
   }
 
-  Volume vol(Dims{nx, ny, ns}, type);
-  // Pass 2: traces in file order (sequential I/O) through a bounded staging buffer
-  // straight into the volume: no second full copy (issue 8).
-  switch (type) {
-    case VoxelType::Int16: readTraces<std::int16_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, options.segyStagingBytes, path, progress); break;
-    case VoxelType::Int8: readTraces<std::int8_t>(h.fp, vol, columnOf, format, ns, trsize, trace0, options.segyStagingBytes, path, progress); break;
-    default: readTraces<float>(h.fp, vol, columnOf, format, ns, trsize, trace0, options.segyStagingBytes, path, progress); break;
-  }
+  // Everything but the voxels, from the headers alone (so the cache can store it first).
+  VolumeHeader hdr;
+  hdr.dims = Dims{nx, ny, ns};
+  hdr.type = type;
+  hdr.format = "SEG-Y";
+  hdr.isSeismic = true;
   const std::int64_t plane = nx * ny;
-  if (std::int64_t(traceCount) < plane) {
-    auto& mask = vol.columnMask();
-    mask.assign(std::size_t(plane), 0);
-    for (std::int64_t c = 0; c < plane; ++c) mask[std::size_t(c)] = traceOf[std::size_t(c)] >= 0 ? 1 : 0;
-  }
+  const bool gaps = std::int64_t(traceCount) < plane;
+  if (gaps) hdr.columnMask = std::move(occupied);
+  occupied = {};
 
   // Vertical axis: interval in microseconds (time) or 1/1000 of the length unit (depth),
   // binary header first, then trace header 117. Delay recording time (109) is in ms/m.
   int interval = binS16(bh, SEGY_BIN_INTERVAL);
   if (interval <= 0) interval = traceInterval;
-  auto& axes = vol.axes();
+  auto& axes = hdr.axes;
   axes[0] = AxisNumbering{double(pi.first), double(pi.step), "Inline", ""};
   axes[1] = AxisNumbering{double(pj.first), double(pj.step), "Crossline", ""};
   double dz = 1.0;
@@ -389,16 +498,54 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   } else {
     origin = glm::dvec2(0.0), ai = glm::dvec2(1.0, 0.0), aj = glm::dvec2(0.0, 1.0);
   }
+  xy = {};
   glm::dmat4 m(1.0);
   m[0] = glm::dvec4(ai, 0.0, 0.0);
   m[1] = glm::dvec4(aj, 0.0, 0.0);
   m[2] = glm::dvec4(0.0, 0.0, dz, 0.0);
   m[3] = glm::dvec4(origin, axes[2].first, 1.0);
-  vol.setIndexToWorld(m);
+  hdr.indexToWorld = m;
 
-  vol.format = "SEG-Y";
+  TraceSource src;
+  src.path = path;
+  src.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (src.fd < 0) throw IoError(where(path) + "cannot open: " + std::strerror(errno));
+  ::posix_fadvise(src.fd, 0, 0, POSIX_FADV_SEQUENTIAL);
+  src.trace0 = std::uint64_t(trace0);
+  src.block = block;
+  src.format = format;
+  src.ns = ns;
+  src.elementSize = trsize / ns;
+  src.lsb = lsb;
+
+  if (toCache) {
+    VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
+    const std::uint64_t slabBudget =
+        std::max<std::uint64_t>(1, std::min<std::uint64_t>(options.volumeCacheSlabBytes, availableMemoryBytes() / 4));
+    Volume v;
+    switch (type) {
+      case VoxelType::Int16: v = convertToCache<std::int16_t>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+      case VoxelType::Int8: v = convertToCache<std::int8_t>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+      default: v = convertToCache<float>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+    }
+    reportProgress(progress, 1.0, "Reading SEG-Y traces");
+    return v;
+  }
+
+  Volume vol(hdr.dims, type);
+  // Pass 2: traces in file order (sequential I/O) through a bounded staging buffer
+  // straight into the volume: no second full copy (issue 8).
+  switch (type) {
+    case VoxelType::Int16: readWindow(src, columnOf, 0, ns, vol.data<std::int16_t>(), plane, options.segyStagingBytes, progress, 0.3, 1.0); break;
+    case VoxelType::Int8: readWindow(src, columnOf, 0, ns, vol.data<std::int8_t>(), plane, options.segyStagingBytes, progress, 0.3, 1.0); break;
+    default: readWindow(src, columnOf, 0, ns, vol.data<float>(), plane, options.segyStagingBytes, progress, 0.3, 1.0); break;
+  }
+  vol.columnMask() = std::move(hdr.columnMask);
+  vol.axes() = hdr.axes;
+  vol.setIndexToWorld(hdr.indexToWorld);
+  vol.format = hdr.format;
   vol.sourcePath = path;
-  vol.isSeismic = true;
+  vol.isSeismic = hdr.isSeismic;
   reportProgress(progress, 1.0, "Reading SEG-Y traces");
   return vol;
 }

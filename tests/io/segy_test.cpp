@@ -1,5 +1,6 @@
 // SEG-Y reader tests on files written at test time by python3-segyio
 // (tests/data/make_segy.py documents the survey: values, numbering, CDP X/Y).
+#include <chrono>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -7,6 +8,7 @@
 #include <iterator>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -14,6 +16,7 @@
 #include "io_test_util.h"
 
 #include "../../src/io/formats.h"
+#include "../../src/io/volume_cache.h"
 
 namespace fs = std::filesystem;
 using namespace surfwrap;
@@ -283,3 +286,143 @@ TEST_F(SegyTest, CorruptHeadersNeverCrash) {
 }
 
 }  // namespace
+
+// ---- native cache (issue 8 item 4): converted once, then memory-mapped -----------------
+namespace {
+
+std::vector<fs::path> cacheFiles(const fs::path& dir) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) out.push_back(e.path());
+  return out;
+}
+
+// Everything a caller can see of a volume must be the same through both paths.
+void expectIdentical(const Volume& a, const Volume& b) {
+  iotest::expectSameVoxels(a, b);
+  EXPECT_EQ(a.columnMask(), b.columnMask());
+  for (int ax = 0; ax < 3; ++ax) {
+    EXPECT_EQ(a.axes()[ax].first, b.axes()[ax].first) << ax;
+    EXPECT_EQ(a.axes()[ax].step, b.axes()[ax].step) << ax;
+    EXPECT_EQ(a.axes()[ax].name, b.axes()[ax].name) << ax;
+    EXPECT_EQ(a.axes()[ax].unit, b.axes()[ax].unit) << ax;
+  }
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) EXPECT_EQ(a.indexToWorld()[c][r], b.indexToWorld()[c][r]) << c << "," << r;
+  EXPECT_EQ(a.format, b.format);
+  EXPECT_EQ(a.isSeismic, b.isSeismic);
+  EXPECT_EQ(a.sourcePath, b.sourcePath);
+  EXPECT_EQ(a.valueRange(), b.valueRange());
+  EXPECT_EQ(a.countNaN(), b.countNaN());
+}
+
+}  // namespace
+
+TEST_F(SegyTest, CachedAndInMemoryReadsAreIdentical) {
+  struct Case {
+    std::string kase;
+    int inlineByte = 189, crosslineByte = 193;
+  };
+  const std::vector<Case> cases{{"gap"}, {"ieee"}, {"lsb"}, {"shuffled"}, {"int16"},
+                                {"int8"}, {"int32"}, {"custom", 9, 21}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.kase);
+    const std::string path = make(c.kase);
+    VolumeReadOptions memory;
+    memory.inlineByte = c.inlineByte, memory.crosslineByte = c.crosslineByte;
+    memory.volumeCacheMinBytes = UINT64_MAX;
+    const Volume inMemory = read(path, memory);
+    for (const std::uint64_t slab : {std::uint64_t(1), std::uint64_t(4 * 5 * 4 * 7), std::uint64_t(1) << 30}) {
+      SCOPED_TRACE(slab);  // one plane per pass, 7 float planes per pass, everything at once
+      VolumeReadOptions cached = memory;
+      cached.volumeCacheMinBytes = 0;
+      cached.volumeCacheDir = (dir_ / ("cache-" + c.kase + "-" + std::to_string(slab))).string();
+      cached.volumeCacheSlabBytes = slab;
+      const Volume first = read(path, cached);  // converts
+      ASSERT_EQ(cacheFiles(cached.volumeCacheDir).size(), 1u);
+      expectIdentical(inMemory, first);
+      const Volume second = read(path, cached);  // maps the cache
+      expectIdentical(inMemory, second);
+    }
+  }
+  // The integer types stay integers in the cache (no float conversion of 8-bit data).
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache-int").string();
+  EXPECT_EQ(read(make("int8"), o).type(), VoxelType::Int8);
+  checkSurvey(read(make("int16"), o), true);
+}
+
+TEST_F(SegyTest, SecondLoadMapsTheCacheAndAChangedFileIsConvertedAgain) {
+  const std::string path = make("ieee");
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache").string();
+  checkSurvey(read(path, o), true);
+  const auto files = cacheFiles(o.volumeCacheDir);
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(files[0].extension(), ".swvol");
+  // Poke the last voxel of the cache file itself: the next load must show it, so it maps
+  // the cache instead of reading the SEG-Y again.
+  const std::uint64_t size = fs::file_size(files[0]);
+  const float poked = 12345.5f;
+  patchBytes(files[0].string(), size - 4, std::string(reinterpret_cast<const char*>(&poked), 4));
+  const Volume hit = read(path, o);
+  EXPECT_EQ(hit.value(hit.voxelCount() - 1), double(poked));
+  EXPECT_EQ(hit.sourcePath, path);
+  // Another byte position is another cache entry (and another volume)...
+  VolumeReadOptions other = o;
+  other.segyDepth = true;
+  EXPECT_EQ(read(path, other).axes()[2].name, "Depth");
+  // ...while a changed source (new mtime) is converted again and its stale entries go.
+  const auto later = fs::last_write_time(path) + std::chrono::seconds(5);
+  fs::last_write_time(path, later);
+  const Volume fresh = read(path, o);
+  checkSurvey(fresh, true);
+  EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 1u) << "stale cache entries of the same file were not removed";
+}
+
+TEST_F(SegyTest, DamagedCacheIsDiscardedAndRebuilt) {
+  const std::string path = make("gap");
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache").string();
+  read(path, o);
+  const auto files = cacheFiles(o.volumeCacheDir);
+  ASSERT_EQ(files.size(), 1u);
+  fs::resize_file(files[0], fs::file_size(files[0]) - 10);  // cut short
+  checkSurvey(read(path, o), true);
+  patchBytes(files[0].string(), 0, "XXXX");  // not a cache file any more
+  checkSurvey(read(path, o), true);
+  EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 1u);
+}
+
+TEST_F(SegyTest, UnwritableCacheFolderFallsBackToMemory) {
+  const std::string path = make("gap");
+  const std::string notAFolder = (dir_ / "plain-file").string();
+  std::ofstream(notAFolder) << "x";
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = notAFolder + "/cache";  // cannot be created
+  checkSurvey(read(path, o), true);
+  EXPECT_NE(detail::volumeCacheProblem(o.volumeCacheDir, 1000).find("cannot create the cache folder"),
+            std::string::npos);
+  // Not enough disk: the numbers are in the reason.
+  const std::string full = detail::volumeCacheProblem((dir_ / "c2").string(), std::uint64_t(1) << 60);
+  EXPECT_NE(full.find("GiB of disk space free, the cache needs"), std::string::npos) << full;
+}
+
+TEST_F(SegyTest, CancelledConversionLeavesNoFiles) {
+  const std::string path = make("gap");
+  struct CancelLater : CancellableProgress {
+    mutable int calls = 0;
+    bool isCancelled() const override { return ++calls > 5 || CancellableProgress::isCancelled(); }
+  } p;
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache").string();
+  o.volumeCacheSlabBytes = 1;  // one pass per sample plane: many progress reports
+  EXPECT_THROW(detail::readSegy(path, o, &p), CancelledError);
+  EXPECT_TRUE(cacheFiles(o.volumeCacheDir).empty()) << "a cancelled conversion left a file behind";
+  checkSurvey(read(path, o), true);
+}

@@ -3,6 +3,7 @@
 // DICOM series). Readers validate headers before allocating and throw FormatError /
 // IoError / ResourceError / UnsupportedError with one clear message.
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include "surfwrap/core/progress.h"
@@ -22,6 +23,17 @@ struct VolumeReadOptions {
   /// SEG-Y: bytes of traces staged before they are scattered into the volume (the only
   /// memory used besides the voxels; larger batches transpose more cache-friendly).
   std::size_t segyStagingBytes = std::size_t(64) << 20;
+  /// SEG-Y and OpenVDB: a volume whose voxels need at least this many bytes is converted
+  /// once into a native little-endian cache file and memory-mapped from there; later
+  /// loads of the unchanged file map the cache (no copy, no conversion). UINT64_MAX =
+  /// never cache (always read into memory). See docs/io-seismic-dicom.md "Big volumes".
+  std::uint64_t volumeCacheMinBytes = std::uint64_t(128) << 20;
+  /// Cache folder; empty = $SURFWRAP_CACHE_DIR, else $XDG_CACHE_HOME/surfwrap, else
+  /// ~/.cache/surfwrap.
+  std::string volumeCacheDir;
+  /// Memory for one conversion pass into the cache (whole sample planes; capped at a
+  /// quarter of the available memory). A bigger volume takes several passes.
+  std::uint64_t volumeCacheSlabBytes = std::uint64_t(1) << 30;
   /// DICOM: the SeriesInstanceUID to read from a folder holding several series
   /// (empty = the folder must hold exactly one).
   std::string dicomSeriesUid;
