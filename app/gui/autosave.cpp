@@ -7,9 +7,12 @@
 #include <QDir>
 #include <QFile>
 #include <QFileInfo>
+#include <QLabel>
 #include <QMessageBox>
+#include <QStringList>
 #include <QStandardPaths>
 #include <QStatusBar>
+#include <QTime>
 #include <QTimer>
 
 #include "main_window.h"
@@ -75,6 +78,10 @@ bool MainWindow::autosaveNow() {
     QDir().mkpath(QFileInfo(autosavePath_).absolutePath());
     saveProject(autosavePath_.toStdString(), p);
     autosaveDirty_ = false;
+    autosaveStatus_->setText("Autosaved " + QTime::currentTime().toString("hh:mm:ss"));
+    autosaveStatus_->setToolTip("Work is autosaved every " + QString::number(autosaveIntervalSeconds()) +
+                                " s when it changed, and after each Run, to " + autosavePath_ +
+                                "; the next start offers it back after a crash.");
     return true;
   } catch (const Error& e) {
     // Never interrupt the user for an autosave; say it in the status bar.
@@ -91,16 +98,30 @@ bool MainWindow::restoreAutosave() {
   // Restored work is unsaved work: Save asks for a name, and quitting asks to save.
   projectPath_.clear();
   markDirty();
+  autosaveStatus_->setText("Restored from autosave");
+  autosaveStatus_->setToolTip(autosavePath_);
   return true;
 }
 
 void MainWindow::offerRecovery() {
   if (!hasRecoverableWork()) return;
   const QString when = QFileInfo(autosavePath_).lastModified().toString("yyyy-MM-dd hh:mm");
+  // Say what would come back, so the user can judge whether it is worth it.
+  QString what;
+  try {
+    const ProjectFile p = loadProject(autosavePath_.toStdString());
+    QStringList parts;
+    for (const auto& v : p.volumePaths) parts << QFileInfo(QString::fromStdString(v)).fileName();
+    if (!p.paintedCells.empty()) parts << QString("%1 painted cells").arg(p.paintedCells.size());
+    if (p.step >= 0) parts << QString("the %1 result at step %2").arg(QString::fromStdString(p.process)).arg(p.step);
+    what = " (" + parts.join(", ") + ")";
+  } catch (const Error&) {
+    // Unreadable: the restore below says why.
+  }
   if (interactive_ &&
       QMessageBox::question(this, "Restore work",
-                            QString("Surface Wrapping did not close normally. Restore the work autosaved at %1?")
-                                .arg(when),
+                            QString("Surface Wrapping did not close normally. Restore the work autosaved at %1%2?")
+                                .arg(when, what),
                             QMessageBox::Yes | QMessageBox::No, QMessageBox::Yes) != QMessageBox::Yes) {
     removeAutosave();
     return;

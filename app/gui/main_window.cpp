@@ -123,6 +123,15 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   });
   buildDocks();
   buildMenus();
+  // Permanent fields on the right of the status bar, as in Slicer/Petrel: what the target
+  // is, and when the work was last autosaved (the crash-safety the user relies on).
+  volumeStatus_ = new QLabel;
+  volumeStatus_->setObjectName("volumeStatus");
+  volumeStatus_->setToolTip("The target volume: name, voxels along i x j x k, voxel type");
+  autosaveStatus_ = new QLabel;
+  autosaveStatus_->setObjectName("autosaveStatus");
+  statusBar()->addPermanentWidget(volumeStatus_);
+  statusBar()->addPermanentWidget(autosaveStatus_);
   statusBar()->showMessage("Open a volume (Ctrl+O), or use the demo: Basis from Volume Box, then Run (Ctrl+R).");
   restoreSettings();
   setupAutosave();  // autosave.cpp
@@ -682,6 +691,9 @@ void MainWindow::setTarget(int index) {
   view_->setVolume(v.volume);
   applyVolumeDisplay(v);
   panel_->setHistogram(v.hist);
+  const auto& d = v.volume.dims();
+  volumeStatus_->setText(QString("%1  |  %2 x %3 x %4 %5").arg(v.name).arg(d.nx).arg(d.ny).arg(d.nz)
+                             .arg(voxelTypeName(v.volume.type())));
 }
 
 const Volume* MainWindow::targetVolume() const {
@@ -1343,6 +1355,7 @@ void MainWindow::clearAll() {
   volumes_.clear();
   target_ = -1;
   view_->setVolume(Volume{});
+  volumeStatus_->clear();
   paintedCells_.clear();
   basisCellSize_ = 0;
   panel_->setBasisAvailable(false, "No bounding mesh");

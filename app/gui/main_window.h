@@ -224,6 +224,9 @@ private:
   QComboBox* distanceCombo_ = nullptr;
   QLabel* meshInfo_ = nullptr;
   QMenu* recentMenu_ = nullptr;
+  // permanent status bar fields: the target volume, the last autosave
+  QLabel* volumeStatus_ = nullptr;
+  QLabel* autosaveStatus_ = nullptr;
 
   std::vector<std::unique_ptr<VolumeEntry>> volumes_;
   int target_ = -1;

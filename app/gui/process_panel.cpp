@@ -23,6 +23,8 @@
 
 namespace surfwrap::gui {
 namespace {
+// Progress bar text while nothing is computed: what to do next, with the shortcut.
+const char* const kNotRunText = "Not run yet: Run (Ctrl+R) pre-computes the steps";
 
 QDoubleSpinBox* makeDouble(const char* name, double lo, double hi, double step, int decimals, const QString& tip) {
   auto* s = new QDoubleSpinBox;
@@ -57,7 +59,8 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   processCombo_->addItem("Surface Wrapping");
   processCombo_->addItem("Surface Draping");
   processCombo_->setToolTip("Surface Wrapping shrinks (or expands) a closed bounding mesh onto the target "
-                            "(C.3); Surface Draping lowers (or raises) an open surface onto a horizon (C.4).");
+                            "(C.3); Surface Draping lowers (or raises) an open surface onto a horizon (C.4). "
+                            "Ctrl+1 / Ctrl+2.");
   top->addWidget(processCombo_);
 
   // --- inputs ---
@@ -66,11 +69,11 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   paintButton_ = new QPushButton("Paint Initial Bounding Mesh...");
   paintButton_->setMinimumWidth(10);
   paintButton_->setObjectName("paintButton");
-  paintButton_->setToolTip("Opens the Mesh Painter window, where an initial bounding mesh can be created.");
+  paintButton_->setToolTip("Opens the Mesh Painter window, where an initial bounding mesh can be created (Ctrl+P).");
   boxButton_ = new QPushButton("Basis from Volume Box");
   boxButton_->setMinimumWidth(10);
   boxButton_->setObjectName("boxButton");
-  boxButton_->setToolTip("Use a box just inside the volume bounds as the bounding mesh (no painting). "
+  boxButton_->setToolTip("Use a box just inside the volume bounds as the bounding mesh (no painting; Ctrl+B). "
                          "With Expand Mesh off it shrinks onto everything in range.");
   basisLabel_ = new QLabel("No bounding mesh");
   basisLabel_->setObjectName("basisLabel");
@@ -184,7 +187,7 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   runButton_->setToolTip("Pre-compute the deformation to convergence (Ctrl+R); then scrub the steps slider.");
   cancelButton_ = new QPushButton("Cancel");
   cancelButton_->setObjectName("cancelButton");
-  cancelButton_->setToolTip("Stop the running pre-computation; the steps computed so far stay available.");
+  cancelButton_->setToolTip("Stop the running pre-computation (Esc); the steps computed so far stay available.");
   runRow->addWidget(runButton_);
   runRow->addWidget(cancelButton_);
   top->addLayout(runRow);
@@ -193,7 +196,8 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   progress_->setRange(0, 1000);
   progress_->setValue(0);
   progress_->setTextVisible(true);
-  progress_->setFormat("idle");
+  progress_->setFormat(kNotRunText);
+  progress_->setToolTip("Progress of Run; Cancel (Esc) stops it and keeps the steps computed so far.");
   top->addWidget(progress_);
 
   // --- steps (C.5.6) and tighten (C.5.7) ---
@@ -207,7 +211,8 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   stepsSlider_->setObjectName("stepsSlider");
   stepsSlider_->setRange(0, 0);
   stepsSlider_->setToolTip("After Run, scrub through the cached deformation steps (no recomputation). "
-                           "Disabled until the process has been run. Default 0.");
+                           "Disabled until the process has been run. Default 0. Keys: Ctrl+Left / Ctrl+Right "
+                           "previous / next step, Ctrl+Home / Ctrl+End first / last.");
   stepsSpin_ = new QSpinBox;
   stepsSpin_->setObjectName("stepsSpin");
   stepsSpin_->setRange(0, 0);
@@ -219,7 +224,7 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   tightenButton_ = new QPushButton("Tighten Mesh");
   tightenButton_->setObjectName("tightenButton");
   tightenButton_->setToolTip("Pulls the unfixed parts of the shown mesh slightly more taut; click repeatedly "
-                             "for more tension. Disabled until the process has been run.");
+                             "for more tension (Ctrl+T). Disabled until the process has been run.");
   top->addWidget(tightenButton_);
   top->addStretch(1);
 
@@ -277,12 +282,12 @@ void ProcessPanel::setMode(ProcessMode mode, bool applyDefaults) {
   expand_->setToolTip(wrap ? "When checked, the mesh expands instead of contracting. Default Off."
                            : "When checked, the mesh moves upward instead of downward. Default Off.");
   paintButton_->setText(wrap ? "Paint Initial Bounding Mesh..." : "Set Target Voxel Range...");
-  paintButton_->setToolTip(wrap ? "Opens the Mesh Painter window, where an initial bounding mesh can be created."
+  paintButton_->setToolTip(wrap ? "Opens the Mesh Painter window, where an initial bounding mesh can be created (Ctrl+P)."
                                 : "Opens a window with which the range of target voxel values can be set.");
   boxButton_->setText(wrap ? "Basis from Volume Box" : "Initial Surface at Volume Top");
-  boxButton_->setToolTip(wrap ? "Use a box just inside the volume bounds as the bounding mesh (no painting)."
+  boxButton_->setToolTip(wrap ? "Use a box just inside the volume bounds as the bounding mesh (no painting; Ctrl+B)."
                               : "Use a flat surface one voxel below the top of the volume as the initial "
-                                "surface (one vertex per column); drape it down onto the target.");
+                                "surface (one vertex per column; Ctrl+B); drape it down onto the target.");
   stepsLabel_->setText(wrap ? "Wrapping Steps" : "Draping Steps");
   if (applyDefaults) setParams(wrap ? DeformParams{} : DeformParams::drapingDefaults());
   updateEnabled();
@@ -364,8 +369,10 @@ void ProcessPanel::setRunning(bool running) {
   if (running) {
     progress_->setValue(0);
     progress_->setFormat("starting...");
-  } else if (progress_->format() != "cancelled") {
-    progress_->setFormat("idle");
+  } else {
+    // Ended without steps (failed): say so instead of a stale percentage; setSteps follows otherwise.
+    progress_->setValue(0);
+    progress_->setFormat(kNotRunText);
   }
   updateEnabled();
 }
@@ -402,6 +409,11 @@ void ProcessPanel::clearSteps() {
     stepsSpin_->setValue(0);
   }
   stepPlot_->setStats({});
+  // The old steps are gone (new basis, new target, ...): never show "N steps cached" for them.
+  if (!running_) {
+    progress_->setValue(0);
+    progress_->setFormat(kNotRunText);
+  }
   updateEnabled();
 }
 

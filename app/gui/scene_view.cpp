@@ -1,6 +1,7 @@
 #include "scene_view.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <map>
 
@@ -23,6 +24,7 @@
 #include <vtkImageProperty.h>
 #include <vtkInteractorStyleTrackballCamera.h>
 #include <vtkLookupTable.h>
+#include <vtkMath.h>
 #include <vtkMatrix4x4.h>
 #include <vtkNew.h>
 #include <vtkOrientationMarkerWidget.h>
@@ -93,6 +95,9 @@ struct SceneView::Impl {
   bool timing = false;
   bool axesWanted = true;
   bool seismicCamera = true;
+  // True from a camera reset until the user rotates, pans or zooms: while true, a resize
+  // re-fits the scene, so the first layout (or a dock resize) never leaves the volume cut off.
+  bool cameraAuto = true;
 
   Volume volume;  // shares voxels with the caller's volume
   vtkSmartPointer<vtkImageData> image;
@@ -198,6 +203,8 @@ void SceneView::resizeEvent(QResizeEvent* e) {
   d_->window->SetSize(w, h);
   d_->interactor->SetSize(w, h);
   d_->interactor->InvokeEvent(vtkCommand::ConfigureEvent);
+  // The camera was fitted for the old aspect ratio (e.g. before the window's first layout).
+  if (d_->cameraAuto) resetCamera();
   update();
 }
 
@@ -219,6 +226,7 @@ void setInfo(vtkRenderWindowInteractor* iren, QWidget* w, QPointF pos, Qt::Keybo
 
 void SceneView::mousePressEvent(QMouseEvent* e) {
   ensureInitialized();
+  d_->cameraAuto = false;  // the user takes over the camera
   setFocus();
   setInfo(d_->interactor, this, e->position(), e->modifiers(), e->type() == QEvent::MouseButtonDblClick ? 1 : 0);
   switch (e->button()) {
@@ -245,6 +253,7 @@ void SceneView::mouseMoveEvent(QMouseEvent* e) {
 }
 
 void SceneView::wheelEvent(QWheelEvent* e) {
+  d_->cameraAuto = false;
   setInfo(d_->interactor, this, e->position(), e->modifiers());
   if (e->angleDelta().y() > 0) d_->interactor->InvokeEvent(vtkCommand::MouseWheelForwardEvent);
   else if (e->angleDelta().y() < 0) d_->interactor->InvokeEvent(vtkCommand::MouseWheelBackwardEvent);
@@ -573,8 +582,26 @@ void SceneView::resetCamera() {
     cam->SetViewUp(0, 0, 1);
   }
   d_->renderer->ResetCamera();
-  cam->Zoom(1.15);
+  // ResetCamera fits the bounding sphere, which leaves a flat seismic volume small in a wide
+  // view and lets a fixed zoom cut it off in a tall one: fit the projected box instead, with
+  // a 6 % margin on the tighter side.
+  double b[6];
+  d_->renderer->ComputeVisiblePropBounds(b);
+  if (vtkMath::AreBoundsInitialized(b)) {
+    double extent = 0.0;  // largest |view coordinate| of a corner; the viewport is -1..1
+    for (int c = 0; c < 8; ++c) {
+      d_->renderer->SetWorldPoint(b[(c & 1) ? 1 : 0], b[(c & 2) ? 3 : 2], b[(c & 4) ? 5 : 4], 1.0);
+      d_->renderer->WorldToView();
+      double vp[3];
+      d_->renderer->GetViewPoint(vp);
+      extent = std::max({extent, std::abs(vp[0]), std::abs(vp[1])});
+    }
+    if (extent > 1e-6) cam->Zoom(0.94 / extent);
+  } else {
+    cam->Zoom(1.15);
+  }
   d_->renderer->ResetCameraClippingRange();
+  d_->cameraAuto = true;
   update();
 }
 

@@ -1,0 +1,170 @@
+// What a user sees first: the camera frames the whole volume whatever the window's shape,
+// the status bar says what is loaded and when the work was last autosaved, and the process
+// buttons name their keyboard shortcuts.
+#include <algorithm>
+#include <filesystem>
+
+#include <QAction>
+#include <QApplication>
+#include <QLabel>
+#include <QProgressBar>
+#include <QPushButton>
+#include <QStatusBar>
+#include <QSignalSpy>
+#include <QTest>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "main_window.h"
+
+using namespace surfwrap;
+using namespace surfwrap::gui;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Pixel positions of the 8 corners of the target volume in the 3D view.
+std::vector<QPoint> projectedCorners(MainWindow& w) {
+  const Volume* v = w.targetVolume();
+  std::vector<QPoint> out;
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec4 idx((c & 1) ? double(v->nx() - 1) : 0.0, (c & 2) ? double(v->ny() - 1) : 0.0,
+                         (c & 4) ? double(v->nz() - 1) : 0.0, 1.0);
+    out.push_back(w.sceneView()->projectWorld(glm::dvec3(v->indexToWorld() * idx)));
+  }
+  return out;
+}
+
+void settle(QWidget& w) {
+  for (int i = 0; i < 5; ++i) {
+    QApplication::processEvents();
+    QTest::qWait(20);
+  }
+  (void)w;
+}
+
+}  // namespace
+
+TEST(MainWindowPolish, CameraFramesTheWholeVolumeAfterTheWindowChangesShape) {
+  // The faulted horizon is wide and flat; in a tall 3D view a camera fitted for the first
+  // (wide) layout cuts its sides off.
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.resize(1500, 900);
+  w.show();
+  ASSERT_TRUE(QTest::qWaitForWindowExposed(&w));
+  ASSERT_TRUE(w.loadDemo("faulted-horizon"));
+  for (const QSize size : {QSize(1000, 900), QSize(1500, 700), QSize(900, 1000)}) {
+    w.resize(size);
+    settle(w);
+    w.sceneView()->renderNow();
+    const QRect view = w.sceneView()->rect();
+    for (const QPoint& p : projectedCorners(w))
+      EXPECT_TRUE(view.contains(p)) << "window " << size.width() << "x" << size.height() << ": volume corner at ("
+                                    << p.x() << "," << p.y() << ") outside the " << view.width() << "x"
+                                    << view.height() << " view";
+  }
+}
+
+TEST(MainWindowPolish, ResizingKeepsTheCameraTheUserChose) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.resize(1400, 900);
+  w.show();
+  ASSERT_TRUE(QTest::qWaitForWindowExposed(&w));
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  settle(w);
+  // The user zooms in with the wheel; a later resize must not undo it.
+  SceneView* view = w.sceneView();
+  const QPoint centre = view->rect().center();
+  for (int i = 0; i < 5; ++i) {
+    QWheelEvent wheel(centre, view->mapToGlobal(centre), QPoint(), QPoint(0, 120), Qt::NoButton, Qt::NoModifier,
+                      Qt::NoScrollPhase, false);
+    QApplication::sendEvent(view, &wheel);
+  }
+  view->renderNow();
+  int zoomedOut = 0;
+  for (const QPoint& p : projectedCorners(w)) zoomedOut += view->rect().contains(p) ? 0 : 1;
+  ASSERT_GE(zoomedOut, 4) << "the wheel did not zoom in";
+  w.resize(1300, 900);
+  settle(w);
+  view->renderNow();
+  const auto after = projectedCorners(w);
+  // Zoomed in: after the resize the corners are still (mostly) outside the view.
+  int outside = 0;
+  for (const QPoint& p : after) outside += view->rect().contains(p) ? 0 : 1;
+  EXPECT_GE(outside, 4) << "the resize reset the user's zoom";
+}
+
+TEST(MainWindowPolish, StatusBarNamesTheTargetAndTheLastAutosave) {
+  const fs::path dir = fs::temp_directory_path() / ("surfwrap_polish_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString::fromStdString((dir / "autosave.swproj").string()));
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  auto* volume = w.statusBar()->findChild<QLabel*>("volumeStatus");
+  auto* autosave = w.statusBar()->findChild<QLabel*>("autosaveStatus");
+  ASSERT_NE(volume, nullptr);
+  ASSERT_NE(autosave, nullptr);
+  EXPECT_TRUE(volume->text().contains("salt-dome")) << volume->text().toStdString();
+  EXPECT_TRUE(volume->text().contains("96 x 81 x 105")) << volume->text().toStdString();
+  EXPECT_TRUE(volume->isVisible());
+  EXPECT_TRUE(autosave->text().isEmpty()) << "nothing autosaved yet";
+  ASSERT_TRUE(w.autosaveNow());
+  EXPECT_TRUE(autosave->text().startsWith("Autosaved ")) << autosave->text().toStdString();
+  EXPECT_TRUE(autosave->toolTip().contains(w.autosavePath()));
+
+  MainWindow again;
+  again.setInteractive(false);
+  again.setAutosavePath(w.autosavePath());
+  again.show();
+  ASSERT_TRUE(again.restoreAutosave()) << again.lastError().toStdString();
+  EXPECT_EQ(again.statusBar()->findChild<QLabel*>("autosaveStatus")->text(), "Restored from autosave");
+  EXPECT_TRUE(again.statusBar()->findChild<QLabel*>("volumeStatus")->text().contains("96 x 81 x 105"));
+  fs::remove_all(dir);
+}
+
+TEST(MainWindowPolish, ProcessButtonsNameTheShortcutsOfTheirMenuActions) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  const QList<QAction*> actions = w.findChildren<QAction*>();
+  const std::pair<const char*, const char*> pairs[] = {{"paintButton", "Ctrl+P"}, {"boxButton", "Ctrl+B"},
+                                                       {"runButton", "Ctrl+R"},   {"cancelButton", "Esc"},
+                                                       {"tightenButton", "Ctrl+T"}};
+  for (const auto& [name, key] : pairs) {
+    auto* button = w.processPanel()->findChild<QPushButton*>(name);
+    ASSERT_NE(button, nullptr) << name;
+    EXPECT_TRUE(button->toolTip().contains(key)) << name << " tooltip: " << button->toolTip().toStdString();
+    const bool menuHasIt = std::any_of(actions.begin(), actions.end(), [&](QAction* a) {
+      return a->shortcut() == QKeySequence(QString(key));
+    });
+    EXPECT_TRUE(menuHasIt) << "no menu action has " << key;
+  }
+}
+
+TEST(MainWindowPolish, ProgressBarSaysWhatToDoAndNeverShowsStaleSteps) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  auto* progress = w.processPanel()->findChild<QProgressBar*>("progress");
+  ASSERT_NE(progress, nullptr);
+  EXPECT_TRUE(progress->format().contains("Ctrl+R")) << progress->format().toStdString();
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  EXPECT_TRUE(progress->format().endsWith("steps cached")) << progress->format().toStdString();
+  // A new basis throws the steps away: the bar must not keep claiming them.
+  ASSERT_TRUE(w.basisFromBox());
+  EXPECT_EQ(w.session(), nullptr);
+  EXPECT_FALSE(progress->format().contains("cached")) << progress->format().toStdString();
+  EXPECT_EQ(progress->value(), 0);
+}
