@@ -9,7 +9,16 @@
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include "formats.h"
+#include "mapped_file.h"
+#include "vdb_check.h"
+#include "volume_cache.h"
 
 namespace surfwrap::detail {
 namespace {
@@ -22,43 +31,188 @@ void initializeOpenVdb() {
 }
 
 // Inactive voxels read as the background even where the tree stores another inactive
-// value: only active values (voxels and tiles) are copied.
+// value: only active values (leaf voxels and tiles) are copied. Fills the dense planes
+// z = zLo..zHi of `box` (out holds nx*ny*(zHi-zLo+1) values, x fastest); the in-memory read
+// is one slab over the whole box, the cache conversion several.
 template <class GridT>
-Volume densify(const GridT& grid, const openvdb::CoordBBox& box, Progress* progress) {
+void densifySlab(const GridT& grid, const openvdb::CoordBBox& box, int zLo, int zHi, float* out, Progress* progress,
+                 double p0, double p1) {
   const openvdb::Coord dim = box.dim();
-  Volume vol(Dims{dim.x(), dim.y(), dim.z()}, VoxelType::Float32);
-  float* out = vol.data<float>();
-  const auto background = float(grid.background());
-  std::fill(out, out + vol.voxelCount(), background);
   const std::int64_t nx = dim.x(), ny = dim.y();
+  const auto background = float(grid.background());
+  std::fill(out, out + nx * ny * (std::int64_t(zHi) - zLo + 1), background);
   const openvdb::Coord lo = box.min();
-  auto at = [&](const openvdb::Coord& c) { return (c.x() - lo.x()) + nx * ((c.y() - lo.y()) + ny * std::int64_t(c.z() - lo.z())); };
-  std::int64_t seen = 0, iterations = 0;
-  const auto total = std::int64_t(grid.activeVoxelCount());
-  for (auto it = grid.cbeginValueOn(); it; ++it) {
-    const auto v = float(*it);
-    if (it.isVoxelValue()) {
-      out[at(it.getCoord())] = v;
-      ++seen;
-    } else {
-      openvdb::CoordBBox tile;
-      it.getBoundingBox(tile);
-      tile.intersect(box);
-      for (int z = tile.min().z(); z <= tile.max().z(); ++z)
-        for (int y = tile.min().y(); y <= tile.max().y(); ++y)
-          for (int x = tile.min().x(); x <= tile.max().x(); ++x) out[at(openvdb::Coord(x, y, z))] = v;
-      seen += std::int64_t(tile.volume());
+  auto at = [&](const openvdb::Coord& c) {
+    return (c.x() - lo.x()) + nx * ((c.y() - lo.y()) + ny * std::int64_t(c.z() - zLo));
+  };
+  const openvdb::CoordBBox slab(openvdb::Coord(lo.x(), lo.y(), zLo), openvdb::Coord(box.max().x(), box.max().y(), zHi));
+  const auto leafCount = std::int64_t(grid.tree().leafCount());
+  std::int64_t leaves = 0;
+  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf, ++leaves) {
+    if ((leaves & 0x3fff) == 0 && leafCount > 0)
+      reportProgress(progress, p0 + (p1 - p0) * double(leaves) / double(leafCount), "Reading OpenVDB grid");
+    const openvdb::Coord o = leaf->origin();
+    if (o.z() > zHi || o.z() + int(GridT::TreeType::LeafNodeType::DIM) - 1 < zLo) continue;
+    for (auto v = leaf->cbeginValueOn(); v; ++v) {
+      const openvdb::Coord c = v.getCoord();
+      if (c.z() >= zLo && c.z() <= zHi) out[at(c)] = float(*v);
     }
-    if ((++iterations & 0xffff) == 0 && total > 0) reportProgress(progress, 0.2 + 0.8 * double(seen) / double(total), "Reading OpenVDB grid");
   }
-  return vol;
+  // Active tiles above the leaf level (a tile covers 8^3 .. 4096^3 voxels of one value).
+  auto tile = grid.tree().cbeginValueOn();
+  tile.setMaxDepth(GridT::TreeType::ValueOnCIter::LEAF_DEPTH - 1);
+  for (; tile; ++tile) {
+    openvdb::CoordBBox b;
+    tile.getBoundingBox(b);
+    b.intersect(slab);
+    if (b.empty()) continue;
+    const auto v = float(*tile);
+    for (int z = b.min().z(); z <= b.max().z(); ++z)
+      for (int y = b.min().y(); y <= b.max().y(); ++y)
+        for (int x = b.min().x(); x <= b.max().x(); ++x) out[at(openvdb::Coord(x, y, z))] = v;
+  }
 }
+
+// OpenVDB trusts the lengths in a file: a corrupt 32-bit string length in a metadata
+// entry makes MetaMap::readMeta allocate up to 4 GB before it notices the file is short
+// (fuzz_vdb, robustness finding 10). Walk the header, the file metadata, the grid
+// descriptors and each grid's metadata first and check every length, count and offset
+// against the file size. Only the layout of file versions 222..224 (OpenVDB 3..11) is
+// walked; other versions are left to OpenVDB.
+class VdbWalker {
+public:
+  VdbWalker(const std::string& path, const std::string& prefix) : prefix_(prefix) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw IoError(prefix + "cannot open: " + std::strerror(errno));
+    const off_t end = ::lseek(fd_, 0, SEEK_END);
+    size_ = end > 0 ? std::uint64_t(end) : 0;
+  }
+  ~VdbWalker() { ::close(fd_); }
+  VdbWalker(const VdbWalker&) = delete;
+  VdbWalker& operator=(const VdbWalker&) = delete;
+
+  void walk() {
+    if (size_ < 8 || u64() != 0x56444220ull) return;  // not VDB: OpenVDB says so
+    const std::uint32_t version = u32();
+    if (version < 222 || version > 224) return;
+    u32(), u32();     // library major, minor
+    const bool offsets = u8() != 0;
+    skip(36, "file UUID");
+    metaMap(size_, "file metadata");
+    if (!offsets) return;  // grids stored back to back: nothing to locate up front
+    const std::int32_t grids = i32();
+    // Each grid is a descriptor (three string lengths, three 64-bit offsets) and its data.
+    if (grids < 0 || std::uint64_t(grids) * 36 > left())
+      fail("the file claims " + std::to_string(grids) + " grids in " + std::to_string(left()) + " bytes");
+    for (std::int32_t g = 0; g < grids; ++g) {
+      const std::string name = str("grid name");
+      str("grid type");
+      str("grid instance parent");
+      const std::int64_t gridPos = i64(), blockPos = i64(), endPos = i64();
+      if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || std::uint64_t(endPos) > size_)
+        fail("grid '" + name + "' claims bytes " + std::to_string(gridPos) + ".." + std::to_string(endPos) +
+             " of a " + std::to_string(size_) + "-byte file (truncated?)");
+      pos_ = std::uint64_t(gridPos);
+      u32();  // compression flags
+      metaMap(std::uint64_t(blockPos), "metadata of grid '" + name + "'");
+      pos_ = std::uint64_t(endPos);  // the next descriptor follows this grid's data
+    }
+  }
+
+private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw FormatError(prefix_ + "corrupt file: " + what);
+  }
+  std::uint64_t left() const { return pos_ <= size_ ? size_ - pos_ : 0; }
+  void read(void* out, std::uint64_t n, const char* what) {
+    if (n > left()) fail(std::string(what) + " at byte " + std::to_string(pos_) + " runs past the end of the file");
+    if (::pread(fd_, out, std::size_t(n), off_t(pos_)) != ssize_t(n))
+      fail(std::string("cannot read the ") + what + " at byte " + std::to_string(pos_));
+    pos_ += n;
+  }
+  void skip(std::uint64_t n, const std::string& what) {
+    if (n > left())
+      fail(what + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos_) + ", but only " +
+           std::to_string(left()) + " bytes remain");
+    pos_ += n;
+  }
+  template <class T> T pod(const char* what) {
+    T v;
+    read(&v, sizeof v, what);
+    return v;  // VDB files are little-endian; so is every host we build for
+  }
+  std::uint8_t u8() { return pod<std::uint8_t>("header"); }
+  std::uint32_t u32() { return pod<std::uint32_t>("header"); }
+  std::int32_t i32() { return pod<std::int32_t>("count"); }
+  std::uint64_t u64() { return pod<std::uint64_t>("header"); }
+  std::int64_t i64() { return pod<std::int64_t>("offset"); }
+  std::string str(const char* what) {
+    const std::uint32_t n = pod<std::uint32_t>(what);
+    if (n > 4096 || n > left())  // names and type names; OpenVDB's are short
+      fail(std::string(what) + " of " + std::to_string(n) + " bytes at byte " + std::to_string(pos_ - 4) +
+           ", but only " + std::to_string(left()) + " bytes remain");
+    std::string s(n, '\0');
+    read(s.data(), n, what);
+    return s;
+  }
+  // MetaMap: count, then per entry name, type name, value size and value; all within `end`.
+  void metaMap(std::uint64_t end, const std::string& what) {
+    const std::uint64_t saved = size_;
+    size_ = std::min(size_, end);
+    const std::int32_t count = i32();
+    if (count < 0 || std::uint64_t(count) * 12 > left())
+      fail(what + " claims " + std::to_string(count) + " entries in " + std::to_string(left()) + " bytes");
+    for (std::int32_t m = 0; m < count; ++m) {
+      const std::string name = str("metadata name");
+      str("metadata type");
+      const std::uint32_t bytes = pod<std::uint32_t>("metadata size");
+      skip(bytes, what + " entry '" + name + "'");
+    }
+    size_ = saved;
+  }
+
+  int fd_ = -1;
+  std::uint64_t size_ = 0, pos_ = 0;
+  std::string prefix_;
+};
+
+// The grid's own statistics (written by OpenVDB by default), for refusing before the tree
+// is read: active bounding box and the tree's in-memory size. Absent -> false.
+bool gridStats(const openvdb::GridBase& g, openvdb::CoordBBox& box, std::uint64_t& memBytes) {
+  const auto lo = g.getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MIN);
+  const auto hi = g.getMetadata<openvdb::Vec3IMetadata>(openvdb::GridBase::META_FILE_BBOX_MAX);
+  const auto mem = g.getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_MEM_BYTES);
+  if (!lo || !hi || !mem || mem->value() < 0) return false;
+  box = openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
+  memBytes = std::uint64_t(mem->value());
+  return !box.empty();
+}
+
+double boxVoxels(const openvdb::CoordBBox& box) {
+  return (double(box.max().x()) - box.min().x() + 1) * (double(box.max().y()) - box.min().y() + 1) *
+         (double(box.max().z()) - box.min().z() + 1);
+}
+
+std::string cacheTag(const std::string& grid) { return "vdb-cache-1 grid " + grid; }
 
 }  // namespace
 
 Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progress* progress) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw IoError(where(path) + "no such file");
+  // A dense copy already converted from this very file: just map it.
+  const bool useCache = options.volumeCacheMinBytes != UINT64_MAX;
+  std::string cacheFolder;
+  VolumeCacheKey cacheKey;
+  if (useCache) {
+    cacheFolder = volumeCacheFolder(options);
+    cacheKey = volumeCacheKey(path, cacheTag(options.vdbGridName));
+    if (Volume cached = openVolumeCache(cacheFolder, cacheKey, path); !cached.empty()) {
+      reportProgress(progress, 1.0, "Reading OpenVDB grid");
+      return cached;
+    }
+  }
+  checkVdbStructure(path);  // lengths and offsets checked before OpenVDB allocates them
   initializeOpenVdb();
   reportProgress(progress, 0.0, "Reading OpenVDB grid");
   try {
@@ -68,7 +222,7 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
     if (!grids || grids->empty()) throw FormatError(where(path) + "the file holds no grids");
 
     std::string name;
-    bool found = false;
+    openvdb::GridBase::Ptr chosen;
     std::ostringstream list;  // for error messages: every grid with its value type
     for (const auto& g : *grids) {
       list << (list.tellp() > 0 ? ", " : "") << "'" << g->getName() << "' (" << g->valueType() << ")";
@@ -79,19 +233,63 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
           throw UnsupportedError(where(path) + "grid '" + g->getName() + "' holds " + g->valueType() +
                                  " values; only float and double grids can be read");
         name = g->getName();
-        found = true;
+        chosen = g;
         break;
       }
       if (floating) {
         name = g->getName();
-        found = true;
+        chosen = g;
         break;
       }
     }
-    if (!found) {
+    if (!chosen) {
       if (!options.vdbGridName.empty())
         throw ValueError(where(path) + "no grid named '" + options.vdbGridName + "'; the file holds " + list.str());
       throw UnsupportedError(where(path) + "no float grid; the file holds " + list.str());
+    }
+
+    // A tiny corrupt file can decode into a few voxels at absurd coordinates: refuse a
+    // dense box over 16M voxels that is more than 1000x the active voxel count.
+    const auto checkSparse = [&](const openvdb::CoordBBox& box, double active) {
+      const double dense = boxVoxels(box);
+      if (dense > 16.0 * 1024 * 1024 && dense > 1000.0 * active) {
+        std::ostringstream msg;
+        msg << where(path) << "grid '" << name << "' has " << std::uint64_t(active) << " active voxels spread over a "
+            << (double(box.max().x()) - box.min().x() + 1) << " x " << (double(box.max().y()) - box.min().y() + 1)
+            << " x " << (double(box.max().z()) - box.min().z() + 1)
+            << " box; refusing to make that dense (corrupt file?)";
+        throw FormatError(msg.str());
+      }
+    };
+    const std::uint64_t slabBudget =
+        std::max<std::uint64_t>(1, std::min<std::uint64_t>(options.volumeCacheSlabBytes, availableMemoryBytes() / 4));
+    const auto cacheProblemFor = [&](double denseBytes) -> std::string {
+      if (!useCache || denseBytes < double(options.volumeCacheMinBytes)) return "not wanted";
+      if (denseBytes > 9e18) return "too big";
+      return volumeCacheProblem(cacheFolder, std::uint64_t(denseBytes) + (1u << 20));
+    };
+    // Before the tree is read: the grid statistics OpenVDB writes (active box, in-memory
+    // size) already tell whether tree + dense copy (or tree + one cache slab) fit.
+    openvdb::CoordBBox statBox;
+    std::uint64_t treeBytes = 0;
+    if (gridStats(*chosen, statBox, treeBytes)) {
+      if (const auto count = chosen->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT))
+        checkSparse(statBox, double(count->value()));
+      const double denseBytes = boxVoxels(statBox) * sizeof(float);
+      const std::string problem = cacheProblemFor(denseBytes);
+      const double dense = problem.empty() ? double(std::min<std::uint64_t>(slabBudget, std::uint64_t(denseBytes))) : denseBytes;
+      const std::uint64_t avail = availableMemoryBytes();
+      if (double(treeBytes) + dense > double(avail / 10 * 9)) {
+        std::ostringstream msg;
+        msg << where(path) << "grid '" << name << "' (" << (double(statBox.max().x()) - statBox.min().x() + 1) << " x "
+            << (double(statBox.max().y()) - statBox.min().y() + 1) << " x "
+            << (double(statBox.max().z()) - statBox.min().z() + 1) << " voxels) needs " << formatByteCount(treeBytes)
+            << " for OpenVDB's tree plus " << (dense < 9e18 ? formatByteCount(std::uint64_t(dense)) : std::string("exabytes"))
+            << (problem.empty() ? " per conversion pass" : " for the dense copy") << " but only "
+            << formatByteCount(avail) << " of memory is available";
+        if (!problem.empty() && problem != "not wanted") msg << " (no disk cache: " << problem << ")";
+        throw ResourceError(msg.str());
+      }
     }
 
     const openvdb::GridBase::Ptr base = file.readGrid(name);
@@ -110,37 +308,67 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
       throw ResourceError(where(path) + "grid '" + name + "' spans " + std::to_string(ex) + " x " + std::to_string(ey) +
                           " x " + std::to_string(ez) + " voxels; cannot be made dense");
     const openvdb::Coord dim = box.dim();
-    // A tiny corrupt file can decode into a few voxels at absurd coordinates: refuse a
-    // dense box over 16M voxels that is more than 1000x the active voxel count.
-    const double dense = double(dim.x()) * double(dim.y()) * double(dim.z());
-    const double active = double(base->activeVoxelCount());
-    if (dense > 16.0 * 1024 * 1024 && dense > 1000.0 * active)
-      throw FormatError(where(path) + "grid '" + name + "' has " + std::to_string(std::uint64_t(active)) +
-                        " active voxels spread over a " + std::to_string(dim.x()) + " x " + std::to_string(dim.y()) +
-                        " x " + std::to_string(dim.z()) + " box; refusing to make that dense (corrupt file?)");
-    checkAllocation(std::uint64_t(dim.x()) * std::uint64_t(dim.y()) * std::uint64_t(dim.z()) * sizeof(float),
-                    "dense copy of OpenVDB grid '" + name + "' (" + std::to_string(dim.x()) + " x " +
-                        std::to_string(dim.y()) + " x " + std::to_string(dim.z()) + " voxels)");
+    checkSparse(box, double(base->activeVoxelCount()));
+    const std::uint64_t denseBytes = std::uint64_t(dim.x()) * std::uint64_t(dim.y()) * std::uint64_t(dim.z()) * sizeof(float);
+    const std::string problem = cacheProblemFor(double(denseBytes));
+    const bool toCache = problem.empty();
+    const std::string what = "dense copy of OpenVDB grid '" + name + "' (" + std::to_string(dim.x()) + " x " +
+                             std::to_string(dim.y()) + " x " + std::to_string(dim.z()) + " voxels)";
+    if (!toCache) {
+      if (problem != "not wanted" && denseBytes > availableMemoryBytes() / 10 * 9)
+        throw ResourceError(where(path) + what + " needs " + formatByteCount(denseBytes) + " but only " +
+                            formatByteCount(availableMemoryBytes()) + " of memory is available, and it cannot be cached on disk: " + problem);
+      checkAllocation(denseBytes, what);
+    }
     reportProgress(progress, 0.2, "Reading OpenVDB grid");
-
-    Volume vol = base->isType<openvdb::FloatGrid>()
-                     ? densify(*openvdb::gridPtrCast<openvdb::FloatGrid>(base), box, progress)
-                     : densify(*openvdb::gridPtrCast<openvdb::DoubleGrid>(base), box, progress);
 
     // OpenVDB maps row vectors (world = index * M, translation in row 3) and, like us,
     // puts voxel centres at integer index coordinates. Our index 0 is the bbox minimum.
+    VolumeHeader hdr;
+    hdr.dims = Dims{dim.x(), dim.y(), dim.z()};
+    hdr.type = VoxelType::Float32;
     const openvdb::math::Mat4d m = xf.baseMap()->getAffineMap()->getMat4();
     glm::dmat4 vdbToWorld(1.0);
     for (int c = 0; c < 4; ++c)
       for (int r = 0; r < 4; ++r) vdbToWorld[c][r] = m(c, r);
     glm::dmat4 offset(1.0);
     offset[3] = glm::dvec4(box.min().x(), box.min().y(), box.min().z(), 1.0);
-    vol.setIndexToWorld(vdbToWorld * offset);
-    auto& axes = vol.axes();
-    axes[0] = AxisNumbering{double(box.min().x()), 1.0, "X", ""};
-    axes[1] = AxisNumbering{double(box.min().y()), 1.0, "Y", ""};
-    axes[2] = AxisNumbering{double(box.min().z()), 1.0, "Z", ""};
-    vol.format = "OpenVDB";
+    hdr.indexToWorld = vdbToWorld * offset;
+    hdr.axes[0] = AxisNumbering{double(box.min().x()), 1.0, "X", ""};
+    hdr.axes[1] = AxisNumbering{double(box.min().y()), 1.0, "Y", ""};
+    hdr.axes[2] = AxisNumbering{double(box.min().z()), 1.0, "Z", ""};
+    hdr.format = "OpenVDB";
+
+    const auto fill = [&](int zLo, int zHi, float* out, double p0, double p1) {
+      if (base->isType<openvdb::FloatGrid>())
+        densifySlab(*openvdb::gridPtrCast<openvdb::FloatGrid>(base), box, zLo, zHi, out, progress, p0, p1);
+      else
+        densifySlab(*openvdb::gridPtrCast<openvdb::DoubleGrid>(base), box, zLo, zHi, out, progress, p0, p1);
+    };
+    if (toCache) {
+      // Slabs of whole z planes: memory = the tree plus one slab, however big the box.
+      VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
+      const std::uint64_t planeBytes = std::uint64_t(dim.x()) * std::uint64_t(dim.y()) * sizeof(float);
+      const int planes = int(std::clamp<std::uint64_t>(slabBudget / planeBytes, 1, std::uint64_t(dim.z())));
+      checkAllocation(planes * planeBytes, "OpenVDB conversion buffer (" + std::to_string(planes) + " planes)");
+      ScratchBuffer<float> slab(std::size_t(planes * planeBytes / sizeof(float)));
+      const int passes = (dim.z() + planes - 1) / planes;
+      for (int pass = 0; pass < passes; ++pass) {
+        const int k0 = pass * planes, k1 = std::min(dim.z(), k0 + planes);
+        fill(box.min().z() + k0, box.min().z() + k1 - 1, slab.data(), 0.2 + 0.8 * pass / passes,
+             0.2 + 0.8 * (pass + 1) / passes);
+        writer.write(std::uint64_t(k0) * planeBytes, slab.data(), std::size_t(std::uint64_t(k1 - k0) * planeBytes));
+      }
+      Volume vol = writer.commit(path);
+      reportProgress(progress, 1.0, "Reading OpenVDB grid");
+      return vol;
+    }
+
+    Volume vol(hdr.dims, VoxelType::Float32);
+    fill(box.min().z(), box.max().z(), vol.data<float>(), 0.2, 1.0);
+    vol.setIndexToWorld(hdr.indexToWorld);
+    vol.axes() = hdr.axes;
+    vol.format = hdr.format;
     vol.sourcePath = path;
     reportProgress(progress, 1.0, "Reading OpenVDB grid");
     return vol;
@@ -156,6 +384,8 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
     throw FormatError(where(path) + "truncated or corrupt (" + e.what() + ")");
   }
 }
+
+void checkVdbStructure(const std::string& path) { VdbWalker(path, where(path)).walk(); }
 
 Volume readVdb(const std::string& path, Progress* progress) { return readVdb(path, VolumeReadOptions{}, progress); }
 

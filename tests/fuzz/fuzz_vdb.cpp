@@ -5,13 +5,22 @@
 // refusal beyond that is tested in tests/io/robustness_test.cpp). So that the fuzzer does
 // not spend its time zero-filling such volumes (and trip its 2 GB RSS limit), inputs whose
 // first float grid spans more than 64 M voxels are skipped after the same OpenVDB calls
-// the reader makes; a crash inside them is still a crash.
+// the reader makes; a crash inside them is still a crash. That pre-check calls OpenVDB
+// itself, so it first runs the reader's structure walk (checkVdbStructure): a corrupt
+// length must be refused there, not allocated by OpenVDB in the harness (finding 10).
+// Dense copies above the cache threshold go to a scratch cache folder, never ~/.cache.
 #include <openvdb/openvdb.h>
 
+#include "../../src/io/vdb_check.h"
 #include "fuzz_volume.h"
 
 namespace {
 bool denseCopyIsSmall(const std::string& path) {
+  try {
+    surfwrap::detail::checkVdbStructure(path);
+  } catch (const surfwrap::Error&) {
+    return true;  // refused before OpenVDB: the reader gives the same error
+  }
   try {
     openvdb::io::File file(path);
     file.open(false);
@@ -40,6 +49,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   (void)init;
   const std::string path = surfwrap::fuzz::writeInput("input.vdb", data, size);
   if (!denseCopyIsSmall(path)) return 0;
-  surfwrap::fuzz::expectCleanErrors([&] { surfwrap::fuzz::checkVolume(surfwrap::readVolume(path)); });
+  surfwrap::VolumeReadOptions options;
+  options.volumeCacheDir = (surfwrap::fuzz::scratchDir() / "cache").string();
+  surfwrap::fuzz::expectCleanErrors([&] { surfwrap::fuzz::checkVolume(surfwrap::readVolume(path, options)); });
   return 0;
 }

@@ -1,7 +1,12 @@
 // OpenVDB reader tests: grids written here with OpenVDB itself, read back by our reader.
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <cstdint>
+#include <cstring>
+#include <iterator>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <openvdb/io/File.h>
@@ -9,6 +14,7 @@
 #include <unistd.h>
 
 #include "../../src/io/formats.h"
+#include "../../src/io/vdb_check.h"
 
 namespace fs = std::filesystem;
 using namespace surfwrap;
@@ -171,3 +177,139 @@ TEST_F(VdbTest, CorruptTruncatedAndMissingFiles) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string readAll(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+void writeAll(const std::string& p, const std::string& bytes) {
+  std::ofstream(p, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
+}
+std::uint64_t rssAnonBytes() {
+  std::ifstream in("/proc/self/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "RssAnon:") {
+      std::uint64_t kb = 0;
+      in >> kb;
+      return kb * 1024;
+    }
+    std::string rest;
+    std::getline(in, rest);
+  }
+  return 0;
+}
+// Offset of the 32-bit length in front of the metadata name `name` (grid metadata).
+std::size_t lengthBefore(const std::string& bytes, const std::string& name) {
+  const std::size_t at = bytes.find(name);
+  EXPECT_NE(at, std::string::npos) << name;
+  return at - 4;
+}
+std::string errorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const FormatError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not a FormatError: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "no exception";
+  return {};
+}
+
+}  // namespace
+
+// Fuzz finding 10: a corrupt 32-bit metadata length made OpenVDB allocate ~1.1 GB for a
+// 5.5 KB file before noticing it is short. The reader's structure walk refuses it first.
+TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
+  const std::string artifact = std::string(SURFWRAP_TEST_DATA_DIR) + "/../fuzz/fuzz_vdb_oom_8a7af848.vdb";
+  const std::uint64_t before = rssAnonBytes();
+  const std::string msg = errorOf([&] { detail::readVdb(artifact, nullptr); });
+  EXPECT_NE(msg.find("corrupt file"), std::string::npos) << msg;
+  EXPECT_LT(rssAnonBytes(), before + (64ull << 20)) << "OpenVDB allocated the corrupt length";
+
+  write(path("a.vdb"), {makeGrid()});
+  const std::string good = readAll(path("a.vdb"));
+  detail::checkVdbStructure(path("a.vdb"));  // a valid file passes the walk
+  const auto patch32 = [&](std::size_t at, std::uint32_t v) {
+    std::string b = good;
+    std::memcpy(b.data() + at, &v, 4);
+    writeAll(path("bad.vdb"), b);
+    return errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
+  };
+  // The artifact's case: a metadata name claiming 0x4220000d bytes.
+  std::string m = patch32(lengthBefore(good, "file_bbox_max"), 0x4220000du);
+  EXPECT_NE(m.find("metadata name of 1109393421 bytes"), std::string::npos) << m;
+  // A metadata value size beyond the grid's data.
+  const std::size_t type = lengthBefore(good, "file_voxel_count") + 4 + std::strlen("file_voxel_count");
+  m = patch32(type + 4 + std::strlen("int64"), 0x7fffffffu);
+  EXPECT_NE(m.find("entry 'file_voxel_count'"), std::string::npos) << m;
+  // A grid whose end lies beyond the file (the artifact's descriptor too).
+  const std::size_t gridName = good.find("density");
+  const std::size_t endPos = gridName + std::strlen("density") + 4 + std::strlen("Tree_float_5_4_3") + 4 + 16;
+  std::string b = good;
+  const std::int64_t far = std::int64_t(good.size()) + 1000;
+  std::memcpy(b.data() + endPos, &far, 8);
+  writeAll(path("bad.vdb"), b);
+  m = errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
+  EXPECT_NE(m.find("truncated"), std::string::npos) << m;
+  // Truncated inside the header.
+  writeAll(path("bad.vdb"), good.substr(0, 40));
+  errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
+}
+
+// Grid statistics claiming a tree bigger than memory: refused before the tree is read,
+// with the numbers.
+TEST_F(VdbTest, TreeBiggerThanMemoryIsRefusedUpFront) {
+  write(path("a.vdb"), {makeGrid()});
+  std::string b = readAll(path("a.vdb"));
+  const std::size_t at = b.find("file_mem_bytes");
+  ASSERT_NE(at, std::string::npos);
+  const std::size_t value = at + std::strlen("file_mem_bytes") + 4 + std::strlen("int64") + 4;
+  const std::int64_t huge = std::int64_t(1) << 50;
+  std::memcpy(b.data() + value, &huge, 8);
+  writeAll(path("big.vdb"), b);
+  try {
+    detail::readVdb(path("big.vdb"), nullptr);
+    FAIL() << "no exception";
+  } catch (const ResourceError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("1.05e+06 GiB for OpenVDB's tree"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("of memory is available"), std::string::npos) << msg;
+  }
+}
+
+// A dense box above the cache threshold is made dense slab by slab into the native cache
+// and mapped: identical to the in-memory copy (values, inactive hole, tiles, transform),
+// and the second load maps the same file.
+TEST_F(VdbTest, DenseCopyThroughTheCacheIsIdentical) {
+  auto grid = makeGrid();
+  grid->fill(openvdb::CoordBBox(openvdb::Coord(8, 0, 0), openvdb::Coord(23, 15, 31)), 7.0f, true);  // tiles
+  write(path("c.vdb"), {grid});
+  VolumeReadOptions memory;
+  memory.volumeCacheMinBytes = UINT64_MAX;
+  const Volume inMemory = detail::readVdb(path("c.vdb"), memory, nullptr);
+  ASSERT_EQ(inMemory.dims(), (Dims{27, 16, 32}));
+  EXPECT_EQ(inMemory.value(3, 2, 2), -1.0);  // the inactive hole (0, 4, 7) reads as background
+  EXPECT_EQ(inMemory.value(11 + 3, 0, 0), 7.0);
+  for (const std::uint64_t slab : {std::uint64_t(1), std::uint64_t(27 * 16 * 4 * 3), std::uint64_t(1) << 30}) {
+    SCOPED_TRACE(slab);
+    VolumeReadOptions o;
+    o.volumeCacheMinBytes = 0;
+    o.volumeCacheSlabBytes = slab;
+    o.volumeCacheDir = path("cache" + std::to_string(slab));
+    for (int load = 0; load < 2; ++load) {
+      const Volume v = detail::readVdb(path("c.vdb"), o, nullptr);
+      ASSERT_EQ(v.dims(), inMemory.dims());
+      ASSERT_EQ(0, std::memcmp(v.bytes(), inMemory.bytes(), v.byteCount()));
+      EXPECT_EQ(v.indexToWorld(), inMemory.indexToWorld());
+      for (int a = 0; a < 3; ++a) EXPECT_EQ(v.axes()[a].first, inMemory.axes()[a].first);
+      EXPECT_EQ(v.format, "OpenVDB");
+      EXPECT_EQ(v.sourcePath, path("c.vdb"));
+    }
+    EXPECT_EQ(std::distance(fs::directory_iterator(o.volumeCacheDir), fs::directory_iterator()), 1);
+  }
+}
