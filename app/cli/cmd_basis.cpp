@@ -37,13 +37,15 @@ std::string histogramJson(const std::vector<std::size_t>& h) {
 
 }  // namespace
 
-int cmdBasis(const Argv& argv, std::ostream& out) {
+int cmdBasis(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
   const Args args(argv, {"--paint", "--cell-size", "--out", "--report"}, {});
   if (!args.positionals().empty())
     throw ValueError("basis takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string maskPath = args.require("--paint");
   const std::string outPath = args.require("--out");
-  const long cellSize = args.getInt("--cell-size", 1);
+  // The contract makes --cell-size required here (the mesh resolution is the user's choice;
+  // wrap --paint defaults to 4).
+  const long cellSize = parseInt(args.require("--cell-size"), "--cell-size");
   if (cellSize < 1 || cellSize > 1024)
     throw ValueError("--cell-size must be between 1 and 1024, got " + std::to_string(cellSize));
   checkMeshExtension(outPath);  // fail before the (possibly long) read
@@ -51,7 +53,7 @@ int cmdBasis(const Argv& argv, std::ostream& out) {
   const Volume mask = readVolume(maskPath);
   painter::BasisMeshReport rep;
   const TriMesh mesh = painter::basisMeshFromMask(mask, int(cellSize), &rep);
-  writeMesh(outPath, mesh, mask.indexToWorld());
+  writeMesh(outPath, mesh, mask.indexToWorld(), meshFileOptionsFor(mask));
 
   const MeshStats stats = computeMeshStats(mesh);
   out << "basis mesh: " << rep.vertices << " vertices, " << rep.triangles << " triangles from " << rep.paintedCells

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "deform_flags.h"
 #include "read_options.h"
+#include "run_checks.h"
 #include "surfwrap/core/zgrid.h"
 #include "surfwrap/deform/params.h"
 #include "surfwrap/deform/wrap_session.h"
@@ -50,7 +51,7 @@ std::string jsonNumber(double v) {
 
 }  // namespace
 
-int cmdDrape(const Argv& argv, std::ostream& out) {
+int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
   const Args args(argv,
                   withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--surface", "--shift", "--out",
                                                       "--report", "--snap", "--steps", "--tighten", "--compare"})),
@@ -82,10 +83,17 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
   // --snap: the mode for the direction the sheet moves (Snap Down when draping down).
   if (auto s = args.get("--snap")) (raise ? p.snapUp : p.snapDown) = parseSnapMode(*s);
   const long tightenPasses = args.getInt("--tighten", 0);
-  if (tightenPasses < 0 || tightenPasses > 100000) throw ValueError("--tighten must be in 0..100000");
+  if (tightenPasses < 0 || tightenPasses > 100000)
+    throw ValueError("--tighten must be between 0 and 100000, got " + std::to_string(tightenPasses));
+  // As in `wrap`: checked before the run, which then stops at the requested step.
+  const long steps = stepsFlag(args, p);
   p.validate();
 
+  // seconds_preprocess: everything before the steps slider can scrub (the volume read, the
+  // basis, the session setup and the precomputed run), the same in `wrap`.
+  const auto t0 = std::chrono::steady_clock::now();
   const Volume volume = readVolume(targetPath, readOptions(args));
+  checkRangeSelectsVoxels(volume, classifier, targetPath);
   const AxisNumbering& vertical = volume.axes()[2];
   const double shiftK = args.getDouble("--shift", 0.0) / vertical.step;  // DZ in survey units (ms or m)
 
@@ -104,27 +112,36 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
     basisWhat = "Z-grid with " + std::to_string(z.definedCount()) + " defined columns";
     if (m.isolatedColumns) basisWhat += " (" + std::to_string(m.isolatedColumns) + " isolated columns left out)";
   } else {
-    basis = readMesh(surfacePath, volume.indexToWorld());
-    for (auto& q : basis.positions) q.z += float(shiftK);
-    try {
-      orientForDraping(basis, raise);
-    } catch (const ValueError&) {
-      throw ValueError("--surface " + surfacePath + " has no horizontal extent to drape");
-    }
-    basisWhat = "mesh";
+    // Issue 5 item 2: a mesh surface is resampled to one vertex per column like a Z-grid
+    // (C.4.2), so a coarse surface from another package drapes at voxel resolution. Only a
+    // single-Z surface can be draped: a column it crosses twice has no one start.
+    const TriMesh surface = readMesh(surfacePath, volume.indexToWorld(), meshFileOptionsFor(volume));
+    MeshToZGridInfo si;
+    const ZGrid z = meshToZGrid(surface, volume.nx(), volume.ny(), {}, &si);
+    if (si.multiValuedColumns)
+      throw ValueError("--surface " + surfacePath + " is not single-Z: it crosses " +
+                       std::to_string(si.multiValuedColumns) +
+                       " columns more than once (drape needs one Z per inline/crossline position)");
+    if (z.definedCount() == 0)
+      throw ValueError("--surface " + surfacePath + " covers no column of " + targetPath +
+                       (si.verticalTriangles == surface.triangleCount() ? " (it has no horizontal extent)" : ""));
+    ZGridMeshOptions mo;
+    mo.shiftK = shiftK;
+    mo.raise = raise;
+    ZGridMesh m = zgridToMesh(z, mo);
+    basisWhat = "mesh of " + std::to_string(surface.vertexCount()) + " vertices resampled to " +
+                std::to_string(m.mesh.vertexCount()) + " columns";
+    basis = std::move(m.mesh);
   }
 
-  const auto t0 = std::chrono::steady_clock::now();
   WrapSession session(std::move(basis), volume, classifier, p);
-  const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  checkStartOnTarget(session.startedInsideTarget(), session.basis().vertexCount(),
+                     "shift the surface off the event with --shift", err);
   const RunSummary run = session.run();
+  const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // A run that converged before step N ends on the state N would show (nothing moves on).
   std::size_t stepUsed = session.stepCount() - 1;
-  if (auto s = args.get("--steps")) {
-    const long n = parseInt(*s, "--steps");
-    if (n < 0 || std::size_t(n) >= session.stepCount())
-      throw ValueError("--steps must be in 0.." + std::to_string(session.stepCount() - 1) + ", got " + *s);
-    stepUsed = std::size_t(n);
-  }
+  if (steps >= 0 && std::size_t(steps) < stepUsed) stepUsed = std::size_t(steps);
   if (tightenPasses > 0) stepUsed = session.tighten(stepUsed, int(tightenPasses));
   const TriMesh result = session.meshAt(stepUsed);
 
@@ -135,7 +152,7 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
     if (args.has("--world")) wo.coordinates = ZGridCoordinates::World;
     writeZGrid(outPath, draped, volume, wo);
   } else {
-    writeMesh(outPath, result, volume.indexToWorld());
+    writeMesh(outPath, result, volume.indexToWorld(), meshFileOptionsFor(volume));
   }
 
   const double fixedFraction = session.statsAt(stepUsed).fixedFraction;
@@ -143,9 +160,6 @@ int cmdDrape(const Argv& argv, std::ostream& out) {
       << " triangles; " << run.stepsComputed << " steps" << (run.converged ? " (converged)" : " (step cap)")
       << ", showing step " << stepUsed << ", " << 100.0 * fixedFraction << "% fixed\n";
   out << "output: " << zi.columnsHit << " columns, " << zi.multiValuedColumns << " with more than one Z\n";
-  if (run.startedInsideTarget)
-    out << "warning: " << run.startedInsideTarget
-        << " basis vertices start on target voxels (shift the surface off the event with --shift)\n";
 
   std::optional<ZGridComparison> cmp;
   if (auto comparePath = args.get("--compare")) {

@@ -12,7 +12,7 @@
 
 namespace surfwrap::cli {
 
-int cmdEval(const Argv& argv, std::ostream& out) {
+int cmdEval(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
   const Args args(argv, {"--labels", "--truth", "--report"}, {});
   if (!args.positionals().empty()) throw ValueError("eval takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string aPath = args.require("--labels"), bPath = args.require("--truth");

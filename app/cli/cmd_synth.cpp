@@ -28,7 +28,7 @@ const std::set<std::string> kSwitches{};
 
 }  // namespace
 
-int cmdSynth(const Argv& argv, std::ostream& out) {
+int cmdSynth(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
   const Args args(argv, kValueFlags, kSwitches);
   if (args.positionals().size() != 1) {
     std::string known;

@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "deform_flags.h"
 #include "read_options.h"
+#include "run_checks.h"
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/voxelize.h"
 #include "surfwrap/deform/wrap_session.h"
@@ -36,7 +37,7 @@ void checkExtension(const std::string& flag, const std::string& path, std::initi
 
 }  // namespace
 
-int cmdWrap(const Argv& argv, std::ostream& out) {
+int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
   const Args args(argv,
                   withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--paint", "--cell-size",
                                                       "--basis", "--steps", "--tighten", "--out", "--out-labels",
@@ -58,11 +59,8 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
   DeformParams params;
   params.expand = args.has("--expand");
   applyDeformFlags(args, params);
-  const long steps = args.getInt("--steps", -1);
-  if (args.has("--steps") && (steps < 0 || steps > 1000000))
-    throw ValueError("--steps must be between 0 and 1000000, got " + std::to_string(steps));
-  // Later states are never shown, so the run stops at the requested step.
-  if (steps >= 0) params.maxSteps = int(steps);
+  // Checked before the run; the run stops at the requested step (later states are never shown).
+  const long steps = stepsFlag(args, params);
   const long tightenPasses = args.getInt("--tighten", 0);
   if (tightenPasses < 0 || tightenPasses > 100000)
     throw ValueError("--tighten must be between 0 and 100000, got " + std::to_string(tightenPasses));
@@ -70,8 +68,11 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
   if (cellSize < 1 || cellSize > 1024) throw ValueError("--cell-size must be between 1 and 1024, got " + std::to_string(cellSize));
   params.validate();
 
+  // seconds_preprocess: everything before the steps slider can scrub (the volume read, the
+  // basis, the session setup and the precomputed run), the same in `drape`.
   const auto t0 = std::chrono::steady_clock::now();
   const Volume target = readVolume(targetPath, readOptions(args));
+  checkRangeSelectsVoxels(target, classifier, targetPath);
   TriMesh basis;
   if (auto maskPath = args.get("--paint")) {
     const Volume mask = readVolume(*maskPath);
@@ -81,14 +82,13 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
                        std::to_string(target.ny()) + "x" + std::to_string(target.nz()) + ": paint on the target's grid");
     basis = painter::basisMeshFromMask(mask, int(cellSize));
   } else {
-    basis = readMesh(*args.get("--basis"), target.indexToWorld());
+    basis = readMesh(*args.get("--basis"), target.indexToWorld(), meshFileOptionsFor(target));
   }
   if (basis.empty()) throw ValueError("the basis mesh is empty (no triangles)");
 
   WrapSession session(std::move(basis), target, classifier, params);
-  if (session.startedInsideTarget() > 0)
-    out << "warning: " << session.startedInsideTarget() << " of " << session.basis().vertexCount()
-        << " basis vertices start on target voxels; the basis should enclose the target (or lie inside it with --expand)\n";
+  checkStartOnTarget(session.startedInsideTarget(), session.basis().vertexCount(),
+                     "the basis should enclose the target (or lie inside it with --expand)", err);
   const RunSummary sum = session.run();
   const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -96,7 +96,7 @@ int cmdWrap(const Argv& argv, std::ostream& out) {
   if (steps >= 0 && std::size_t(steps) < stepUsed) stepUsed = std::size_t(steps);
   if (tightenPasses > 0) stepUsed = session.tighten(stepUsed, int(tightenPasses));
   const TriMesh mesh = session.meshAt(stepUsed);
-  writeMesh(outPath, mesh, target.indexToWorld());
+  writeMesh(outPath, mesh, target.indexToWorld(), meshFileOptionsFor(target));
   const std::size_t intersecting = findSelfIntersections(mesh).size();
   const double fixedFraction = session.statsAt(stepUsed).fixedFraction;
 

@@ -11,18 +11,20 @@ namespace surfwrap::cli {
 
 using Argv = std::vector<std::string>;
 
-int cmdInfo(const Argv& args, std::ostream& out);    // cmd_info.cpp
-int cmdSynth(const Argv& args, std::ostream& out);   // cmd_synth.cpp
-int cmdBasis(const Argv& args, std::ostream& out);   // cmd_basis.cpp
-int cmdWrap(const Argv& args, std::ostream& out);    // cmd_wrap.cpp
-int cmdDrape(const Argv& args, std::ostream& out);   // cmd_drape.cpp
-int cmdInfill(const Argv& args, std::ostream& out);  // cmd_infill.cpp
-int cmdEval(const Argv& args, std::ostream& out);    // cmd_eval.cpp
+// Results go to `out` (stdout), warnings to `err` (stderr) so scripts can tell them apart.
+int cmdInfo(const Argv& args, std::ostream& out, std::ostream& err);    // cmd_info.cpp
+int cmdSynth(const Argv& args, std::ostream& out, std::ostream& err);   // cmd_synth.cpp
+int cmdBasis(const Argv& args, std::ostream& out, std::ostream& err);   // cmd_basis.cpp
+int cmdWrap(const Argv& args, std::ostream& out, std::ostream& err);    // cmd_wrap.cpp
+int cmdDrape(const Argv& args, std::ostream& out, std::ostream& err);   // cmd_drape.cpp
+int cmdInfill(const Argv& args, std::ostream& out, std::ostream& err);  // cmd_infill.cpp
+int cmdEval(const Argv& args, std::ostream& out, std::ostream& err);    // cmd_eval.cpp
 
 struct Command {
   const char* name;
-  const char* usage;
-  int (*run)(const Argv&, std::ostream&);
+  const char* usage;  ///< the synopsis `surfwrap --help` lists (the contract's lines, no elisions)
+  const char* help;   ///< the full usage `surfwrap NAME --help` prints: every flag, one per line
+  int (*run)(const Argv&, std::ostream&, std::ostream&);
 };
 const std::vector<Command>& commands();
 

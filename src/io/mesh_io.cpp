@@ -599,7 +599,7 @@ void writeVtp(const std::string& path, const WorldMesh& w) {
 
 // ---- GOCAD TSurf -------------------------------------------------------------------------
 
-WorldMesh readTsurf(const std::string& path) {
+WorldMesh readTsurf(const std::string& path, const MeshFileOptions& options) {
   detail::InputFile f(path);
   std::string line;
   if (!f.readLine(line) || line.rfind("GOCAD TSurf", 0) != 0)
@@ -607,7 +607,18 @@ WorldMesh readTsurf(const std::string& path) {
   WorldMesh w;
   std::unordered_map<long long, std::uint32_t> ids;  // file vertex id -> our index
   std::size_t lineNo = 1, face = 0;
-  bool inHeader = false;
+  bool inHeader = false, inCoordinateSystem = false;
+  // GOCAD_ORIGINAL_COORDINATE_SYSTEM ... ZPOSITIVE Elevation|Depth: the sign of the file's z.
+  // Absent: the z values are taken as they stand (our own files before the block existed,
+  // and simple exporters, hold world z directly). Each object of a multi-object file has its own.
+  int fileZDown = -1;           // -1 no block, 0 Elevation, 1 Depth
+  std::size_t objectStart = 0;  // first vertex of the current object
+  auto endObject = [&] {
+    if (fileZDown >= 0 && (fileZDown == 1) != options.worldZDown)
+      for (std::size_t v = objectStart; v < w.points.size(); ++v) w.points[v].z = -w.points[v].z;
+    fileZDown = -1;
+    objectStart = w.points.size();
+  };
   auto parseId = [&](const std::string& s) {
     long long v = 0;
     auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -624,7 +635,28 @@ WorldMesh readTsurf(const std::string& path) {
       continue;
     }
     const std::string& k = tok[0];
-    if (k == "HEADER" && line.find('}') == std::string::npos) {
+    if (inCoordinateSystem) {
+      if (k == "END_ORIGINAL_COORDINATE_SYSTEM") {
+        inCoordinateSystem = false;
+      } else if (k == "ZPOSITIVE") {
+        const std::string v = tok.size() > 1 ? tok[1] : "";
+        if (v == "Depth" || v == "DEPTH" || v == "depth")
+          fileZDown = 1;
+        else if (v == "Elevation" || v == "ELEVATION" || v == "elevation")
+          fileZDown = 0;
+        else
+          throw FormatError("TSurf " + path + " line " + std::to_string(lineNo) + ": ZPOSITIVE must be Elevation or Depth, got '" +
+                            v + "'");
+        if (w.points.size() > objectStart)
+          throw FormatError("TSurf " + path + " line " + std::to_string(lineNo) + ": ZPOSITIVE after the vertices");
+      }
+      continue;
+    }
+    if (k == "GOCAD_ORIGINAL_COORDINATE_SYSTEM") {
+      inCoordinateSystem = true;
+    } else if (k == "END") {
+      endObject();
+    } else if (k == "HEADER" && line.find('}') == std::string::npos) {
       inHeader = true;
     } else if (k == "VRTX" || k == "PVRTX") {
       if (tok.size() < 5) throw FormatError("TSurf " + path + " line " + std::to_string(lineNo) + ": VRTX needs id x y z");
@@ -654,11 +686,19 @@ WorldMesh readTsurf(const std::string& path) {
     }
     // END closes one object; a following "GOCAD TSurf" starts another, read into the same mesh.
   }
+  if (inCoordinateSystem)
+    throw FormatError("TSurf " + path + ": GOCAD_ORIGINAL_COORDINATE_SYSTEM has no END_ORIGINAL_COORDINATE_SYSTEM");
+  endObject();
   return w;
 }
 
-void writeTsurf(const std::string& path, const WorldMesh& w) {
-  std::string s = "GOCAD TSurf 1\nHEADER {\nname: surfwrap\n}\nTFACE\n";
+void writeTsurf(const std::string& path, const WorldMesh& w, const MeshFileOptions& options) {
+  // The coordinate-system block tells GOCAD/Petrel which way z points, so a horizon in TWT
+  // or depth (positive down) is not taken as an elevation and mirrored.
+  std::string s = "GOCAD TSurf 1\nHEADER {\nname: surfwrap\n}\n"
+                  "GOCAD_ORIGINAL_COORDINATE_SYSTEM\nNAME Default\nAXIS_NAME \"X\" \"Y\" \"Z\"\n"
+                  "ZPOSITIVE " + std::string(options.worldZDown ? "Depth" : "Elevation") +
+                  "\nEND_ORIGINAL_COORDINATE_SYSTEM\nTFACE\n";
   s.reserve(w.points.size() * 48 + w.triangles.size() * 28);
   for (std::size_t i = 0; i < w.points.size(); ++i)
     s += "VRTX " + std::to_string(i + 1) + " " + formatDouble(w.points[i].x) + " " + formatDouble(w.points[i].y) + " " +
@@ -673,7 +713,23 @@ const char* kMeshFormats = ".ply, .obj, .stl, .vtp, .ts";
 
 }  // namespace
 
+MeshFileOptions meshFileOptionsFor(const Volume& volume) {
+  MeshFileOptions o;
+  // Seismic sample axes (time or depth) grow downward; SEG-Y puts them along world +z.
+  o.worldZDown = volume.isSeismic && volume.indexToWorld()[2].z > 0.0;
+  return o;
+}
+
 void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& indexToWorld) {
+  writeMesh(path, mesh, indexToWorld, MeshFileOptions{});
+}
+
+TriMesh readMesh(const std::string& path, const glm::dmat4& indexToWorld) {
+  return readMesh(path, indexToWorld, MeshFileOptions{});
+}
+
+void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& indexToWorld,
+               const MeshFileOptions& options) {
   mesh.validate();
   const std::string ext = fileExtension(path);
   const WorldMesh w = toWorld(mesh, indexToWorld);
@@ -681,19 +737,19 @@ void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& i
   if (ext == ".obj") return writeObj(path, w);
   if (ext == ".stl") return writeStl(path, w);
   if (ext == ".vtp") return writeVtp(path, w);
-  if (ext == ".ts") return writeTsurf(path, w);
+  if (ext == ".ts") return writeTsurf(path, w, options);
   throw UnsupportedError("unknown mesh format '" + (ext.empty() ? std::string("(no extension)") : ext) + "' of " + path +
                          "; supported: " + kMeshFormats);
 }
 
-TriMesh readMesh(const std::string& path, const glm::dmat4& indexToWorld) {
+TriMesh readMesh(const std::string& path, const glm::dmat4& indexToWorld, const MeshFileOptions& options) {
   const std::string ext = fileExtension(path);
   WorldMesh w;
   if (ext == ".ply") w = readPly(path);
   else if (ext == ".obj") w = readObj(path);
   else if (ext == ".stl") w = readStl(path);
   else if (ext == ".vtp") w = readVtp(path);
-  else if (ext == ".ts") w = readTsurf(path);
+  else if (ext == ".ts") w = readTsurf(path, options);
   else
     throw UnsupportedError("unknown mesh format '" + (ext.empty() ? std::string("(no extension)") : ext) + "' of " + path +
                            "; supported: " + kMeshFormats);

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <string_view>
 
 #include "surfwrap/core/error.h"
@@ -174,11 +175,44 @@ bool isZGridPath(const std::string& path) {
 
 // ---- XYZ -----------------------------------------------------------------------------
 
+namespace {
+
+/// What a plain-text column header (`X Y Z`, `Inline Crossline Time`, `x,y,z`, `"X[m]"`)
+/// says about the coordinates: World, Survey, or nothing when its first two names are
+/// neither (a title line).
+std::optional<ZGridCoordinates> headerCoordinates(std::string_view line) {
+  std::string t(line);
+  for (char& c : t)
+    if (c == ',' || c == ';' || c == '\t' || c == '"' || c == '\'') c = ' ';
+  const auto names = splitWs(t);
+  if (names.size() < 2) return std::nullopt;
+  auto name = [&](std::size_t n) {
+    std::string v = lower(names[n]);
+    if (const auto cut = v.find_first_of("[("); cut != std::string::npos) v.erase(cut);  // units: X[m], Time(ms)
+    return v;
+  };
+  const std::string a = name(0), b = name(1);
+  auto any = [](const std::string& v, std::initializer_list<const char*> list) {
+    for (const char* l : list)
+      if (v == l) return true;
+    return false;
+  };
+  if (any(a, {"x", "easting", "east", "cdp_x", "cdpx", "x_coord"}) &&
+      any(b, {"y", "northing", "north", "cdp_y", "cdpy", "y_coord"}))
+    return ZGridCoordinates::World;
+  if (any(a, {"inline", "in-line", "iline", "il", "line", "inl"}) &&
+      any(b, {"crossline", "cross-line", "xline", "xl", "trace", "crl", "cdp"}))
+    return ZGridCoordinates::Survey;
+  return std::nullopt;
+}
+
+}  // namespace
+
 std::vector<glm::dvec3> readXyzPoints(const std::string& path, const Volume& grid, ZGridReadInfo* infoOut) {
   const auto lines = readLines(path);
   ZGridReadInfo info;
   info.format = ZGridFormat::Xyz;
-  bool seenData = false, seenComment = false;
+  bool seenData = false, seenComment = false, namesDecided = false;
   std::vector<glm::dvec3> points;
   for (std::size_t n = 0; n < lines.size(); ++n) {
     std::string_view line = lines[n];
@@ -187,14 +221,34 @@ std::vector<glm::dvec3> readXyzPoints(const std::string& path, const Volume& gri
       // The first comment line before any data names the columns (`# x y z` = world).
       if (!seenData && !seenComment && trimView(line.substr(0, hash)).empty()) {
         seenComment = true;
-        const auto names = splitWs(line.substr(hash + 1));
-        if (names.size() >= 3 && lower(names[0]) == "x" && lower(names[1]) == "y" && lower(names[2]) == "z")
-          info.coordinates = ZGridCoordinates::World;
+        if (const auto c = headerCoordinates(line.substr(hash + 1))) {
+          info.coordinates = *c;
+          namesDecided = true;
+        }
       }
       line = line.substr(0, hash);
     }
+    // Commas separate columns as well as whitespace (`x,y,z` exports).
+    std::string unified;
+    if (line.find(',') != std::string_view::npos) {
+      unified.assign(line);
+      std::replace(unified.begin(), unified.end(), ',', ' ');
+      line = unified;
+    }
     const auto tokens = splitWs(line);
     if (tokens.empty()) continue;
+    double first = 0.0;
+    if (!seenData && !parseNumber(tokens[0], first)) {
+      // Leading plain-text header lines (interpretation packages write `X Y Z` or
+      // `Inline Crossline Time`); the first that names its columns decides, like `# x y z`.
+      if (!namesDecided) {
+        if (const auto c = headerCoordinates(lines[n])) {
+          info.coordinates = *c;
+          namesDecided = true;
+        }
+      }
+      continue;
+    }
     seenData = true;
     if (tokens.size() != 3)
       formatError(path, n + 1, "expected 3 columns (" +

@@ -63,8 +63,6 @@ TEST_F(BasisCli, BallMaskGivesAClosedMeshInWorldSpace) {
   const std::string mask = writeBallMask("ball.nii");
   const CliRun r =
       runBasis({"--paint", mask, "--cell-size", "2", "--out", path("ball.ply"), "--report", path("ball.json")});
-  if (r.code != 0 && r.err.find("not implemented") != std::string::npos)
-    GTEST_SKIP() << "mesh writing has not landed yet: " << r.err;
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("euler characteristic: 2"), std::string::npos) << r.out;
   std::ifstream rep(path("ball.json"));
@@ -104,6 +102,10 @@ TEST_F(BasisCli, EmptyMaskIsRefusedWithOneLine) {
 TEST_F(BasisCli, BadArgumentsAreRefused) {
   const std::string mask = writeBallMask("ball2.nii");
   EXPECT_NE(runBasis({"--cell-size", "2", "--out", path("x.ply")}).code, 0);  // no --paint
+  // The contract makes --cell-size required for basis (the mesh resolution is a choice).
+  const CliRun noCell = runBasis({"--paint", mask, "--out", path("x.ply")});
+  EXPECT_EQ(noCell.code, 1);
+  EXPECT_EQ(noCell.err, "surfwrap: error: missing required option --cell-size\n");
   EXPECT_NE(runBasis({"--paint", mask, "--cell-size", "2"}).code, 0);         // no --out
   const CliRun zero = runBasis({"--paint", mask, "--cell-size", "0", "--out", path("x.ply")});
   EXPECT_NE(zero.code, 0);

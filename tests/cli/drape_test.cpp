@@ -86,8 +86,10 @@ TEST_F(DrapeCli, InfillThenDrapeToZmapMeetsTheAccuracyTarget) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("on 11 inlines"), std::string::npos) << r.out;
   // The fault lies between picked inlines 50..60 (and 40..50, 60..70 where it is oblique).
-  EXPECT_NE(r.out.find("warning: a step of up to"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("between inlines 50 and 60"), std::string::npos) << r.out;
+  // A warning: on stderr, so stdout holds only results.
+  EXPECT_NE(r.err.find("surfwrap: warning: a step of up to"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("between inlines 50 and 60"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("warning"), std::string::npos) << r.out;
   EXPECT_EQ(readZGrid(path("basis.xyz"), *grid).definedCount(), std::size_t(grid->nx() * grid->ny()));
 
   r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("basis.xyz"), "--snap-down",

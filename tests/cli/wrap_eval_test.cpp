@@ -177,7 +177,32 @@ TEST_F(WrapEvalCli, BasisOnTargetVoxelsIsWarnedWithItsCount) {
   ASSERT_EQ(r.code, 0) << r.err;
   const double count = jsonNumber(slurp(path("inner.json")), "started_inside_target");
   EXPECT_GT(count, 10.0);
-  EXPECT_NE(r.out.find("warning: " + std::to_string(long(count)) + " of "), std::string::npos) << r.out;
+  // A warning goes to stderr (one line); the results stay on stdout.
+  EXPECT_EQ(r.err, "surfwrap: warning: " + std::to_string(long(count)) + " of " +
+                       std::to_string(long(jsonNumber(slurp(path("inner.json")), "vertices"))) +
+                       " basis vertices start on target voxels; the basis should enclose the target (or lie inside "
+                       "it with --expand)\n");
+  EXPECT_EQ(r.out.find("warning"), std::string::npos) << r.out;
+}
+
+TEST_F(WrapEvalCli, BasisWhollyOnTargetVoxelsIsAnError) {
+  // Audit #6: a basis inside the target (no --expand needed to see it) cannot move at all;
+  // before, the run "succeeded" with the basis as output.
+  writeSphere();
+  Volume inner(Dims{40, 40, 40}, VoxelType::UInt8);
+  for (int k = 16; k < 24; ++k)
+    for (int j = 16; j < 24; ++j)
+      for (int i = 16; i < 24; ++i) inner.setValue(i, j, k, 1);
+  const Volume ref = readVolume(path("sphere.nii.gz"));
+  inner.setIndexToWorld(ref.indexToWorld());
+  writeVolume(path("core.nii.gz"), inner, &ref);
+  const CliRun r = run({"wrap", "--target", path("sphere.nii.gz"), "--range", range_, "--paint", path("core.nii.gz"),
+                        "--cell-size", "2", "--out", path("core.ply")});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("surfwrap: error: all ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(" basis vertices start on target voxels, so none can move"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("core.ply")));
 }
 
 TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {

@@ -115,6 +115,27 @@ TEST_F(DrapeFixture, PicksEvery10thInlineInfilledDrapedAndSnappedToTrough) {
   EXPECT_GE(within025, 0.93);  // measured 95.6 %: sub-sample snapping, not just the nearest voxel
 }
 
+TEST_F(DrapeFixture, PlainPicksEvery10thInlineMeetTheAccuracyTarget) {
+  // Issue 5's pick set as worded: every 10th inline (0, 10, .., 90; not the last inline), a
+  // point every 4th trace 3 samples above the event, and no extra picks where a fault
+  // crosses a picked line. The infill covers the picks' extent, inlines 0..90 and
+  // crosslines 0..76 (7007 columns), which is what is compared.
+  std::vector<glm::dvec3> picks;
+  for (std::int64_t i = 0; i < truth->nx(); i += 10)
+    for (std::int64_t j = 0; j < truth->ny(); j += 4) picks.emplace_back(double(i), double(j), truth->at(i, j) - 3.0);
+  const ZGrid basis = infillPicks(picks, truth->nx(), truth->ny(), {});
+  ASSERT_EQ(basis.definedCount(), 91u * 77u);
+  const DrapeResult r = drape(*synth, basis, SnapMode::Trough);
+  EXPECT_EQ(r.info.multiValuedColumns, 0u);
+  const ZGridComparison c = compareZGrids(r.draped, *truth);
+  std::printf("[ drape ] plain picks (%zu): %zu steps, within 1 sample %.2f%%, within 0.25 sample %.2f%%, mean |dz| "
+              "%.3f\n",
+              picks.size(), r.run.stepsComputed, 100 * c.shareWithin(1.0), 100 * c.shareWithin(0.25), c.meanAbs);
+  RecordProperty("plain_within_1_sample_percent", std::to_string(100 * c.shareWithin(1.0)));
+  EXPECT_EQ(c.compared, 91u * 77u);
+  EXPECT_GE(c.shareWithin(1.0), 0.95);  // issue 5 target
+}
+
 TEST_F(DrapeFixture, SnappingGivesSubSamplePrecision) {
   // Thresholding alone stops each vertex on the first target voxel, the upper edge of the
   // trough (thesis 3.6.2); snapping moves it to the parabola-refined trough centre.

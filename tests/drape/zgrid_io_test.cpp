@@ -320,3 +320,49 @@ TEST(ZGridWrite, RefusesMismatchedGridAndUnwritablePath) {
   EXPECT_THROW(writeZGrid((tempDir() / "no-such-dir" / "w.xyz").string(), testSurface(g), g), IoError);
   EXPECT_THROW(writeZGrid((tempDir() / "no-such-dir" / "w.zmap").string(), testSurface(g), g), IoError);
 }
+
+TEST(ZGridXyz, PlainTextHeaderLinesNameTheColumns) {
+  // Interpretation packages start their exports with a plain column header instead of `#`.
+  const Volume g = surveyGrid();
+  const std::string p = tmp("header.xyz");
+  // Survey numbers: `Inline Crossline Time`, with a title line above it.
+  writeFile(p, "Horizon Top_Reservoir exported 2026-12-13\nInline Crossline Time\n100 700 240\n102 699 244\n");
+  ZGridReadInfo info;
+  ZGrid z = readZGrid(p, g, &info);
+  EXPECT_EQ(info.coordinates, ZGridCoordinates::Survey);
+  EXPECT_EQ(info.records, 2u);
+  EXPECT_NEAR(z.at(0, 0), 10.0, 1e-6);
+  EXPECT_NEAR(z.at(1, 1), 11.0, 1e-6);
+
+  // World coordinates: `X Y Z` means what `# x y z` means.
+  const glm::dvec3 w0 = g.toWorld({2, 3, 10.5}), w1 = g.toWorld({5, 1, 12.0});
+  std::ostringstream world;
+  world.precision(12);
+  world << "X Y Z\n" << w0.x << " " << w0.y << " " << w0.z << "\n" << w1.x << " " << w1.y << " " << w1.z << "\n";
+  writeFile(p, world.str());
+  z = readZGrid(p, g, &info);
+  EXPECT_EQ(info.coordinates, ZGridCoordinates::World);
+  EXPECT_NEAR(z.at(2, 3), 10.5, 1e-6);
+  EXPECT_NEAR(z.at(5, 1), 12.0, 1e-6);
+
+  // Comma-separated with quoted names and units: `"x[m]","y[m]","z[ms]"` and `x,y,z` rows.
+  std::ostringstream csv;
+  csv.precision(12);
+  csv << "\"x[m]\",\"y[m]\",\"z[ms]\"\n" << w0.x << "," << w0.y << "," << w0.z << "\n";
+  writeFile(p, csv.str());
+  z = readZGrid(p, g, &info);
+  EXPECT_EQ(info.coordinates, ZGridCoordinates::World);
+  EXPECT_NEAR(z.at(2, 3), 10.5, 1e-6);
+  writeFile(p, "il,xl,twt\n100,700,240\n");
+  z = readZGrid(p, g, &info);
+  EXPECT_EQ(info.coordinates, ZGridCoordinates::Survey);
+  EXPECT_NEAR(z.at(0, 0), 10.0, 1e-6);
+
+  // Only leading lines may be text: a word after the data is still an error with its line.
+  writeFile(p, "X Y Z\n100 700 240\nX Y Z\n");
+  EXPECT_NE(messageOf<FormatError>([&] { readZGrid(p, g); }).find("header.xyz:3: 'X' is not a number"),
+            std::string::npos);
+  // A header and no data.
+  writeFile(p, "Inline Crossline Time\n");
+  EXPECT_NE(messageOf<FormatError>([&] { readZGrid(p, g); }).find("no data rows"), std::string::npos);
+}

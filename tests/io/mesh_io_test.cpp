@@ -214,3 +214,108 @@ TEST(MeshIoBadInput, NumbersThatAreNotNumbers) {
   msg = errorOf<FormatError>([&] { readMesh(tmp.file("bigidx.ply"), id); });
   EXPECT_NE(msg.find("bad vertex index"), std::string::npos) << msg;
 }
+
+namespace {
+
+std::string fileText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// A SEG-Y-like grid: 25 m bins, 4 ms samples from 1000 ms, world z = time (down).
+Volume seismicGrid() {
+  Volume v(Dims{4, 4, 4}, VoxelType::UInt8);
+  v.isSeismic = true;
+  glm::dmat4 m(1.0);
+  m[0] = glm::dvec4(25, 0, 0, 0);
+  m[1] = glm::dvec4(0, 25, 0, 0);
+  m[2] = glm::dvec4(0, 0, 4, 0);
+  m[3] = glm::dvec4(600000, 6500000, 1000, 1);
+  v.setIndexToWorld(m);
+  return v;
+}
+
+}  // namespace
+
+TEST(MeshIoTsurf, ZPositiveFollowsTheVolumesVerticalAxis) {
+  EXPECT_TRUE(meshFileOptionsFor(seismicGrid()).worldZDown);  // time grows down
+  Volume medical(Dims{2, 2, 2}, VoxelType::UInt8);           // RAS: z up
+  EXPECT_FALSE(meshFileOptionsFor(medical).worldZDown);
+  Volume upward = seismicGrid();
+  glm::dmat4 m = upward.indexToWorld();
+  m[2].z = -4.0;  // an elevation axis
+  upward.setIndexToWorld(m);
+  EXPECT_FALSE(meshFileOptionsFor(upward).worldZDown);
+}
+
+TEST(MeshIoTsurf, DepthRoundTripWritesZPositiveDepthAndReadsBackExactly) {
+  TempDir tmp;
+  const Volume g = seismicGrid();
+  const MeshFileOptions o = meshFileOptionsFor(g);
+  TriMesh tri;
+  tri.positions = {{0, 0, 1.5f}, {3, 0, 2}, {0, 3, 2.25f}};
+  tri.triangles = {{0, 1, 2}};
+  writeMesh(tmp.file("h.ts"), tri, g.indexToWorld(), o);
+  const std::string text = fileText(tmp.file("h.ts"));
+  // GOCAD needs the block before the vertices; z stays the time in ms (positive down).
+  const auto block = text.find("GOCAD_ORIGINAL_COORDINATE_SYSTEM\n");
+  ASSERT_NE(block, std::string::npos) << text;
+  EXPECT_NE(text.find("ZPOSITIVE Depth\nEND_ORIGINAL_COORDINATE_SYSTEM\n"), std::string::npos) << text;
+  EXPECT_LT(block, text.find("VRTX"));
+  EXPECT_NE(text.find("VRTX 1 600000 6500000 1006\n"), std::string::npos) << text;
+  const TriMesh back = readMesh(tmp.file("h.ts"), g.indexToWorld(), o);
+  expectSameSurface(tri, back, 1e-4f);
+  // A z-up world reads the same file mirrored, as GOCAD defines Depth.
+  const TriMesh mirrored = readMesh(tmp.file("h.ts"), glm::dmat4(1.0), MeshFileOptions{});
+  EXPECT_NEAR(mirrored.positions[0].z, -1006.0f, 1e-3f);
+
+  // Without options (a z-up world) the writer says Elevation.
+  writeMesh(tmp.file("e.ts"), tri, glm::dmat4(1.0));
+  EXPECT_NE(fileText(tmp.file("e.ts")).find("ZPOSITIVE Elevation\n"), std::string::npos);
+  expectSameSurface(tri, readMesh(tmp.file("e.ts"), glm::dmat4(1.0)), 1e-5f);
+}
+
+TEST(MeshIoTsurf, PetrelElevationSurfaceLandsInsideASeismicVolume) {
+  // Petrel exports TWT horizons as negative elevations (ZPOSITIVE Elevation).
+  TempDir tmp;
+  const Volume g = seismicGrid();
+  writeText(tmp.file("petrel.ts"),
+            "GOCAD TSurf 1\n"
+            "HEADER {\n"
+            "name:Top_Reservoir\n"
+            "*solid*color:0 0.5 1 1\n"
+            "}\n"
+            "GOCAD_ORIGINAL_COORDINATE_SYSTEM\n"
+            "NAME \"Default\"\n"
+            "PROJECTION \"Unknown\"\n"
+            "DATUM \"Unknown\"\n"
+            "AXIS_NAME \"X\" \"Y\" \"Z\"\n"
+            "AXIS_UNIT \"m\" \"m\" \"ms\"\n"
+            "ZPOSITIVE Elevation\n"
+            "END_ORIGINAL_COORDINATE_SYSTEM\n"
+            "PROPERTY_CLASS_HEADER Z {\n"
+            "is_z:on\n"
+            "}\n"
+            "TFACE\n"
+            "PVRTX 1 600000 6500000 -1004 -1004\n"
+            "PVRTX 2 600075 6500000 -1008 -1008\n"
+            "PVRTX 3 600000 6500075 -1012 -1012\n"
+            "TRGL 1 2 3\n"
+            "END\n");
+  const TriMesh m = readMesh(tmp.file("petrel.ts"), g.indexToWorld(), meshFileOptionsFor(g));
+  ASSERT_EQ(m.vertexCount(), 3u);
+  EXPECT_NEAR(m.positions[0].x, 0.0f, 1e-4f);
+  EXPECT_NEAR(m.positions[0].z, 1.0f, 1e-4f);  // 1004 ms = sample 1
+  EXPECT_NEAR(m.positions[1].x, 3.0f, 1e-4f);
+  EXPECT_NEAR(m.positions[1].z, 2.0f, 1e-4f);
+  EXPECT_NEAR(m.positions[2].z, 3.0f, 1e-4f);
+
+  // A bad ZPOSITIVE value and an unclosed block are refused with the line.
+  writeText(tmp.file("bad.ts"), "GOCAD TSurf 1\nGOCAD_ORIGINAL_COORDINATE_SYSTEM\nZPOSITIVE Up\n"
+                                "END_ORIGINAL_COORDINATE_SYSTEM\nTFACE\nEND\n");
+  std::string msg = errorOf<FormatError>([&] { readMesh(tmp.file("bad.ts"), g.indexToWorld(), meshFileOptionsFor(g)); });
+  EXPECT_NE(msg.find("line 3: ZPOSITIVE must be Elevation or Depth"), std::string::npos) << msg;
+  writeText(tmp.file("open.ts"), "GOCAD TSurf 1\nGOCAD_ORIGINAL_COORDINATE_SYSTEM\nZPOSITIVE Depth\nTFACE\n");
+  msg = errorOf<FormatError>([&] { readMesh(tmp.file("open.ts"), g.indexToWorld()); });
+  EXPECT_NE(msg.find("END_ORIGINAL_COORDINATE_SYSTEM"), std::string::npos) << msg;
+}

@@ -1,0 +1,56 @@
+#include "run_checks.h"
+
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+
+namespace surfwrap::cli {
+namespace {
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+void checkRangeSelectsVoxels(const Volume& volume, const Classifier& classifier, const std::string& volumePath) {
+  // One pass that stops at the first target voxel (cheaper than classify() on a big volume).
+  const std::int64_t nx = volume.nx(), ny = volume.ny(), nz = volume.nz();
+  const bool any = volume.visit([&](const auto* v) {
+    for (std::int64_t k = 0; k < nz; ++k)
+      for (std::int64_t j = 0; j < ny; ++j)
+        for (std::int64_t i = 0; i < nx; ++i)
+          if (volume.columnValid(i, j) && classifier.isTarget(double(v[i + nx * (j + ny * k)]))) return true;
+    return false;
+  });
+  if (any) return;
+  const auto [lo, hi] = volume.valueRange();
+  std::string ranges = "--range " + num(classifier.first().lo) + ":" + num(classifier.first().hi);
+  if (classifier.second()) ranges += " and --range2 " + num(classifier.second()->lo) + ":" + num(classifier.second()->hi);
+  throw ValueError(ranges + " select" + (classifier.second() ? "" : "s") + " no voxel of " + volumePath +
+                   " (its values span " + num(lo) + ".." + num(hi) + ")");
+}
+
+long stepsFlag(const Args& args, DeformParams& params) {
+  const auto text = args.get("--steps");
+  if (!text) return -1;
+  const long steps = parseInt(*text, "--steps");
+  if (steps < 0 || steps > 1000000) throw ValueError("--steps must be between 0 and 1000000, got " + *text);
+  if (args.has("--max-steps") && steps > params.maxSteps)
+    throw ValueError("--steps " + *text + " lies past --max-steps " + std::to_string(params.maxSteps));
+  params.maxSteps = int(steps);
+  return steps;
+}
+
+void checkStartOnTarget(std::size_t startedOnTarget, std::size_t vertices, const std::string& hint, std::ostream& err) {
+  if (startedOnTarget == 0) return;
+  if (startedOnTarget >= vertices)
+    throw ValueError("all " + std::to_string(vertices) + " basis vertices start on target voxels, so none can move; " +
+                     hint);
+  err << "surfwrap: warning: " << startedOnTarget << " of " << vertices << " basis vertices start on target voxels; "
+      << hint << "\n";
+}
+
+}  // namespace surfwrap::cli
