@@ -103,6 +103,9 @@ TEST_F(DrapeCli, InfillThenDrapeToZmapMeetsTheAccuracyTarget) {
   EXPECT_EQ(reportNumber(rep, "step_used"), reportNumber(rep, "steps_computed"));
   EXPECT_GT(reportNumber(rep, "fixed_fraction"), 0.9);
   EXPECT_GE(reportNumber(rep, "seconds_preprocess"), 0.0);
+  // seconds_preprocess means what it means in `wrap`: the read, the basis and the
+  // precomputed run, everything before the slider can scrub, so it includes seconds_run.
+  EXPECT_GE(reportNumber(rep, "seconds_preprocess"), reportNumber(rep, "seconds_run"));
   EXPECT_GT(reportNumber(rep, "peak_cache_bytes"), 0.0);
   EXPECT_EQ(reportNumber(rep, "multi_valued_columns"), 0.0);
   EXPECT_GE(reportNumber(rep, "within_1_sample"), 0.95);
@@ -136,6 +139,63 @@ TEST_F(DrapeCli, MeshOutputAndMeshSurfaceWithStaticShift) {
   EXPECT_GE(reportNumber(path("redrape.json"), "within_1_sample"), 0.95);
   // Only vertices that missed the event the first time (fault faces) can start on it now.
   EXPECT_LT(reportNumber(path("redrape.json"), "started_inside_target"), 0.01 * double(grid->nx() * grid->ny()));
+}
+
+TEST_F(DrapeCli, CoarseMeshSurfaceIsResampledToOneVertexPerColumn) {
+  // Issue 5 item 2: a coarse TIN from another package (nodes every 10 columns, 3 samples
+  // above the event) drapes at voxel resolution. Before, its 80-odd vertices were the basis.
+  const ZGrid truth = readZGrid(path("truth.xyz"), *grid);
+  TriMesh tin;
+  std::vector<std::int64_t> is, js;
+  for (std::int64_t i = 0; i < grid->nx(); i += 10) is.push_back(i);
+  is.push_back(grid->nx() - 1);
+  for (std::int64_t j = 0; j < grid->ny(); j += 10) js.push_back(j);
+  js.push_back(grid->ny() - 1);
+  for (std::int64_t j : js)
+    for (std::int64_t i : is) tin.positions.emplace_back(float(i), float(j), truth.at(i, j) - 3.0f);
+  const auto n = std::uint32_t(is.size());
+  for (std::uint32_t b = 0; b + 1 < js.size(); ++b)
+    for (std::uint32_t a = 0; a + 1 < n; ++a) {
+      const std::uint32_t v = a + n * b;
+      tin.triangles.push_back({v, v + 1, v + n + 1});
+      tin.triangles.push_back({v, v + n + 1, v + n});
+    }
+  writeMesh(path("coarse.ts"), tin, grid->indexToWorld());
+  const CliRun r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("coarse.ts"),
+                                "--snap", "trough", "--out", path("from_tin.xyz"), "--compare", path("truth.xyz"),
+                                "--report", path("tin.json")});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::printf("%s", r.out.c_str());
+  EXPECT_NE(r.out.find("mesh of " + std::to_string(tin.vertexCount()) + " vertices resampled to 8000 columns"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(reportNumber(path("tin.json"), "vertices"), double(grid->nx() * grid->ny()));
+  EXPECT_EQ(reportNumber(path("tin.json"), "compared_columns"), double(grid->nx() * grid->ny()));
+  EXPECT_EQ(reportNumber(path("tin.json"), "multi_valued_columns"), 0.0);
+  EXPECT_GE(reportNumber(path("tin.json"), "within_1_sample"), 0.95);  // measured 96.99 %
+}
+
+TEST_F(DrapeCli, MultiValuedMeshSurfaceIsRefused) {
+  // A closed surface crosses its columns twice: there is no one start per column.
+  TriMesh tet;
+  tet.positions = {{20, 20, 20}, {60, 20, 20}, {20, 60, 20}, {30, 30, 60}};
+  tet.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  writeMesh(path("closed.ply"), tet, grid->indexToWorld());
+  const CliRun r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("closed.ply"),
+                                "--out", path("closed_out.xyz")});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("closed.ply is not single-Z: it crosses "), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("closed_out.xyz")));
+  // A vertical wall covers no column at all.
+  TriMesh wall;
+  wall.positions = {{10, 10, 10}, {50, 10, 10}, {10, 10, 50}};
+  wall.triangles = {{0, 1, 2}};
+  writeMesh(path("wall.obj"), wall, grid->indexToWorld());
+  const CliRun w = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("wall.obj"),
+                                "--out", path("wall_out.xyz")});
+  EXPECT_EQ(w.code, 1);
+  EXPECT_NE(w.err.find("covers no column"), std::string::npos) << w.err;
 }
 
 TEST_F(DrapeCli, RaiseFromBelow) {

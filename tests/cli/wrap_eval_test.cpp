@@ -111,6 +111,9 @@ TEST_F(WrapEvalCli, WrapsTheSphereWritesMeshLabelsAndReport) {
   EXPECT_EQ(jsonNumber(json, "intersecting_triangles"), 0.0);
   EXPECT_EQ(jsonNumber(json, "started_inside_target"), 0.0);
   EXPECT_EQ(r.out.find("warning"), std::string::npos) << r.out;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  // The same meaning as in `drape`: everything before the slider can scrub, the run included.
+  EXPECT_GE(jsonNumber(json, "seconds_preprocess"), jsonNumber(json, "seconds_run"));
 
   // The label map overlays the source: same grid and transform, agrees with the truth.
   const Volume labels = readVolume(path("labels.nii.gz"));
