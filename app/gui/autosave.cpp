@@ -82,6 +82,7 @@ bool MainWindow::autosaveNow() {
     autosaveStatus_->setToolTip("Work is autosaved every " + QString::number(autosaveIntervalSeconds()) +
                                 " s when it changed, and after each Run, to " + autosavePath_ +
                                 "; the next start offers it back after a crash.");
+    autosaveStatus_->show();
     return true;
   } catch (const Error& e) {
     // Never interrupt the user for an autosave; say it in the status bar.
@@ -100,6 +101,11 @@ bool MainWindow::restoreAutosave() {
   markDirty();
   autosaveStatus_->setText("Restored from autosave");
   autosaveStatus_->setToolTip(autosavePath_);
+  autosaveStatus_->show();
+  statusBar()->showMessage("Restored the work autosaved at " +
+                               QFileInfo(autosavePath_).lastModified().toString("yyyy-MM-dd hh:mm") +
+                               "; save it under a name (Ctrl+S)",
+                           15000);
   return true;
 }
 
@@ -126,7 +132,7 @@ void MainWindow::offerRecovery() {
     removeAutosave();
     return;
   }
-  if (restoreAutosave()) statusBar()->showMessage("Restored the work autosaved at " + when, 10000);
+  restoreAutosave();  // says so in the status bar
 }
 
 void MainWindow::removeAutosave() {

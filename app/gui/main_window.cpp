@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 #include <QAction>
 #include <QApplication>
@@ -130,8 +131,12 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   volumeStatus_->setToolTip("The target volume: name, voxels along i x j x k, voxel type");
   autosaveStatus_ = new QLabel;
   autosaveStatus_->setObjectName("autosaveStatus");
-  statusBar()->addPermanentWidget(volumeStatus_);
-  statusBar()->addPermanentWidget(autosaveStatus_);
+  for (QLabel* l : {volumeStatus_, autosaveStatus_}) {
+    l->setFrameStyle(QFrame::StyledPanel | QFrame::Sunken);
+    l->setContentsMargins(6, 0, 6, 0);
+    statusBar()->addPermanentWidget(l);
+    l->hide();  // an empty framed field is clutter: shown once it has something to say
+  }
   statusBar()->showMessage("Open a volume (Ctrl+O), or use the demo: Basis from Volume Box, then Run (Ctrl+R).");
   restoreSettings();
   setupAutosave();  // autosave.cpp
@@ -247,6 +252,20 @@ void MainWindow::buildDocks() {
   wireframeCheck_ = new QCheckBox("Wireframe");
   wireframeCheck_->setToolTip("Draw the mesh edges instead of a surface.");
   mf->addRow(wireframeCheck_);
+  opacitySpin_ = new QDoubleSpinBox;
+  opacitySpin_->setObjectName("meshOpacity");
+  opacitySpin_->setRange(0.0, 1.0);
+  opacitySpin_->setSingleStep(0.1);
+  opacitySpin_->setDecimals(2);
+  opacitySpin_->setToolTip("Opacity: 1 = opaque; lower it to see the slices and other meshes through this one.");
+  mf->addRow("Opacity", opacitySpin_);
+  specularSpin_ = new QDoubleSpinBox;
+  specularSpin_->setObjectName("meshSpecular");
+  specularSpin_->setRange(0.0, 1.0);
+  specularSpin_->setSingleStep(0.1);
+  specularSpin_->setDecimals(2);
+  specularSpin_->setToolTip("Specular highlighting: 0 = matte, 1 = glossy; highlights show the surface's relief.");
+  mf->addRow("Specular", specularSpin_);
   fixedCheck_ = new QCheckBox("Highlight Fixed Vertices");
   fixedCheck_->setObjectName("highlightFixed");
   fixedCheck_->setToolTip("Vertices fixed on target voxels in light red; those sharp enough for Surface "
@@ -273,6 +292,18 @@ void MainWindow::buildDocks() {
     if (auto* m = selectedMesh()) {
       m->wireframe = on;
       view_->setMeshWireframe(m->viewId, on);
+    }
+  });
+  connect(opacitySpin_, &QDoubleSpinBox::valueChanged, this, [this](double v) {
+    if (auto* m = selectedMesh()) {
+      m->opacity = v;
+      view_->setMeshOpacity(m->viewId, v);
+    }
+  });
+  connect(specularSpin_, &QDoubleSpinBox::valueChanged, this, [this](double v) {
+    if (auto* m = selectedMesh()) {
+      m->specular = v;
+      view_->setMeshSpecular(m->viewId, v);
     }
   });
   connect(fixedCheck_, &QCheckBox::toggled, this, [this](bool on) {
@@ -469,18 +500,37 @@ void MainWindow::buildMenus() {
 
   auto* help = menuBar()->addMenu("&Help");
   add(help, "&Keyboard Shortcuts", QKeySequence::HelpContents, [this] {
-    QMessageBox::information(this, "Keyboard shortcuts",
-                             "Ctrl+O open volume, Ctrl+Shift+O open project, Ctrl+S save project, Ctrl+E export "
-                             "mesh, Ctrl+L export labels\nCtrl+P paint, Ctrl+B basis from volume box, Ctrl+R run, "
-                             "Esc cancel, Ctrl+T tighten\nCtrl+Left/Right previous/next step, Ctrl+Home/End first/"
-                             "last step\nCtrl+1 / Ctrl+2 wrapping / draping, Ctrl+0 or R reset camera, W/S "
-                             "wireframe/surface\nMouse: left rotate, middle/Shift+left pan, right/wheel zoom.");
+    QMessageBox box(QMessageBox::Information, "Keyboard shortcuts", shortcutHelpText(), QMessageBox::Ok, this);
+    box.setTextFormat(Qt::RichText);
+    box.exec();
   });
   add(help, "&About", QKeySequence(), [this] {
     QMessageBox::about(this, "About Surface Wrapping",
                        "Surface Wrapping: semi-automatic 3D segmentation by deformable meshes, after "
                        "J. A. Carlson's thesis.");
   });
+}
+
+QString MainWindow::shortcutHelpText() const {
+  // Built from the menus themselves, so the list is complete and never disagrees with them.
+  QString rows;
+  std::function<void(const QMenu*, const QString&)> walk = [&](const QMenu* menu, const QString& path) {
+    for (QAction* a : menu->actions()) {
+      const QString name = QString(a->text()).remove('&');
+      if (a->menu()) {
+        walk(a->menu(), path + name + " > ");
+      } else if (!a->shortcut().isEmpty()) {
+        rows += QString("<tr><td>%1</td><td>&nbsp;&nbsp;<b>%2</b></td></tr>")
+                    .arg((path + name).toHtmlEscaped(), a->shortcut().toString(QKeySequence::NativeText).toHtmlEscaped());
+      }
+    }
+  };
+  for (QAction* top : menuBar()->actions())
+    if (top->menu()) walk(top->menu(), QString(top->text()).remove('&') + " > ");
+  rows += "<tr><td>3D Display: reset camera / wireframe / surface</td><td>&nbsp;&nbsp;<b>R</b> / <b>W</b> / <b>S</b></td></tr>";
+  rows += "<tr><td>3D Display: rotate / pan / zoom</td><td>&nbsp;&nbsp;left drag / middle or Shift+left drag / "
+          "right drag or wheel</td></tr>";
+  return "<table>" + rows + "</table>";
 }
 
 // ---------------------------------------------------------------- settings
@@ -694,6 +744,7 @@ void MainWindow::setTarget(int index) {
   const auto& d = v.volume.dims();
   volumeStatus_->setText(QString("%1  |  %2 x %3 x %4 %5").arg(v.name).arg(d.nx).arg(d.ny).arg(d.nz)
                              .arg(voxelTypeName(v.volume.type())));
+  volumeStatus_->show();
 }
 
 const Volume* MainWindow::targetVolume() const {
@@ -927,8 +978,10 @@ void MainWindow::onSelectionChanged() {
       showVolumeOptions(*v);
     }
   } else if (auto* m = selectedMesh()) {
-    QSignalBlocker b1(wireframeCheck_), b2(fixedCheck_), b3(intersectCheck_);
+    QSignalBlocker b1(wireframeCheck_), b2(fixedCheck_), b3(intersectCheck_), b4(opacitySpin_), b5(specularSpin_);
     wireframeCheck_->setChecked(m->wireframe);
+    opacitySpin_->setValue(m->opacity);
+    specularSpin_->setValue(m->specular);
     fixedCheck_->setChecked(m->highlightFixed);
     fixedCheck_->setEnabled(m->kind == MeshKind::Wrapped);
     intersectCheck_->setChecked(m->showIntersections);
@@ -1356,6 +1409,7 @@ void MainWindow::clearAll() {
   target_ = -1;
   view_->setVolume(Volume{});
   volumeStatus_->clear();
+  volumeStatus_->hide();
   paintedCells_.clear();
   basisCellSize_ = 0;
   panel_->setBasisAvailable(false, "No bounding mesh");

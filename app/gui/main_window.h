@@ -76,6 +76,8 @@ public:
   bool exportMesh(const QString& path);
   bool exportLabels(const QString& path);
   bool exportZGrid(const QString& path);
+  /// Help > Keyboard Shortcuts (F1): every menu action with a shortcut, and the 3D view keys (HTML).
+  QString shortcutHelpText() const;
   /// The window as shown, with the 3D view (a native GL child that grab() misses) composed in.
   QImage composeScreenshot();
 
@@ -154,6 +156,7 @@ private:
     int viewId = 0;
     QColor color;
     bool visible = true, wireframe = false, highlightFixed = false, showIntersections = false;
+    double opacity = 1.0, specular = 0.2;  // display options (C.1: colour and specular highlighting)
     int distanceTo = 0;  // uid of the reference mesh, 0 = none
     QTreeWidgetItem* item = nullptr;
   };
@@ -219,6 +222,8 @@ private:
   // mesh options
   QPushButton* colorButton_ = nullptr;
   QCheckBox* wireframeCheck_ = nullptr;
+  QDoubleSpinBox* opacitySpin_ = nullptr;
+  QDoubleSpinBox* specularSpin_ = nullptr;
   QCheckBox* fixedCheck_ = nullptr;
   QCheckBox* intersectCheck_ = nullptr;
   QComboBox* distanceCombo_ = nullptr;

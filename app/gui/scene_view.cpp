@@ -460,6 +460,30 @@ void SceneView::setMeshVisible(int id, bool visible) {
   update();
 }
 
+void SceneView::setMeshOpacity(int id, double opacity) {
+  auto it = d_->meshes.find(id);
+  if (it == d_->meshes.end()) return;
+  it->second.actor->GetProperty()->SetOpacity(std::clamp(opacity, 0.0, 1.0));
+  update();
+}
+
+double SceneView::meshOpacity(int id) const {
+  auto it = d_->meshes.find(id);
+  return it == d_->meshes.end() ? 0.0 : it->second.actor->GetProperty()->GetOpacity();
+}
+
+void SceneView::setMeshSpecular(int id, double specular) {
+  auto it = d_->meshes.find(id);
+  if (it == d_->meshes.end()) return;
+  it->second.actor->GetProperty()->SetSpecular(std::clamp(specular, 0.0, 1.0));
+  update();
+}
+
+double SceneView::meshSpecular(int id) const {
+  auto it = d_->meshes.find(id);
+  return it == d_->meshes.end() ? 0.0 : it->second.actor->GetProperty()->GetSpecular();
+}
+
 void SceneView::setMeshWireframe(int id, bool wireframe) {
   auto it = d_->meshes.find(id);
   if (it == d_->meshes.end()) return;

@@ -49,6 +49,12 @@ public:
   void setMeshColor(int id, QColor color);
   void setMeshVisible(int id, bool visible);
   void setMeshWireframe(int id, bool wireframe);
+  /// 0 (invisible) .. 1 (opaque, default): see slices and other meshes through a mesh.
+  void setMeshOpacity(int id, double opacity);
+  double meshOpacity(int id) const;
+  /// Specular highlighting 0 (matte) .. 1 (glossy); default 0.2 (thesis C.1 display options).
+  void setMeshSpecular(int id, double specular);
+  double meshSpecular(int id) const;
   /// Per-vertex RGB colours (3 bytes per vertex); empty = the mesh's solid colour.
   void setMeshVertexColors(int id, const std::vector<std::uint8_t>& rgb);
   /// Per-vertex scalars through a rainbow colour map over [lo, hi] with a colour bar

@@ -6,6 +6,8 @@
 
 #include <QAction>
 #include <QApplication>
+#include <QDoubleSpinBox>
+#include <QTreeWidget>
 #include <QLabel>
 #include <QProgressBar>
 #include <QPushButton>
@@ -167,4 +169,50 @@ TEST(MainWindowPolish, ProgressBarSaysWhatToDoAndNeverShowsStaleSteps) {
   EXPECT_EQ(w.session(), nullptr);
   EXPECT_FALSE(progress->format().contains("cached")) << progress->format().toStdString();
   EXPECT_EQ(progress->value(), 0);
+}
+
+TEST(MainWindowPolish, ShortcutHelpListsEveryMenuShortcut) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  const QString help = w.shortcutHelpText();
+  int checked = 0;
+  for (QAction* a : w.findChildren<QAction*>()) {
+    if (a->shortcut().isEmpty()) continue;
+    const QString key = a->shortcut().toString(QKeySequence::NativeText).toHtmlEscaped();
+    EXPECT_TRUE(help.contains("<b>" + key + "</b>")) << "F1 help misses " << key.toStdString() << " ("
+                                                   << a->text().toStdString() << ")";
+    EXPECT_TRUE(help.contains(QString(a->text()).remove('&').toHtmlEscaped())) << a->text().toStdString();
+    ++checked;
+  }
+  EXPECT_GE(checked, 20) << "the menus lost their shortcuts";
+}
+
+TEST(MainWindowPolish, MeshOpacityAndSpecularAreDisplayOptionsOfTheSelectedMesh) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  const auto items = w.dataList()->findItems("Bounding Mesh", Qt::MatchExactly | Qt::MatchRecursive);
+  ASSERT_EQ(items.size(), 1);
+  w.dataList()->setCurrentItem(items.first());
+  auto* opacity = w.findChild<QDoubleSpinBox*>("meshOpacity");
+  auto* specular = w.findChild<QDoubleSpinBox*>("meshSpecular");
+  ASSERT_NE(opacity, nullptr);
+  ASSERT_NE(specular, nullptr);
+  const int id = w.basisMeshViewId();
+  EXPECT_DOUBLE_EQ(opacity->value(), 1.0);
+  EXPECT_NEAR(specular->value(), w.sceneView()->meshSpecular(id), 1e-9);
+  opacity->setValue(0.4);
+  specular->setValue(0.8);
+  EXPECT_NEAR(w.sceneView()->meshOpacity(id), 0.4, 1e-9);
+  EXPECT_NEAR(w.sceneView()->meshSpecular(id), 0.8, 1e-9);
+  // Another selection and back: the page shows this mesh's own values.
+  const auto vol = w.dataList()->findItems("Demo: salt-dome", Qt::MatchExactly | Qt::MatchRecursive);
+  ASSERT_EQ(vol.size(), 1);
+  w.dataList()->setCurrentItem(vol.first());
+  w.dataList()->setCurrentItem(items.first());
+  EXPECT_NEAR(opacity->value(), 0.4, 1e-9);
+  EXPECT_NEAR(specular->value(), 0.8, 1e-9);
 }
