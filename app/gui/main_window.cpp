@@ -679,6 +679,11 @@ bool MainWindow::openVolume(const QString& path) {
     addVolume(std::move(v), path, QFileInfo(path).fileName());
     addRecent(path);
     markDirty();
+    // The next steps, so a first-time user is not left with the start-up hint.
+    const auto& d = targetVolume()->dims();
+    statusBar()->showMessage(QString("Opened %1 (%2 x %3 x %4). Next: set the Target Voxel Range, then Paint Initial "
+                                     "Bounding Mesh (Ctrl+P) or Basis from Volume Box (Ctrl+B), then Run (Ctrl+R).")
+                                 .arg(QFileInfo(path).fileName()).arg(d.nx).arg(d.ny).arg(d.nz));
     return true;
   } catch (const Error& e) {
     QApplication::restoreOverrideCursor();

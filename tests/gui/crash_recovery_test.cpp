@@ -145,6 +145,7 @@ TEST(CrashRecovery, KilledMidPaintingTheNextStartRestoresThePaint) {
   EXPECT_EQ(cellSet(recovered.paintedCells), painted) << "the recovered paint differs from what was painted";
   EXPECT_FALSE(recovered.basis.empty()) << "the basis is rebuilt from the recovered paint";
   EXPECT_GT(fs::file_size(shot), 1000u);
+  if (!::testing::Test::HasFailure()) fs::remove_all(home);  // keep the evidence of a failure
 }
 
 TEST(CrashRecovery, RecoverWithNothingAutosavedSaysSo) {
@@ -158,4 +159,5 @@ TEST(CrashRecovery, RecoverWithNothingAutosavedSaysSo) {
   EXPECT_EQ(p.exitCode(), 5);
   EXPECT_TRUE(QString(p.readAllStandardError()).contains("no autosaved work to recover"));
   EXPECT_FALSE(fs::exists(home / "out.swproj")) << "nothing is saved when nothing was recovered";
+  if (!::testing::Test::HasFailure()) fs::remove_all(home);
 }

@@ -19,6 +19,8 @@
 #include <unistd.h>
 
 #include "main_window.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/io/volume_io.h"
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
@@ -215,4 +217,23 @@ TEST(MainWindowPolish, MeshOpacityAndSpecularAreDisplayOptionsOfTheSelectedMesh)
   w.dataList()->setCurrentItem(items.first());
   EXPECT_NEAR(opacity->value(), 0.4, 1e-9);
   EXPECT_NEAR(specular->value(), 0.8, 1e-9);
+}
+
+TEST(MainWindowPolish, OpeningAVolumeSaysWhatToDoNext) {
+  const fs::path dir = fs::temp_directory_path() / ("surfwrap_polish_open_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string path = (dir / "ball.nii").string();
+  writeVolume(path, makeSynthetic("sphere").volume);
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.openVolume(QString::fromStdString(path))) << w.lastError().toStdString();
+  const QString msg = w.statusBar()->currentMessage();
+  EXPECT_TRUE(msg.contains("ball.nii")) << msg.toStdString();
+  EXPECT_TRUE(msg.contains("Target Voxel Range") && msg.contains("Ctrl+P") && msg.contains("Ctrl+B"))
+      << msg.toStdString();
+  EXPECT_FALSE(msg.startsWith("Open a volume")) << "the start-up hint is stale once a volume is open";
+  fs::remove_all(dir);
 }
