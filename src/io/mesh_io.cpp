@@ -614,7 +614,7 @@ WorldMesh readTsurf(const std::string& path, const MeshFileOptions& options) {
   int fileZDown = -1;           // -1 no block, 0 Elevation, 1 Depth
   std::size_t objectStart = 0;  // first vertex of the current object
   auto endObject = [&] {
-    if (fileZDown >= 0 && (fileZDown == 1) != options.worldZDown)
+    if (options.tsurfZPositive && fileZDown >= 0 && (fileZDown == 1) != options.worldZDown)
       for (std::size_t v = objectStart; v < w.points.size(); ++v) w.points[v].z = -w.points[v].z;
     fileZDown = -1;
     objectStart = w.points.size();
@@ -695,10 +695,11 @@ WorldMesh readTsurf(const std::string& path, const MeshFileOptions& options) {
 void writeTsurf(const std::string& path, const WorldMesh& w, const MeshFileOptions& options) {
   // The coordinate-system block tells GOCAD/Petrel which way z points, so a horizon in TWT
   // or depth (positive down) is not taken as an elevation and mirrored.
-  std::string s = "GOCAD TSurf 1\nHEADER {\nname: surfwrap\n}\n"
-                  "GOCAD_ORIGINAL_COORDINATE_SYSTEM\nNAME Default\nAXIS_NAME \"X\" \"Y\" \"Z\"\n"
-                  "ZPOSITIVE " + std::string(options.worldZDown ? "Depth" : "Elevation") +
-                  "\nEND_ORIGINAL_COORDINATE_SYSTEM\nTFACE\n";
+  std::string s = "GOCAD TSurf 1\nHEADER {\nname: surfwrap\n}\n";
+  if (options.tsurfZPositive)
+    s += "GOCAD_ORIGINAL_COORDINATE_SYSTEM\nNAME Default\nAXIS_NAME \"X\" \"Y\" \"Z\"\nZPOSITIVE " +
+         std::string(options.worldZDown ? "Depth" : "Elevation") + "\nEND_ORIGINAL_COORDINATE_SYSTEM\n";
+  s += "TFACE\n";
   s.reserve(w.points.size() * 48 + w.triangles.size() * 28);
   for (std::size_t i = 0; i < w.points.size(); ++i)
     s += "VRTX " + std::to_string(i + 1) + " " + formatDouble(w.points[i].x) + " " + formatDouble(w.points[i].y) + " " +
@@ -720,12 +721,20 @@ MeshFileOptions meshFileOptionsFor(const Volume& volume) {
   return o;
 }
 
+namespace {
+MeshFileOptions orientationUnknown() {
+  MeshFileOptions o;
+  o.tsurfZPositive = false;
+  return o;
+}
+}  // namespace
+
 void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& indexToWorld) {
-  writeMesh(path, mesh, indexToWorld, MeshFileOptions{});
+  writeMesh(path, mesh, indexToWorld, orientationUnknown());
 }
 
 TriMesh readMesh(const std::string& path, const glm::dmat4& indexToWorld) {
-  return readMesh(path, indexToWorld, MeshFileOptions{});
+  return readMesh(path, indexToWorld, orientationUnknown());
 }
 
 void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& indexToWorld,

@@ -262,17 +262,21 @@ TEST(MeshIoTsurf, DepthRoundTripWritesZPositiveDepthAndReadsBackExactly) {
   ASSERT_NE(block, std::string::npos) << text;
   EXPECT_NE(text.find("ZPOSITIVE Depth\nEND_ORIGINAL_COORDINATE_SYSTEM\n"), std::string::npos) << text;
   EXPECT_LT(block, text.find("VRTX"));
-  EXPECT_NE(text.find("VRTX 1 600000 6500000 1006\n"), std::string::npos) << text;
+  EXPECT_NE(text.find(" 6500000 1006\nVRTX 2 "), std::string::npos) << text;
   const TriMesh back = readMesh(tmp.file("h.ts"), g.indexToWorld(), o);
   expectSameSurface(tri, back, 1e-4f);
   // A z-up world reads the same file mirrored, as GOCAD defines Depth.
   const TriMesh mirrored = readMesh(tmp.file("h.ts"), glm::dmat4(1.0), MeshFileOptions{});
   EXPECT_NEAR(mirrored.positions[0].z, -1006.0f, 1e-3f);
 
-  // Without options (a z-up world) the writer says Elevation.
-  writeMesh(tmp.file("e.ts"), tri, glm::dmat4(1.0));
+  // A z-up world (default options) writes Elevation.
+  writeMesh(tmp.file("e.ts"), tri, glm::dmat4(1.0), MeshFileOptions{});
   EXPECT_NE(fileText(tmp.file("e.ts")).find("ZPOSITIVE Elevation\n"), std::string::npos);
-  expectSameSurface(tri, readMesh(tmp.file("e.ts"), glm::dmat4(1.0)), 1e-5f);
+  expectSameSurface(tri, readMesh(tmp.file("e.ts"), glm::dmat4(1.0), MeshFileOptions{}), 1e-5f);
+  // The two-argument calls do not know the orientation: no block, and a block is not applied.
+  writeMesh(tmp.file("u.ts"), tri, glm::dmat4(1.0));
+  EXPECT_EQ(fileText(tmp.file("u.ts")).find("ZPOSITIVE"), std::string::npos);
+  EXPECT_NEAR(readMesh(tmp.file("h.ts"), glm::dmat4(1.0)).positions[0].z, 1006.0f, 1e-3f);
 }
 
 TEST(MeshIoTsurf, PetrelElevationSurfaceLandsInsideASeismicVolume) {

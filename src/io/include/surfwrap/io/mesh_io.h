@@ -20,12 +20,17 @@ struct MeshFileOptions {
   /// its z negated (GOCAD: Depth = z increases downward, Elevation = upward); a TSurf
   /// without the block is taken as it stands. Other formats ignore it.
   bool worldZDown = false;
+  /// False: the world's vertical orientation is unknown, so TSurf files are written without
+  /// the block and their ZPOSITIVE is not applied (the two-argument calls, as before).
+  bool tsurfZPositive = true;
 };
 
 /// worldZDown for seismic volumes whose sample axis runs toward +z in world space
 /// (SEG-Y time or depth); false otherwise.
 MeshFileOptions meshFileOptionsFor(const Volume& volume);
 
+/// The two-argument forms do not know the world's vertical orientation (tsurfZPositive =
+/// false); pass meshFileOptionsFor(volume) for GOCAD-correct TSurf files.
 void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& indexToWorld);
 void writeMesh(const std::string& path, const TriMesh& mesh, const glm::dmat4& indexToWorld,
                const MeshFileOptions& options);
