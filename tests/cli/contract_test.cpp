@@ -162,6 +162,18 @@ TEST(InfillContract, WorldPicksWithoutTargetAreRefusedWithOneLine) {
   expectOneErrorLine(r, "--world needs --target");
 }
 
+TEST(InfillContract, PicksSpanningNoSurveyAreRefusedBeforeAllocating) {
+  // Two picks 1e7 lines apart would ask for 1e14 columns.
+  std::ofstream(path("far_picks.xyz")) << "1 1 5\n10000001 10000001 6\n";
+  const CliRun r = runSurfwrap({"infill", "--points", path("far_picks.xyz"), "--axis", "inline", "--out", path("far.xyz")});
+  expectOneErrorLine(r, "columns; that is no survey");
+  EXPECT_FALSE(fs::exists(path("far.xyz")));
+  // Irregular numbers have no natural step.
+  std::ofstream(path("odd_picks.xyz")) << "1 1 5\n1.0001234 2 6\n";
+  expectOneErrorLine(runSurfwrap({"infill", "--points", path("odd_picks.xyz"), "--axis", "inline", "--out", path("odd.xyz")}),
+                     "numbers lie on no regular step");
+}
+
 class RunRefusals : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
