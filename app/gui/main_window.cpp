@@ -103,6 +103,20 @@ bool isMeshPath(const QString& p) {
   return l.endsWith(".ply") || l.endsWith(".obj") || l.endsWith(".stl") || l.endsWith(".vtp") || l.endsWith(".ts");
 }
 
+// False only when no voxel can be in `r`: it misses the histogram's value span, or every bin it
+// touches is empty (a bin it only partly covers counts as possibly selected).
+bool rangeMaySelect(const Histogram& h, const TargetRange& r) {
+  if (h.counts.empty() || r.hi < h.lo || r.lo > h.hi) return false;
+  const double w = h.binWidth();
+  if (!(w > 0)) return true;  // a constant volume inside the range
+  const auto n = std::int64_t(h.counts.size());
+  const std::int64_t b0 = std::clamp(std::int64_t(std::floor((r.lo - h.lo) / w)), std::int64_t(0), n - 1);
+  const std::int64_t b1 = std::clamp(std::int64_t(std::floor((r.hi - h.lo) / w)), std::int64_t(0), n - 1);
+  for (std::int64_t b = b0; b <= b1; ++b)
+    if (h.counts[std::size_t(b)] > 0) return true;
+  return false;
+}
+
 QColor nextMeshColor(int n) {
   static const QColor colors[] = {QColor(240, 200, 80), QColor(120, 200, 120), QColor(200, 140, 230),
                                   QColor(90, 200, 220), QColor(230, 150, 90)};
@@ -1124,6 +1138,18 @@ bool MainWindow::startRun() {
     job->params.validate();
   } catch (const Error& e) {
     reportError(e.what());
+    return false;
+  }
+  // A range that selects nothing (e.g. the 0..0 of a freshly opened volume) would let the
+  // mesh collapse for the whole step limit: refuse with the values the volume holds.
+  const Histogram& hist = volumes_[std::size_t(target_)]->hist;
+  if (!rangeMaySelect(hist, job->classifier.first()) &&
+      !(job->classifier.second() && rangeMaySelect(hist, *job->classifier.second()))) {
+    reportError(QString("The Target Voxel Range selects no voxel of %1 (its values are %2 .. %3): set it first; the "
+                        "histogram under the range boxes shows the values.")
+                    .arg(volumes_[std::size_t(target_)]->name)
+                    .arg(hist.lo, 0, 'g', 6)
+                    .arg(hist.hi, 0, 'g', 6));
     return false;
   }
   resetSession();

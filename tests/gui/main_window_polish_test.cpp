@@ -237,3 +237,29 @@ TEST(MainWindowPolish, OpeningAVolumeSaysWhatToDoNext) {
   EXPECT_FALSE(msg.startsWith("Open a volume")) << "the start-up hint is stale once a volume is open";
   fs::remove_all(dir);
 }
+
+TEST(MainWindowPolish, RunRefusesATargetRangeThatSelectsNothing) {
+  const fs::path dir = fs::temp_directory_path() / ("surfwrap_polish_range_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string path = (dir / "ball.nii").string();
+  const SynthVolume ball = makeSynthetic("sphere");
+  writeVolume(path, ball.volume);
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.openVolume(QString::fromStdString(path)));
+  ASSERT_TRUE(w.basisFromBox());
+  // Far above every voxel value: the mesh would only collapse.
+  w.processPanel()->setTargetRanges(TargetRange{1e6, 2e6}, std::nullopt);
+  EXPECT_FALSE(w.startRun());
+  EXPECT_FALSE(w.isRunning());
+  EXPECT_TRUE(w.lastError().contains("selects no voxel")) << w.lastError().toStdString();
+  // The suggested range of the data set selects the ball: Run starts.
+  w.processPanel()->setTargetRanges(ball.range, ball.range2);
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun()) << w.lastError().toStdString();
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  fs::remove_all(dir);
+}
