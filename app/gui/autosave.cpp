@@ -117,7 +117,10 @@ void MainWindow::offerRecovery() {
   try {
     const ProjectFile p = loadProject(autosavePath_.toStdString());
     QStringList parts;
-    for (const auto& v : p.volumePaths) parts << QFileInfo(QString::fromStdString(v)).fileName();
+    for (const auto& v : p.volumePaths) {
+      const QString q = QString::fromStdString(v);
+      parts << (q.startsWith("demo:") ? "the " + q.mid(5) + " demo" : QFileInfo(q).fileName());
+    }
     if (!p.paintedCells.empty()) parts << QString("%1 painted cells").arg(p.paintedCells.size());
     if (p.step >= 0) parts << QString("the %1 result at step %2").arg(QString::fromStdString(p.process)).arg(p.step);
     what = " (" + parts.join(", ") + ")";
