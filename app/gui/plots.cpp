@@ -3,14 +3,15 @@
 #include <algorithm>
 #include <cmath>
 
+#include <QFontMetricsF>
 #include <QPainter>
 #include <QPainterPath>
 
 namespace surfwrap::gui {
 
 HistogramPlot::HistogramPlot(QWidget* parent) : QWidget(parent) {
-  setMinimumHeight(56);
-  setMaximumHeight(70);
+  setMinimumHeight(64);
+  setMaximumHeight(84);
   setToolTip("Histogram of the target volume (log counts); shaded: the target voxel range(s).");
 }
 
@@ -90,7 +91,7 @@ void StepPlot::paintEvent(QPaintEvent*) {
     p.drawText(rect(), Qt::AlignCenter, "Run to see convergence");
     return;
   }
-  const QRectF area = QRectF(rect()).adjusted(4, 14, -4, -4);
+  const QRectF area = QRectF(rect()).adjusted(4, QFontMetricsF(font()).height() + 3, -4, -4);
   const double n = double(stats_.size() - 1);
   double maxMotion = 1e-12;
   for (const auto& s : stats_) maxMotion = std::max(maxMotion, s.meanMotion);
@@ -109,14 +110,23 @@ void StepPlot::paintEvent(QPaintEvent*) {
   const double xc = area.left() + std::clamp(double(current_), 0.0, n) / n * area.width();
   p.setPen(QPen(Qt::black, 1, Qt::DashLine));
   p.drawLine(QPointF(xc, area.top()), QPointF(xc, area.bottom()));
-  QFont f = font();
-  f.setPointSizeF(7.5);
-  p.setFont(f);
+  // One header line: which step the dashed line marks, and its two values in their colours
+  // (the default font size: the 7.5 pt used before was hard to read).
   const auto& cur = stats_[std::size_t(std::clamp(current_, 0, int(stats_.size()) - 1))];
+  const QFontMetricsF fm(font());
+  const double base = fm.ascent() + 1;
+  const QString stepText = QString("step %1/%2").arg(std::clamp(current_, 0, int(n))).arg(int(n));
+  const QString fixedText = QString("fixed %1%").arg(cur.fixedFraction * 100.0, 0, 'f', 1);
+  const QString motionText = QString("motion %1 vox").arg(cur.meanMotion, 0, 'g', 3);
+  double x = 4;
+  p.setPen(QColor(60, 60, 60));
+  p.drawText(QPointF(x, base), stepText);
+  x += fm.horizontalAdvance(stepText + "   ");
   p.setPen(QColor(200, 40, 40));
-  p.drawText(QPointF(4, 11), QString("fixed %1%").arg(cur.fixedFraction * 100.0, 0, 'f', 1));
+  p.drawText(QPointF(x, base), fixedText);
+  x += fm.horizontalAdvance(fixedText + "   ");
   p.setPen(QColor(40, 80, 200));
-  p.drawText(QPointF(width() / 2.0, 11), QString("motion %1 vox").arg(cur.meanMotion, 0, 'g', 3));
+  p.drawText(QPointF(x, base), motionText);
 }
 
 }  // namespace surfwrap::gui
