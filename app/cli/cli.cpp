@@ -32,19 +32,20 @@ namespace {
   "  --dicom-series UID             which series of a DICOM folder holding several\n"               \
   "  --vdb-grid NAME                which grid of a .vdb file\n"
 
-const char* const kWrapUsage =
-    "wrap  --target VOLUME --range LO:HI [--range2 LO:HI]\n"
-    "                 (--paint MASK [--cell-size N] | --basis MESH)\n"
-    "                 [--expand] [--elasticity E] [--permeability P]\n"
-    "                 [--constraint none|no-time|time-only] [--z-scale S]\n"
-    "                 [--no-solid-boundary] [--prevent-intersections]\n"
-    "                 [--snap-up none|peak|trough] [--snap-down none|peak|trough]\n"
-    "                 [--snap-fwd W] [--snap-bwd W]\n"
-    "                 [--steps N] [--tighten K]\n"
-    "                 --out MESH [--out-labels LABELS] [--report REPORT.json]";
-const char* const kDrapeUsage =
-    "drape --target VOLUME --range LO:HI --surface ZGRID|MESH [--shift DZ] [--raise]\n"
-    "                 [same deformation flags as wrap] --out MESH|ZGRID [--report REPORT.json]";
+// The contract's synopsis lines (shared/DESIGN.md), verbatim in `--help` and `wrap --help`.
+#define SURFWRAP_WRAP_SYNOPSIS                                                   \
+  "wrap  --target VOLUME --range LO:HI [--range2 LO:HI]\n"                       \
+  "                 (--paint MASK [--cell-size N] | --basis MESH)\n"             \
+  "                 [--expand] [--elasticity E] [--permeability P]\n"            \
+  "                 [--constraint none|no-time|time-only] [--z-scale S]\n"       \
+  "                 [--no-solid-boundary] [--prevent-intersections]\n"           \
+  "                 [--snap-up none|peak|trough] [--snap-down none|peak|trough]\n" \
+  "                 [--snap-fwd W] [--snap-bwd W]\n"                             \
+  "                 [--steps N] [--tighten K]\n"                                 \
+  "                 --out MESH [--out-labels LABELS] [--report REPORT.json]"
+#define SURFWRAP_DRAPE_SYNOPSIS                                                     \
+  "drape --target VOLUME --range LO:HI --surface ZGRID|MESH [--shift DZ] [--raise]\n" \
+  "                 [same deformation flags] --out MESH|ZGRID [--report REPORT.json]"
 
 }  // namespace
 
@@ -72,10 +73,10 @@ const std::vector<Command>& commands() {
        "  --out MESH                     .ply .obj .stl .vtp .ts\n"
        "  --report REPORT.json           vertices, triangles, cells, Euler characteristic, valences\n",
        cmdBasis},
-      {"wrap", kWrapUsage,
-       "usage: surfwrap wrap  --target VOLUME --range LO:HI [--range2 LO:HI]\n"
-       "                      (--paint MASK [--cell-size N] | --basis MESH)\n"
-       "                      [deformation flags] --out MESH [--out-labels LABELS] [--report REPORT.json]\n"
+      {"wrap", SURFWRAP_WRAP_SYNOPSIS,
+       "usage: surfwrap " SURFWRAP_WRAP_SYNOPSIS "\n"
+       "added: [--max-steps N] [--convergence D] [--fold-guard] [--forcing-limit K]\n"
+       "       [--tangential-relaxation T] [volume flags]\n"
        "Surface Wrapping (thesis 3.6): deforms a basis mesh onto the target voxels.\n"
        "  --target VOLUME                the volume to segment\n"
        "  --range LO:HI [--range2 LO:HI] target value range(s), inclusive\n"
@@ -86,10 +87,10 @@ const std::vector<Command>& commands() {
        "  --out-labels LABELS            the voxelized mesh (.nii .nii.gz .nrrd .mha)\n"
        "  --report REPORT.json           the run as JSON (the contract keys and more, docs/cli.md)\n" SURFWRAP_READ_HELP,
        cmdWrap},
-      {"drape", kDrapeUsage,
-       "usage: surfwrap drape --target VOLUME --range LO:HI [--range2 LO:HI] --surface ZGRID|MESH\n"
-       "                      [--shift DZ] [--raise] [--snap peak|trough] [deformation flags]\n"
-       "                      --out MESH|ZGRID [--report REPORT.json] [--compare TRUTH_ZGRID] [--world]\n"
+      {"drape", SURFWRAP_DRAPE_SYNOPSIS " (see surfwrap wrap --help)",
+       "usage: surfwrap " SURFWRAP_DRAPE_SYNOPSIS "\n"
+       "added: [--range2 LO:HI] [--snap peak|trough] [--compare TRUTH_ZGRID] [--world] [volume flags]\n"
+       "The deformation flags are wrap's (Table C.2 defaults here), listed below.\n"
        "Surface Draping (thesis 3.5.3, C.4): drapes a single-Z surface onto an event.\n"
        "  --target VOLUME                the volume\n"
        "  --range LO:HI [--range2 LO:HI] target value range(s), inclusive\n"

@@ -82,6 +82,11 @@ TEST(CliHelp, WrapAndDrapeHelpListEveryFlagTheyAccept) {
     EXPECT_NE(drape.find(f), std::string::npos) << "drape --help lacks " << f;
   }
   for (const auto& f : kContractWrapFlags) EXPECT_NE(wrap.find(f), std::string::npos) << "wrap --help lacks " << f;
+  // The contract's lines themselves head the usage.
+  for (const char* line : {"[--constraint none|no-time|time-only] [--z-scale S]\n", "[--snap-fwd W] [--snap-bwd W]\n",
+                           "--out MESH [--out-labels LABELS] [--report REPORT.json]\n"})
+    EXPECT_NE(wrap.find(line), std::string::npos) << line;
+  EXPECT_NE(drape.find("--surface ZGRID|MESH [--shift DZ] [--raise]\n"), std::string::npos) << drape;
   for (const char* f : {"--target", "--range", "--range2", "--surface", "--shift", "--raise", "--snap", "--steps",
                         "--tighten", "--out", "--report", "--compare", "--world", "--expand"})
     EXPECT_NE(drape.find(f), std::string::npos) << "drape --help lacks " << f;
