@@ -20,7 +20,7 @@ public:
   void setHistogram(const Histogram& h);
   void setRanges(std::optional<TargetRange> first, std::optional<TargetRange> second);
   const Histogram& histogram() const { return hist_; }
-  QSize sizeHint() const override { return {260, 76}; }
+  QSize sizeHint() const override { return {260, 64}; }
 
 protected:
   void paintEvent(QPaintEvent*) override;
@@ -37,7 +37,7 @@ public:
   void setStats(std::vector<StepStats> stats);
   void setCurrentStep(int step);
   const std::vector<StepStats>& stats() const { return stats_; }
-  QSize sizeHint() const override { return {260, 64}; }
+  QSize sizeHint() const override { return {260, 76}; }
 
 protected:
   void paintEvent(QPaintEvent*) override;
