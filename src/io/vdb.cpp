@@ -115,6 +115,12 @@ public:
       pos_ = std::uint64_t(gridPos);
       u32();  // compression flags
       metaMap(std::uint64_t(blockPos), "metadata of grid '" + name + "'");
+      // The transform follows: its map type name (a corrupt length here made OpenVDB build
+      // a gigabyte string for minutes).
+      const std::uint64_t saved = size_;
+      size_ = std::uint64_t(blockPos);
+      str("transform type");
+      size_ = saved;
       pos_ = std::uint64_t(endPos);  // the next descriptor follows this grid's data
     }
   }
@@ -164,11 +170,50 @@ private:
       fail(what + " claims " + std::to_string(count) + " entries in " + std::to_string(left()) + " bytes");
     for (std::int32_t m = 0; m < count; ++m) {
       const std::string name = str("metadata name");
-      str("metadata type");
+      const std::string type = str("metadata type");
       const std::uint32_t bytes = pod<std::uint32_t>("metadata size");
+      const std::uint64_t start = pos_;
       skip(bytes, what + " entry '" + name + "'");
+      if (type == "__delayedload" && bytes > 0) {
+        const std::uint64_t outer = size_;
+        pos_ = start;
+        size_ = start + bytes;
+        delayedLoad(what + " entry '" + name + "'", outer);
+        pos_ = size_;
+        size_ = outer;
+      }
     }
     size_ = saved;
+  }
+
+  // OpenVDB's DelayedLoadMetadata: a leaf count, then a mask byte per leaf and optionally
+  // a 64-bit compressed size per leaf, each raw or as a blosc buffer. OpenVDB allocates
+  // count entries and the blosc header's uncompressed size without checking either.
+  void delayedLoad(const std::string& what, std::uint64_t fileSize) {
+    const std::uint32_t count = pod<std::uint32_t>("delayed-load count");
+    // Each leaf costs at least its 64-byte value mask in the file: a count beyond the
+    // file's size is corrupt (and would allocate gigabytes).
+    if (count > fileSize)
+      fail(what + " claims " + std::to_string(count) + " leaf nodes in a " + std::to_string(fileSize) + "-byte file");
+    const auto buffer = [&](std::uint64_t elementBytes, const char* part) {
+      const std::uint32_t bytes = pod<std::uint32_t>("delayed-load buffer size");
+      if (bytes == UINT32_MAX && elementBytes == 8) return;  // no compressed sizes stored
+      if (bytes == 0) {
+        skip(std::uint64_t(count) * elementBytes, what + " " + part);
+        return;
+      }
+      if (bytes < 16) fail(what + " " + part + ": a " + std::to_string(bytes) + "-byte blosc buffer");
+      const std::uint64_t at = pos_;
+      pos_ += 4;
+      const std::uint32_t nbytes = pod<std::uint32_t>("blosc header");
+      if (std::uint64_t(nbytes) > std::uint64_t(count) * elementBytes + 64)
+        fail(what + " " + part + " unpacks to " + std::to_string(nbytes) + " bytes for " + std::to_string(count) +
+             " leaf nodes");
+      pos_ = at;
+      skip(bytes, what + " " + part);
+    };
+    buffer(1, "masks");
+    buffer(8, "compressed sizes");
   }
 
   int fd_ = -1;

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <iterator>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -247,6 +248,13 @@ TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
   const std::size_t type = lengthBefore(good, "file_voxel_count") + 4 + std::strlen("file_voxel_count");
   m = patch32(type + 4 + std::strlen("int64"), 0x7fffffffu);
   EXPECT_NE(m.find("entry 'file_voxel_count'"), std::string::npos) << m;
+  // The transform's map type name claiming 1 GB (OpenVDB spent minutes building it).
+  m = patch32(lengthBefore(good, "UniformScaleTranslateMap"), 1u << 30);
+  EXPECT_NE(m.find("transform type of 1073741824 bytes"), std::string::npos) << m;
+  // Delayed-load metadata claiming 0x72000004 leaves (found by the random test below:
+  // OpenVDB resized a vector to that count, 17 GB, for a 20 KB file).
+  m = patch32(good.find("__delayedload") + std::strlen("__delayedload") + 4, 0x72000004u);
+  EXPECT_NE(m.find("claims 1912602628 leaf nodes"), std::string::npos) << m;
   // A grid whose end lies beyond the file (the artifact's descriptor too).
   const std::size_t gridName = good.find("density");
   const std::size_t endPos = gridName + std::strlen("density") + 4 + std::strlen("Tree_float_5_4_3") + 4 + 16;
@@ -312,4 +320,35 @@ TEST_F(VdbTest, DenseCopyThroughTheCacheIsIdentical) {
     }
     EXPECT_EQ(std::distance(fs::directory_iterator(o.volumeCacheDir), fs::directory_iterator()), 1);
   }
+}
+
+// Random corruption of the part the structure walk covers (header, metadata, descriptor,
+// transform name): a typed error or a volume, never a foreign exception or a huge
+// allocation (deterministic seed).
+TEST_F(VdbTest, RandomHeaderCorruptionsGiveTypedErrors) {
+  write(path("a.vdb"), {makeGrid()});
+  const std::string good = readAll(path("a.vdb"));
+  const std::size_t walked = good.find("UniformScaleTranslateMap") + 24;
+  ASSERT_LT(walked, good.size());
+  std::mt19937 rng(8);
+  int errors = 0, reads = 0;
+  const std::uint64_t before = rssAnonBytes();
+  for (int round = 0; round < 200; ++round) {
+    std::string b = good;
+    for (int n = 0, flips = 1 + int(rng() % 4); n < flips; ++n) b[rng() % walked] = char(rng() & 0xff);
+    if (round % 10 == 0) b.resize(rng() % b.size());
+    writeAll(path("r.vdb"), b);
+    try {
+      const Volume v = detail::readVdb(path("r.vdb"), nullptr);
+      EXPECT_GT(v.voxelCount(), 0);
+      ++reads;
+    } catch (const Error&) {
+      ++errors;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "round " << round << ": untyped " << e.what();
+    }
+  }
+  EXPECT_GT(errors, 0);
+  EXPECT_EQ(errors + reads, 200);
+  EXPECT_LT(rssAnonBytes(), before + (256ull << 20));
 }
