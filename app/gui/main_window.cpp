@@ -28,7 +28,6 @@
 #include <QPainter>
 #include <QPointer>
 #include <QPushButton>
-#include <QScrollArea>
 #include <QSettings>
 #include <QSignalBlocker>
 #include <QSlider>
@@ -350,14 +349,9 @@ void MainWindow::buildDocks() {
   // Properties Inspector of the process (C.1 pane 3).
   panel_ = new ProcessPanel;
   panel_->setObjectName("processPanel");
-  auto* scroll = new QScrollArea;
-  scroll->setWidget(panel_);
-  scroll->setWidgetResizable(true);
-  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
-  scroll->setMinimumWidth(panel_->sizeHint().width() + 24);
   auto* rightDock = new QDockWidget("Surface Wrapping", this);
   rightDock->setObjectName("processDock");
-  rightDock->setWidget(scroll);
+  rightDock->setWidget(panel_);  // the panel scrolls its parameters itself, Run stays in view
   rightDock->setFeatures(QDockWidget::DockWidgetMovable | QDockWidget::DockWidgetFloatable);
   addDockWidget(Qt::RightDockWidgetArea, rightDock);
 

@@ -9,12 +9,15 @@
 #include <QDialogButtonBox>
 #include <QDoubleSpinBox>
 #include <QFormLayout>
+#include <QFrame>
 #include <QGroupBox>
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSignalBlocker>
+#include <QScrollArea>
+#include <QScrollBar>
 #include <QSlider>
 #include <QSpinBox>
 #include <QVBoxLayout>
@@ -50,7 +53,19 @@ QComboBox* makeSnapCombo(const char* name, const QString& tip) {
 }  // namespace
 
 ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
-  auto* top = new QVBoxLayout(this);
+  // Inputs and parameters scroll; Run, progress, the plot, the steps slider and Tighten stay
+  // pinned at the bottom (thesis C.1: Run at the bottom of the Properties Inspector), so on a
+  // small screen the slider never scrolls out of sight after Run.
+  auto* outer = new QVBoxLayout(this);
+  outer->setContentsMargins(0, 0, 0, 0);
+  outer->setSpacing(0);
+  auto* scroll = new QScrollArea;
+  scroll->setObjectName("parameterScroll");
+  scroll->setWidgetResizable(true);
+  scroll->setFrameShape(QFrame::NoFrame);
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  auto* content = new QWidget;
+  auto* top = new QVBoxLayout(content);
   top->setContentsMargins(4, 4, 4, 4);
   top->setSpacing(3);
 
@@ -179,8 +194,19 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
                         "1/1000 voxel. Default 1000.");
   form->addRow("Step Limit", maxSteps_);
   top->addWidget(paramsBox_);
+  top->addStretch(1);
+  scroll->setWidget(content);
+  scroll->setMinimumWidth(content->sizeHint().width() + scroll->verticalScrollBar()->sizeHint().width());
+  outer->addWidget(scroll, 1);
 
-  // --- run ---
+  // --- run (pinned below the scrolling part) ---
+  auto* runSection = new QFrame;
+  runSection->setObjectName("runSection");
+  runSection->setFrameShape(QFrame::StyledPanel);
+  top = new QVBoxLayout(runSection);
+  top->setContentsMargins(4, 4, 4, 4);
+  top->setSpacing(3);
+  outer->addWidget(runSection, 0);
   auto* runRow = new QHBoxLayout;
   runButton_ = new QPushButton("Run");
   runButton_->setObjectName("runButton");
@@ -226,7 +252,6 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   tightenButton_->setToolTip("Pulls the unfixed parts of the shown mesh slightly more taut; click repeatedly "
                              "for more tension (Ctrl+T). Disabled until the process has been run.");
   top->addWidget(tightenButton_);
-  top->addStretch(1);
 
   setParams(DeformParams{});
 

@@ -11,6 +11,7 @@
 #include <QLabel>
 #include <QProgressBar>
 #include <QPushButton>
+#include <QScrollArea>
 #include <QStatusBar>
 #include <QSignalSpy>
 #include <QTest>
@@ -262,4 +263,32 @@ TEST(MainWindowPolish, RunRefusesATargetRangeThatSelectsNothing) {
   ASSERT_TRUE(w.startRun()) << w.lastError().toStdString();
   ASSERT_TRUE(done.count() == 1 || done.wait(60000));
   fs::remove_all(dir);
+}
+
+TEST(MainWindowPolish, RunAndTheStepsSliderStayInViewOnASmallScreen) {
+  // 1280 x 720 (a laptop): the parameters scroll, Run / progress / plot / slider / Tighten
+  // stay pinned and fully visible, so the result can be scrubbed without scrolling.
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.resize(1280, 720);
+  w.show();
+  ASSERT_TRUE(QTest::qWaitForWindowExposed(&w));
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  settle(w);
+  for (const char* name : {"runButton", "cancelButton", "progress", "stepPlot", "stepsSlider", "stepsSpin", "tightenButton"}) {
+    auto* widget = w.processPanel()->findChild<QWidget*>(name);
+    ASSERT_NE(widget, nullptr) << name;
+    const QRegion seen = widget->visibleRegion();
+    EXPECT_EQ(seen.boundingRect().size(), widget->size())
+        << name << " is clipped: " << seen.boundingRect().width() << "x" << seen.boundingRect().height() << " of "
+        << widget->width() << "x" << widget->height() << " visible";
+  }
+  // The parameters are still reachable: they scroll.
+  auto* scroll = w.processPanel()->findChild<QScrollArea*>("parameterScroll");
+  ASSERT_NE(scroll, nullptr);
+  EXPECT_TRUE(scroll->isVisible());
 }
