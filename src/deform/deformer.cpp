@@ -17,6 +17,7 @@ namespace surfwrap {
 namespace {
 
 constexpr std::size_t kGrain = 2048;
+constexpr std::size_t kBlock = 8192;  // vertices per block of the fused statistics pass
 
 // Bits of the per-vertex event flags of one pass.
 constexpr std::uint8_t kMoved = 1, kSnapped = 2, kStateChanged = 4, kReverted = 8, kReleased = 16;
@@ -46,6 +47,27 @@ Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, De
   guardRadius_ = 1.1 * meanEdgeLength(mesh_, topo_);
   positions_ = mesh_.positions;
   states_.assign(positions_.size(), VertexState::Free);
+  buildTargetBricks();
+}
+
+void Deformer::buildTargetBricks() {
+  // The voxel test reads one label per moving vertex per step at a random place in the label
+  // volume; 1 bit per voxel in 4x4x4 bricks (one uint64 each) is 1/8 of the bytes and keeps a
+  // vertex's neighbourhood in one word, so the test mostly hits the cache and the TLB.
+  const Dims d = labels_.dims();
+  brickDims_ = glm::i64vec3((d.nx + 3) / 4, (d.ny + 3) / 4, (d.nz + 3) / 4);
+  const std::uint64_t words = std::uint64_t(brickDims_.x) * std::uint64_t(brickDims_.y) * std::uint64_t(brickDims_.z);
+  checkAllocation(words * 8, "the target bit mask");
+  targetBricks_.assign(words, 0);
+  const std::uint8_t* labels = labels_.data<std::uint8_t>();
+  tbb::parallel_for(std::int64_t(0), brickDims_.z, [&](std::int64_t bz) {  // one brick layer each
+    for (std::int64_t k = bz * 4; k < std::min(d.nz, bz * 4 + 4); ++k)
+      for (std::int64_t j = 0; j < d.ny; ++j) {
+        const std::uint8_t* row = labels + labels_.linearIndex(0, j, k);
+        for (std::int64_t i = 0; i < d.nx; ++i)
+          if (row[i]) targetBricks_[brickWord(i, j, k)] |= std::uint64_t(1) << brickBit(i, j, k);
+      }
+  });
 }
 
 void Deformer::setState(std::span<const glm::vec3> positions, std::span<const VertexState> states) {
@@ -59,8 +81,8 @@ void Deformer::setState(std::span<const glm::vec3> positions, std::span<const Ve
   restated_.clear();
 }
 
-void Deformer::computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out) {
-  // Unit face normals, then per vertex the plain mean (its length is eq. 3.6's m).
+void Deformer::computeFaceNormals(const std::vector<glm::vec3>& positions) {
+  // Unit face normals; a vertex's plain mean of them is its m (eq. 3.6), w = m / |m|.
   const std::size_t nt = mesh_.triangles.size();
   faceNormals_.resize(nt);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -71,13 +93,19 @@ void Deformer::computeMeanNormals(const std::vector<glm::vec3>& positions, std::
       faceNormals_[t] = len > 0.0f ? n / len : glm::vec3(0.0f);
     }
   });
+}
+
+glm::vec3 Deformer::meanOfFaceNormals(std::size_t v) const {
+  glm::vec3 sum(0.0f);
+  const auto row = topo_.vertexTriangles.row(v);
+  for (auto t : row) sum += faceNormals_[t];
+  return row.empty() ? glm::vec3(0.0f) : sum / float(row.size());
+}
+
+void Deformer::computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out) {
+  computeFaceNormals(positions);
   out.resize(positions.size());
-  parallelVertices(positions.size(), [&](std::size_t v) {
-    glm::vec3 sum(0.0f);
-    const auto row = topo_.vertexTriangles.row(v);
-    for (auto t : row) sum += faceNormals_[t];
-    out[v] = row.empty() ? glm::vec3(0.0f) : sum / float(row.size());
-  });
+  parallelVertices(positions.size(), [&](std::size_t v) { out[v] = meanOfFaceNormals(v); });
 }
 
 void Deformer::ensureNormals() {
@@ -160,7 +188,6 @@ StepStats Deformer::pass(const PassOptions& opt) {
   movedFlags_.resize(nv);
   const float c = float(opt.centring);
   const float projection = opt.projection ? 0.5f * (params_.expand ? 1.0f : -1.0f) * (1.0f - c) : 0.0f;
-  const std::uint8_t* labels = labels_.data<std::uint8_t>();
   const glm::vec3 hi(float(volume_.nx() - 1), float(volume_.ny() - 1), float(volume_.nz() - 1));
   const bool solid = params_.solidBoundary;
   const auto constraint = params_.constraint;
@@ -171,36 +198,49 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const float forcingLimit = canFold ? float(params_.forcingLimit) : 0.0f;
   const float tangential = canFold ? float(params_.tangentialRelaxation) : 0.0f;
 
-  parallelVertices(nv, [&](std::size_t v) {
-    const glm::vec3 p = positions_[v];
-    const VertexState st = states_[v];
+  // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
+  // members the compiler would reload every vector's data pointer after each of them.
+  const glm::vec3* const P = positions_.data();
+  const VertexState* const S = states_.data();
+  const glm::vec3* const M = meanNormals_.data();
+  const std::uint8_t* const B = topo_.isBorder.data();
+  glm::vec3* const NP = nextPositions_.data();
+  VertexState* const NS = nextStates_.data();
+  std::uint8_t* const F = movedFlags_.data();
+  const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
+  const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
+  const bool snapping = opt.snapping;
+  parallelVertices(nv, [=, this](std::size_t v) {
+    const glm::vec3 p = P[v];
+    const VertexState st = S[v];
     if (st == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
-      nextPositions_[v] = p;
-      nextStates_[v] = st;
-      movedFlags_[v] = 0;
+      NP[v] = p;
+      NS[v] = st;
+      F[v] = 0;
       return;
     }
-    const glm::vec3 m = meanNormals_[v];
+    const glm::vec3 m = M[v];
     const float mlen = glm::length(m);
     const glm::vec3 w = mlen > 0.0f ? m / mlen : glm::vec3(0.0f);
     // r = (p_f (1-c) + p_g c) - p_i = (1-c) 0.5 s w + c (p_g - p_i)   (eqs. 3.2-3.4, DESIGN.md)
     glm::vec3 r = projection * w;
     // Open borders (draping) centre along the border only, so they do not shrink inward.
-    const bool border = topo_.isBorder[v];
-    const auto row = border ? topo_.borderNeighbours.row(v) : topo_.vertexNeighbours.row(v);
+    const bool border = B[v];
+    const std::span<const std::uint32_t> row =
+        border ? topo_.borderNeighbours.row(v) : std::span<const std::uint32_t>(nbItem + nbOff[v], nbItem + nbOff[v + 1]);
     if (forcingLimit > 0.0f && !border && !row.empty()) {
       // Forcing bound: |projection| <= k x mean adjacent edge length. The umbrella centring can
       // round a crease at most ~c x (edge length) per step; a larger constant inward offset
       // outruns it, the crease forms a sub-cell shock and folds (a CFL-like condition). Fine or
       // compressed patches therefore move slower; uncompressed coarse cells keep eq. 3.2.
       float sumLen = 0.0f;
-      for (auto u : row) sumLen += glm::length(positions_[u] - p);
+      for (auto u : row) sumLen += glm::length(P[u] - p);
       const float bound = forcingLimit * sumLen / float(row.size());
       if (std::abs(projection) > bound) r = (projection < 0.0f ? -bound : bound) * w;
     }
     if (!row.empty() && c > 0.0f) {
       glm::vec3 sum(0.0f);
-      for (auto u : row) sum += positions_[u];
+      for (auto u : row) sum += P[u];
       const glm::vec3 pg = sum / float(row.size());  // eq. 3.3: mean of the neighbours
       const glm::vec3 lap = pg - p;
       if (tangential > 0.0f && !border && mlen > 0.0f) {
@@ -228,75 +268,85 @@ StepStats Deformer::pass(const PassOptions& opt) {
     if (fi < 0.0f || fj < 0.0f || fk < 0.0f || fi > hi.x || fj > hi.y || fk > hi.z)
       target = solid;  // Solid Volume Boundary: outside counts as target
     else
-      target = labels[labels_.linearIndex(std::int64_t(fi), std::int64_t(fj), std::int64_t(fk))] != 0;
+      target = isTarget(std::int64_t(fi), std::int64_t(fj), std::int64_t(fk));
     std::uint8_t flags = 0;
     VertexState ns = VertexState::Free;
     if (target) {
-      if (opt.snapping && snap(q, w, r.z)) flags |= kSnapped;
+      if (snapping && snap(q, w, r.z)) flags |= kSnapped;
       ns = VertexState::Fixed;
     }
     if (!sameBits(q, p)) flags |= kMoved;
     if (ns != st) flags |= kStateChanged;
-    nextPositions_[v] = q;
-    nextStates_[v] = ns;
-    movedFlags_[v] = flags;
+    NP[v] = q;
+    NS[v] = ns;
+    F[v] = flags;
   });
 
   if (params_.preventIntersections) guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_);
 
-  // Normals of the new state: permeability needs them now, the next step reuses them.
-  computeMeanNormals(nextPositions_, nextMeanNormals_);
-  if (opt.permeability) {
-    const float t = float(params_.permeability);
-    parallelVertices(nv, [&](std::size_t v) {
-      // eqs. 3.6/3.7: a fixed vertex that is too sharp is released for the next iteration.
-      if (nextStates_[v] == VertexState::Fixed && glm::length(nextMeanNormals_[v]) <= t) {
-        nextStates_[v] = VertexState::FixedSharp;
-        movedFlags_[v] |= kReleased;
-        if (states_[v] != VertexState::FixedSharp) movedFlags_[v] |= kStateChanged;
-        else movedFlags_[v] &= std::uint8_t(~kStateChanged);
-      }
-    });
-  }
-
-  // Statistics with a deterministic reduction (same split for any thread count).
-  struct Acc {
-    double motion = 0.0, maxMotion = 0.0;
-    std::size_t fixed = 0, moved = 0, snapped = 0, released = 0, reverted = 0;
-  };
-  const Acc acc = tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<std::size_t>(0, nv, 8192), Acc{},
-      [&](const tbb::blocked_range<std::size_t>& r, Acc a) {
-        for (std::size_t v = r.begin(); v < r.end(); ++v) {
-          const std::uint8_t f = movedFlags_[v];
-          if (f & kMoved) {
-            const double d = glm::length(glm::dvec3(nextPositions_[v]) - glm::dvec3(positions_[v]));
-            a.motion += d;
-            a.maxMotion = std::max(a.maxMotion, d);
-            ++a.moved;
-          }
-          a.fixed += nextStates_[v] == VertexState::Fixed;
-          a.snapped += (f & kSnapped) != 0;
-          a.released += (f & kReleased) != 0;
-          a.reverted += (f & kReverted) != 0;
+  // Normals of the new state (permeability needs them now, the next step reuses them), fused
+  // with permeability, the statistics and the counts of the changed lists: one pass over the
+  // vertices instead of four. Fixed blocks combined in block order: the same bits for any
+  // thread count.
+  computeFaceNormals(nextPositions_);
+  nextMeanNormals_.resize(nv);
+  const bool permeable = opt.permeability;
+  const float t = float(params_.permeability);
+  const std::size_t nb = (nv + kBlock - 1) / kBlock;
+  blockAcc_.resize(nb);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& br) {
+    for (std::size_t b = br.begin(); b < br.end(); ++b) {
+      BlockAcc a;
+      for (std::size_t v = b * kBlock, e = std::min(nv, (b + 1) * kBlock); v < e; ++v) {
+        const glm::vec3 m = meanOfFaceNormals(v);
+        nextMeanNormals_[v] = m;
+        std::uint8_t f = movedFlags_[v];
+        // eqs. 3.6/3.7: a fixed vertex that is too sharp is released for the next iteration.
+        if (permeable && nextStates_[v] == VertexState::Fixed && glm::length(m) <= t) {
+          nextStates_[v] = VertexState::FixedSharp;
+          f |= kReleased;
+          if (states_[v] != VertexState::FixedSharp) f |= kStateChanged;
+          else f &= std::uint8_t(~kStateChanged);
+          movedFlags_[v] = f;
         }
-        return a;
-      },
-      [](Acc a, const Acc& b) {
-        a.motion += b.motion;
-        a.maxMotion = std::max(a.maxMotion, b.maxMotion);
-        a.fixed += b.fixed, a.moved += b.moved, a.snapped += b.snapped, a.released += b.released,
-            a.reverted += b.reverted;
-        return a;
-      });
-
-  moved_.clear();
-  restated_.clear();
-  for (std::size_t v = 0; v < nv; ++v) {
-    const std::uint8_t f = movedFlags_[v];
-    if (f & kMoved) moved_.push_back(std::uint32_t(v));
-    if (f & kStateChanged) restated_.push_back(std::uint32_t(v));
+        if (f & kMoved) {
+          const double d = glm::length(glm::dvec3(nextPositions_[v]) - glm::dvec3(positions_[v]));
+          a.motion += d;
+          a.maxMotion = std::max(a.maxMotion, d);
+          ++a.moved;
+        }
+        a.fixed += nextStates_[v] == VertexState::Fixed;
+        a.snapped += (f & kSnapped) != 0;
+        a.released += (f & kReleased) != 0;
+        a.reverted += (f & kReverted) != 0;
+        a.restated += (f & kStateChanged) != 0;
+      }
+      blockAcc_[b] = a;
+    }
+  });
+  BlockAcc acc;
+  for (std::size_t b = 0; b < nb; ++b) {
+    BlockAcc& x = blockAcc_[b];
+    x.movedAt = acc.moved;  // where the block's entries start in the lists
+    x.restatedAt = acc.restated;
+    acc.motion += x.motion;
+    acc.maxMotion = std::max(acc.maxMotion, x.maxMotion);
+    acc.fixed += x.fixed, acc.moved += x.moved, acc.snapped += x.snapped, acc.released += x.released,
+        acc.reverted += x.reverted, acc.restated += x.restated;
   }
+  moved_.resize(acc.moved);
+  restated_.resize(acc.restated);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& br) {
+    for (std::size_t b = br.begin(); b < br.end(); ++b) {
+      std::uint32_t* mv = moved_.data() + blockAcc_[b].movedAt;
+      std::uint32_t* rs = restated_.data() + blockAcc_[b].restatedAt;
+      for (std::size_t v = b * kBlock, e = std::min(nv, (b + 1) * kBlock); v < e; ++v) {
+        const std::uint8_t f = movedFlags_[v];
+        if (f & kMoved) *mv++ = std::uint32_t(v);
+        if (f & kStateChanged) *rs++ = std::uint32_t(v);
+      }
+    }
+  });
 
   positions_.swap(nextPositions_);
   states_.swap(nextStates_);

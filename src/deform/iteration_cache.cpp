@@ -1,10 +1,13 @@
 #include "surfwrap/deform/iteration_cache.h"
 
 #include <algorithm>
+#include <cstring>
+#include <bit>
 #include <string>
 
 #include "surfwrap/core/error.h"
 
+#include <cstdint>
 #include <cstdlib>
 
 #include <tbb/parallel_for.h>
@@ -19,31 +22,135 @@ namespace detail {
 
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 
+// Big blocks come straight from the kernel (mmap, huge pages advised) and go back on free,
+// so an append costs the same in every run: no hidden reuse of an earlier run's pages.
 void* allocateCacheBlock(std::size_t bytes) {
+#if defined(__linux__)
   if (bytes >= kHugePage) {
     const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
-    if (void* p = std::aligned_alloc(kHugePage, rounded)) {
-#if defined(__linux__)
-      madvise(p, rounded, MADV_HUGEPAGE);  // a hint: failure just means 4 KB pages
-#endif
-      return p;
-    }
-    throw std::bad_alloc();
+    // Over-map by one huge page so the block can start on a 2 MB boundary.
+    void* raw = mmap(nullptr, rounded + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    const auto base = reinterpret_cast<std::uintptr_t>(raw);
+    const std::uintptr_t aligned = (base + kHugePage - 1) / kHugePage * kHugePage;
+    if (aligned > base) munmap(raw, aligned - base);
+    const std::uintptr_t end = base + rounded + kHugePage;
+    if (end > aligned + rounded) munmap(reinterpret_cast<void*>(aligned + rounded), end - (aligned + rounded));
+    madvise(reinterpret_cast<void*>(aligned), rounded, MADV_HUGEPAGE);  // a hint: failure = 4 KB pages
+    return reinterpret_cast<void*>(aligned);
   }
+#endif
   if (void* p = std::malloc(bytes ? bytes : 1)) return p;
   throw std::bad_alloc();
 }
 
-void freeCacheBlock(void* p, std::size_t) noexcept { std::free(p); }
+void freeCacheBlock(void* p, std::size_t bytes) noexcept {
+#if defined(__linux__)
+  if (bytes >= kHugePage) {
+    munmap(p, (bytes + kHugePage - 1) / kHugePage * kHugePage);
+    return;
+  }
+#endif
+  std::free(p);
+}
 
 }  // namespace detail
 
 namespace {
-constexpr std::size_t kPerStepOverhead = sizeof(StepStats) + 4 * sizeof(std::vector<int>);
+constexpr std::size_t kPerStepOverhead = sizeof(StepStats) + sizeof(std::size_t) + 4 * sizeof(std::vector<int>);
+constexpr std::size_t kChunk = 8192;                // moved entries per independently decodable chunk
+constexpr unsigned kBlockShift = 12;                // chunks never straddle a block of 4096 vertices
+constexpr std::uint32_t kRawChunk = 0x80000000u;    // Chunk::count flag: raw entries, not varints
+constexpr std::size_t kRawEntry = 2 + sizeof(glm::vec3);  // u16 offset in the block + position
+// Varints cost branch mispredictions when their lengths vary (sparse, irregular motion: ~6 ns
+// per entry to rebuild instead of ~1); such chunks are stored raw, which rebuilds like a copy.
+constexpr std::size_t kMaxVarintBytesPerEntry = 4;
+
+// Raw chunk: u16 offsets of the vertices within their block, then their positions.
+void writeRawChunk(std::size_t k0, std::size_t k1, std::span<const glm::vec3> positions,
+                   std::span<const std::uint32_t> moved, std::uint8_t* out) {
+  const std::size_t n = k1 - k0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint16_t o = std::uint16_t(moved[k0 + k] & ((1u << kBlockShift) - 1u));
+    std::memcpy(out + 2 * k, &o, 2);
+  }
+  for (std::size_t k = 0; k < n; ++k) std::memcpy(out + 2 * n + sizeof(glm::vec3) * k, &positions[moved[k0 + k]], sizeof(glm::vec3));
 }
+constexpr std::uint32_t kNoStamp = 0xFFFFFFFFu;     // "never moved since the keyframe"
+
+std::uint32_t bitsOf(float f) { return std::bit_cast<std::uint32_t>(f); }
+std::uint32_t zigzag(std::int32_t r) { return (std::uint32_t(r) << 1) ^ std::uint32_t(r >> 31); }
+std::int32_t unzigzag(std::uint32_t z) { return std::int32_t(z >> 1) ^ -std::int32_t(z & 1u); }
+
+struct ByteCounter {
+  std::size_t n = 0;
+  void varint(std::uint32_t x) {
+    n += 1 + (x >= (1u << 7)) + (x >= (1u << 14)) + (x >= (1u << 21)) + (x >= (1u << 28));
+  }
+};
+struct ByteWriter {
+  std::uint8_t* p;
+  void varint(std::uint32_t x) {
+    while (x >= 0x80u) {
+      *p++ = std::uint8_t(x | 0x80u);
+      x >>= 7;
+    }
+    *p++ = std::uint8_t(x);
+  }
+};
+std::uint32_t readVarint(const std::uint8_t*& p) {
+  std::uint32_t x = *p++;
+  if (x < 0x80u) return x;
+  x &= 0x7Fu;
+  for (int shift = 7;; shift += 7) {
+    const std::uint32_t b = *p++;
+    x |= (b & 0x7Fu) << shift;
+    if (b < 0x80u) return x;
+  }
+}
+
+// The predictor of vertex v's bit change in `step`: its change in step - 1, if it moved then
+// and that step was a stored delta (after the keyframe), else zero.
+bool predicts(std::uint32_t stamp, std::size_t step, std::size_t keyframeStep) {
+  return stamp != kNoStamp && std::size_t(stamp) + 1 == step && std::size_t(stamp) > keyframeStep;
+}
+
+// One chunk of moved entries [k0, k1): runs of consecutive indices (varint skip, varint
+// length - 1), then per vertex three zigzag varints of (bit change - predicted change).
+// With `commit`, the tail (positions, change, stamp) advances to the new state.
+template <bool commit, class Sink>
+void encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
+                 std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
+                 IterationCache::Predictor* tailPred, Sink& sink) {
+  std::uint32_t prev = moved[k0] - 1u;  // wraps for vertex 0: the skip is still 0
+  for (std::size_t k = k0; k < k1;) {
+    const std::uint32_t start = moved[k];
+    std::size_t len = 1;
+    while (k + len < k1 && moved[k + len] == start + std::uint32_t(len)) ++len;
+    sink.varint(start - prev - 1u);
+    sink.varint(std::uint32_t(len - 1));
+    for (std::uint32_t v = start; v < start + std::uint32_t(len); ++v) {
+      const IterationCache::Predictor old = tailPred[v];
+      const glm::ivec3 pred = predicts(old.stamp, step, keyframeStep) ? old.change : glm::ivec3(0);
+      glm::ivec3 change;
+      for (int a = 0; a < 3; ++a) {
+        change[a] = std::int32_t(bitsOf(positions[v][a]) - bitsOf(tailPos[v][a]));
+        sink.varint(zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a]))));
+      }
+      if constexpr (commit) {
+        tailPos[v] = positions[v];
+        tailPred[v] = {change, std::uint32_t(step)};
+      }
+    }
+    prev = start + std::uint32_t(len) - 1u;
+    k += len;
+  }
+}
+}  // namespace
 
 void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const VertexState> states) {
   if (positions.size() != states.size()) throw ValueError("positions and states differ in size");
+  if (positions.size() >= std::size_t(kNoStamp)) throw ValueError("too many vertices for the iteration cache");
   vertexCount_ = positions.size();
   keyframes_.clear();
   deltas_.clear();
@@ -56,7 +163,65 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   stats_.back().fixedFraction = vertexCount_ ? double(fixed) / double(vertexCount_) : 0.0;
   entriesSinceKeyframe_ = 0;
   peakBytes_ = 0;
+  tail_.positions.assign(positions.begin(), positions.end());
+  tail_.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
   recount();
+}
+
+void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positions,
+                            std::span<const std::uint32_t> moved, Delta& d) {
+  const std::size_t m = moved.size();
+  const std::size_t kfStep = keyframes_.back().step;
+  d.movedCount = m;
+  if (m == 0) return;
+  // Chunks: at most kChunk entries, cut at every 4096-vertex block, so rebuilding can give each
+  // thread whole blocks of vertices. The list must be ascending and in range, or the
+  // encoder's tail state would be corrupted.
+  std::vector<std::size_t>& start = chunkStarts_;
+  start.clear();
+  for (std::size_t k = 0; k < m; ++k) {
+    if (moved[k] >= vertexCount_ || (k > 0 && moved[k] <= moved[k - 1]))
+      throw ValueError("moved vertex list must be ascending vertex indices");
+    if (k == 0 || k - start.back() == kChunk || (moved[k] >> kBlockShift) != (moved[k - 1] >> kBlockShift))
+      start.push_back(k);
+  }
+  const std::size_t nc = start.size();
+  start.push_back(m);
+  glm::vec3* tp = tail_.positions.data();
+  Predictor* tq = tail_.pred.data();
+  // Two passes over the chunks (the same bytes for any thread count): sizes, then bytes.
+  std::vector<std::uint64_t> offset(nc + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c < r.end(); ++c) {
+      ByteCounter count;
+      encodeChunk<false>(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, count);
+      const std::size_t n = start[c + 1] - start[c];
+      offset[c + 1] = count.n > kMaxVarintBytesPerEntry * n ? kRawEntry * n : count.n;
+    }
+  });
+  for (std::size_t c = 0; c < nc; ++c) offset[c + 1] += offset[c];
+  d.code.resize(offset[nc]);
+  d.chunks.resize(nc);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c < r.end(); ++c) {
+      const std::size_t n = start[c + 1] - start[c];
+      const bool raw = offset[c + 1] - offset[c] == kRawEntry * n && kRawEntry * n > kMaxVarintBytesPerEntry * n;
+      d.chunks[c] = {moved[start[c]], std::uint32_t(n) | (raw ? kRawChunk : 0u), offset[c]};
+      if (raw) {
+        writeRawChunk(start[c], start[c + 1], positions, moved, d.code.data() + offset[c]);
+        for (std::size_t k = start[c]; k < start[c + 1]; ++k) {  // the predictor advances all the same
+          const std::uint32_t v = moved[k];
+          glm::ivec3 change;
+          for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(positions[v][a]) - bitsOf(tp[v][a]));
+          tp[v] = positions[v];
+          tq[v] = {change, std::uint32_t(step)};
+        }
+        continue;
+      }
+      ByteWriter w{d.code.data() + offset[c]};
+      encodeChunk<true>(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, w);
+    }
+  });
 }
 
 void IterationCache::append(std::span<const glm::vec3> positions, std::span<const VertexState> states,
@@ -66,25 +231,22 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
   if (positions.size() != vertexCount_ || states.size() != vertexCount_)
     throw ValueError("mesh state size differs from the cached mesh");
   const std::size_t step = stats_.size();
-  stats_.push_back(stats);
   const std::size_t entries = moved.size() + restated.size();
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
     keyframes_.push_back({step, {positions.begin(), positions.end()}, {states.begin(), states.end()}});
     deltas_.emplace_back();
+    for (auto v : moved) tail_.positions.at(v) = positions[v];  // stamps <= the keyframe predict nothing
     entriesSinceKeyframe_ = 0;
   } else {
     Delta d;
-    d.moved.assign(moved.begin(), moved.end());
-    d.positions.resize(moved.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, moved.size(), 16384), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t k = r.begin(); k < r.end(); ++k) d.positions[k] = positions[moved[k]];
-    });
+    encode(step, positions, moved, d);
     d.restated.assign(restated.begin(), restated.end());
     d.states.resize(restated.size());
     for (std::size_t k = 0; k < restated.size(); ++k) d.states[k] = states[restated[k]];
     entriesSinceKeyframe_ += entries;
     deltas_.push_back(std::move(d));
   }
+  stats_.push_back(stats);
   recount();
 }
 
@@ -95,7 +257,8 @@ void IterationCache::truncate(std::size_t last) {
   while (keyframes_.back().step > last) keyframes_.pop_back();
   entriesSinceKeyframe_ = 0;
   for (std::size_t s = keyframes_.back().step + 1; s <= last; ++s)
-    entriesSinceKeyframe_ += deltas_[s].moved.size() + deltas_[s].restated.size();
+    entriesSinceKeyframe_ += deltas_[s].movedCount + deltas_[s].restated.size();
+  decode(last, tail_.positions, tail_);  // the encoder continues from state `last`
   recount();
 }
 
@@ -103,6 +266,8 @@ void IterationCache::recount() {
   std::size_t b = 0;
   for (const auto& k : keyframes_) b += k.positions.size() * sizeof(glm::vec3) + k.states.size() + sizeof(Keyframe);
   for (const auto& d : deltas_) b += d.bytes() + kPerStepOverhead;
+  // The encoder's copy of the last state and its predictor (per vertex, not per step).
+  b += vertexCount_ * (sizeof(glm::vec3) + sizeof(Predictor));
   bytes_ = b;
   peakBytes_ = std::max(peakBytes_, bytes_);
 }
@@ -119,14 +284,66 @@ const IterationCache::Keyframe& IterationCache::keyframeFor(std::size_t step) co
   return *(it - 1);
 }
 
+void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions, Tail& t) const {
+  const Keyframe& kf = keyframeFor(step);
+  positions.assign(kf.positions.begin(), kf.positions.end());
+  t.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
+  glm::vec3* out = positions.data();
+  Predictor* tq = t.pred.data();
+  // One parallel loop over blocks of 4096 vertices, each replaying every step for its own
+  // vertices (a vertex's steps must be applied in order; different vertices are independent,
+  // and no chunk straddles a block). One loop per step instead would wake the workers once per
+  // step: hundreds of sparse steps then cost more in scheduling than in decoding.
+  const std::size_t nr = (vertexCount_ + (std::size_t(1) << kBlockShift) - 1) >> kBlockShift;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nr, 4), [&](const tbb::blocked_range<std::size_t>& rr) {
+    const std::uint32_t lo = std::uint32_t(rr.begin() << kBlockShift), hi = std::uint32_t(std::min(vertexCount_, rr.end() << kBlockShift));
+    for (std::size_t s = kf.step + 1; s <= step; ++s) {
+      const Delta& d = deltas_[s];
+      auto c = std::lower_bound(d.chunks.begin(), d.chunks.end(), lo,
+                                [](const Chunk& ch, std::uint32_t x) { return ch.firstVertex < x; });
+      for (; c != d.chunks.end() && c->firstVertex < hi; ++c) {
+        const std::uint8_t* p = d.code.data() + c->offset;
+        if (c->count & kRawChunk) {
+          const std::uint32_t n = c->count & ~kRawChunk, base = c->firstVertex & ~((1u << kBlockShift) - 1u);
+          for (std::uint32_t k = 0; k < n; ++k) {
+            std::uint16_t o;
+            std::memcpy(&o, p + 2 * k, 2);
+            const std::uint32_t v = base + o;
+            glm::vec3 q;
+            std::memcpy(&q, p + 2 * std::size_t(n) + sizeof(glm::vec3) * k, sizeof q);
+            glm::ivec3 change;
+            for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(out[v][a]));
+            out[v] = q;
+            tq[v] = {change, std::uint32_t(s)};
+          }
+          continue;
+        }
+        std::uint32_t prev = c->firstVertex - 1u;
+        for (std::uint32_t left = c->count; left > 0;) {
+          const std::uint32_t first = prev + 1u + readVarint(p);
+          const std::uint32_t len = readVarint(p) + 1u;
+          for (std::uint32_t v = first; v < first + len; ++v) {
+            const Predictor old = tq[v];
+            const glm::ivec3 pred = predicts(old.stamp, s, kf.step) ? old.change : glm::ivec3(0);
+            glm::ivec3 change;
+            for (int a = 0; a < 3; ++a) {
+              change[a] = std::int32_t(std::uint32_t(unzigzag(readVarint(p))) + std::uint32_t(pred[a]));
+              out[v][a] = std::bit_cast<float>(bitsOf(out[v][a]) + std::uint32_t(change[a]));
+            }
+            tq[v] = {change, std::uint32_t(s)};
+          }
+          prev = first + len - 1u;
+          left -= len;
+        }
+      }
+    }
+  });
+}
+
 void IterationCache::positionsAt(std::size_t step, std::vector<glm::vec3>& out) const {
   checkStep(step);
-  const Keyframe& kf = keyframeFor(step);
-  out.assign(kf.positions.begin(), kf.positions.end());
-  for (std::size_t s = kf.step + 1; s <= step; ++s) {
-    const Delta& d = deltas_[s];
-    for (std::size_t k = 0; k < d.moved.size(); ++k) out[d.moved[k]] = d.positions[k];
-  }
+  std::lock_guard<std::mutex> lock(decodeMutex_);  // the predictor scratch is shared
+  decode(step, out, scratch_);
 }
 
 void IterationCache::statesAt(std::size_t step, std::vector<VertexState>& out) const {

@@ -106,77 +106,94 @@ double vtkSincSeconds(const TriMesh& mesh, int iterations, int repeats) {
 }
 
 // One iteration = normals, projection, centring, voxel test, fixing, permeability (and the
-// guard when on), plus appending the result to the iteration cache. Timed in steady state:
-// after a warm-up step from the basis (the normals of a state are computed once, at the
-// end of the step that made it); the torus target is 10 voxels away, so every vertex is
-// still moving in these first steps.
-struct SteadyStepper {
-  Deformer d;
-  IterationCache cache;
-  SteadyStepper(const TorusCase& t, const DeformParams& p) : d(t.basis, t.volume, t.labels, p) {
-    cache.reset(d.positions(), d.states());
-    d.step();
-    cache.append(d.positions(), d.states(), d.moved(), d.restated(), StepStats{});
-  }
-  double stepSeconds(StepStats* out = nullptr) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const StepStats st = d.step();
-    const auto t1 = std::chrono::steady_clock::now();
-    cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
-    const auto t2 = std::chrono::steady_clock::now();
-    bestStep = std::min(bestStep, std::chrono::duration<double>(t1 - t0).count());
-    bestAppend = std::min(bestAppend, std::chrono::duration<double>(t2 - t1).count());
-    if (out) *out = st;
-    return std::chrono::duration<double>(t2 - t0).count();
-  }
-  double bestStep = 1e300, bestAppend = 1e300;  // the two parts, best of the calls
+// guard when on), plus storing the result in the iteration cache. Measured like the VTK
+// filter's marginal iteration: the wall time of kRunSteps consecutive iterations divided by
+// kRunSteps (so keyframes and the cache's first-touch page faults are amortised as in a real
+// wrap), best of 3 runs from the same state. Every run starts from the same warm state (one
+// step after the basis, normals known); the cache is reset before each run, and its memory
+// always comes fresh from the kernel (mmap), so no run reuses another's pages. The torus
+// target is 10 voxels away, so every vertex moves in every timed step.
+constexpr int kRunSteps = 10;
+
+struct RunTimes {
+  double total = 1e300, step = 1e300, append = 1e300;  // seconds per iteration, best run
+  StepStats last;
 };
 
+RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
+  Deformer d(t.basis, t.volume, t.labels, p);
+  d.step();
+  const std::vector<glm::vec3> warmPos = d.positions();
+  const std::vector<VertexState> warmStates = d.states();
+  RunTimes best;
+  for (int r = 0; r < runs; ++r) {
+    IterationCache cache;
+    d.setState(warmPos, warmStates);
+    cache.reset(d.positions(), d.states());
+    d.step();  // recomputes the normals that setState() dropped: not timed
+    cache.append(d.positions(), d.states(), d.moved(), d.restated(), StepStats{});
+    double stepS = 0.0, appendS = 0.0;
+    for (int k = 0; k < kRunSteps; ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      best.last = d.step();
+      const auto t1 = std::chrono::steady_clock::now();
+      cache.append(d.positions(), d.states(), d.moved(), d.restated(), best.last);
+      const auto t2 = std::chrono::steady_clock::now();
+      stepS += std::chrono::duration<double>(t1 - t0).count();
+      appendS += std::chrono::duration<double>(t2 - t1).count();
+    }
+    best.total = std::min(best.total, (stepS + appendS) / kRunSteps);
+    best.step = std::min(best.step, stepS / kRunSteps);
+    best.append = std::min(best.append, appendS / kRunSteps);
+  }
+  return best;
+}
+
+// One benchmark iteration = 3 runs of ours, then VTK's best-of-3 T(1) and T(1 + kRunSteps),
+// so both sides see the same load; repeat with --benchmark_repetitions and take medians.
 void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   TorusCase& t = bigTorus();
-  SteadyStepper stepper(t, DeformParams{});
-  double best = 1e300;
-  for (auto _ : state) {
-    const double s = stepper.stepSeconds();
-    best = std::min(best, s);
-    state.SetIterationTime(s);
-  }
   const double nv = double(t.basis.positions.size());
+  RunTimes ours;
+  double vtk1 = 0.0, vtkN = 0.0;
+  for (auto _ : state) {
+    ours = timeRuns(t, DeformParams{}, 3);
+    vtk1 = vtkSincSeconds(t.basis, 1, 3);
+    vtkN = vtkSincSeconds(t.basis, 1 + kRunSteps, 3);
+    state.SetIterationTime(ours.total);
+  }
   // VTK: one Update() with one iteration (includes the filter's own set-up), and the
-  // marginal cost of one more iteration, (T(11) - T(1)) / 10.
-  const double vtk1 = vtkSincSeconds(t.basis, 1, 3), vtk11 = vtkSincSeconds(t.basis, 11, 3);
-  const double ours = best * 1e9 / nv, vtkCall = vtk1 * 1e9 / nv, vtkIter = (vtk11 - vtk1) / 10.0 * 1e9 / nv;
+  // marginal cost of one more iteration, (T(1 + n) - T(1)) / n.
+  const double oursNs = ours.total * 1e9 / nv, vtkCall = vtk1 * 1e9 / nv, vtkIter = (vtkN - vtk1) / kRunSteps * 1e9 / nv;
   state.counters["vertices"] = nv;
-  state.counters["ns_per_vertex"] = ours;
+  state.counters["ns_per_vertex"] = oursNs;
   state.counters["vtk_sinc_call_ns_per_vertex"] = vtkCall;
   state.counters["vtk_sinc_iter_ns_per_vertex"] = vtkIter;
-  state.counters["ratio_vs_vtk_call"] = ours / vtkCall;
-  state.counters["ratio_vs_vtk_iter"] = ours / vtkIter;
-  state.counters["step_only_ns_per_vertex"] = stepper.bestStep * 1e9 / nv;
-  state.counters["cache_append_ns_per_vertex"] = stepper.bestAppend * 1e9 / nv;
+  state.counters["ratio_vs_vtk_call"] = oursNs / vtkCall;
+  state.counters["ratio_vs_vtk_iter"] = oursNs / vtkIter;
+  state.counters["step_only_ns_per_vertex"] = ours.step * 1e9 / nv;
+  state.counters["cache_append_ns_per_vertex"] = ours.append * 1e9 / nv;
 }
-BENCHMARK(BM_DeformIteration_1M_vs_VtkWindowedSinc)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK(BM_DeformIteration_1M_vs_VtkWindowedSinc)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   TorusCase& t = bigTorus();
   DeformParams off, on;
   on.preventIntersections = true;
-  SteadyStepper plain(t, off), guarded(t, on);
-  double bestOff = 1e300, bestOn = 1e300;
+  RunTimes plain, guarded;
   for (auto _ : state) {
-    bestOff = std::min(bestOff, plain.stepSeconds());
-    StepStats st;
-    const double s = guarded.stepSeconds(&st);
-    bestOn = std::min(bestOn, s);
-    state.counters["reverted"] = double(st.reverted);
-    state.SetIterationTime(s);
+    plain = timeRuns(t, off, 3);
+    guarded = timeRuns(t, on, 3);
+    state.SetIterationTime(guarded.total);
   }
   const double nv = double(t.basis.positions.size());
-  state.counters["ns_per_vertex_guard"] = bestOn * 1e9 / nv;
-  state.counters["ns_per_vertex_plain"] = bestOff * 1e9 / nv;
-  state.counters["guard_cost_ratio"] = bestOn / bestOff;
+  state.counters["reverted"] = double(guarded.last.reverted);
+  state.counters["ns_per_vertex_guard"] = guarded.total * 1e9 / nv;
+  state.counters["ns_per_vertex_plain"] = plain.total * 1e9 / nv;
+  state.counters["guard_cost_ratio"] = guarded.total / plain.total;
+  state.counters["guard_step_only_ratio"] = guarded.step / plain.step;
 }
-BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(5);
+BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // A realistic wrap (at most 200 steps): the MR phantom's brain from its mask dilated by 3 voxels,
 // at cell size 1 (about 200k vertices).

@@ -42,8 +42,8 @@ struct StepStats {
 
 class Deformer {
 public:
-  /// `volume` (raw values, for snapping) and `labels` (classify() output on the same grid:
-  /// non-zero = target) are kept by reference. The basis mesh gives the connectivity, the
+  /// `volume` (raw values, for snapping) is kept by reference; `labels` (classify() output on
+  /// the same grid: non-zero = target) is read once, here. The basis mesh gives the connectivity, the
   /// initial state (all vertices free) and the guard radius of Prevent Intersections.
   /// Throws ValueError for an empty/invalid mesh, invalid params or mismatched grids.
   Deformer(TriMesh basis, const Volume& volume, const Volume& labels, DeformParams params);
@@ -82,11 +82,23 @@ private:
   };
   void ensureNormals();
   void computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out);
+  void computeFaceNormals(const std::vector<glm::vec3>& positions);
+  glm::vec3 meanOfFaceNormals(std::size_t v) const;  // of faceNormals_
   StepStats pass(const PassOptions& opt);
   std::size_t guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
                                  std::vector<VertexState>& afterStates, const std::vector<VertexState>& beforeStates,
                                  std::vector<std::uint8_t>& movedFlags);
   bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
+  void buildTargetBricks();
+  std::size_t brickWord(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return std::size_t((i >> 2) + brickDims_.x * ((j >> 2) + brickDims_.y * (k >> 2)));
+  }
+  static unsigned brickBit(std::int64_t i, std::int64_t j, std::int64_t k) {
+    return unsigned((i & 3) | ((j & 3) << 2) | ((k & 3) << 4));
+  }
+  bool isTarget(std::int64_t i, std::int64_t j, std::int64_t k) const {  // voxel inside the volume
+    return (targetBricks_[brickWord(i, j, k)] >> brickBit(i, j, k)) & 1u;
+  }
 
   TriMesh mesh_;
   MeshTopology topo_;
@@ -97,6 +109,9 @@ private:
 
   std::vector<glm::vec3> positions_;
   std::vector<VertexState> states_;
+  // labels_ != 0 as 1 bit per voxel in 4x4x4 bricks (labels_ must not change afterwards).
+  std::vector<std::uint64_t> targetBricks_;
+  glm::i64vec3 brickDims_{0};
   std::vector<std::uint32_t> moved_, restated_;
 
   // Scratch, reused between steps.
@@ -107,6 +122,12 @@ private:
   std::vector<VertexState> nextStates_;
   std::vector<std::uint8_t> movedFlags_;
   std::vector<glm::vec3> nextMeanNormals_;
+  struct BlockAcc {  // statistics of one block of vertices, combined in block order
+    double motion = 0.0, maxMotion = 0.0;
+    std::size_t fixed = 0, moved = 0, snapped = 0, released = 0, reverted = 0, restated = 0;
+    std::size_t movedAt = 0, restatedAt = 0;
+  };
+  std::vector<BlockAcc> blockAcc_;
   std::unique_ptr<detail::SpatialHash, void (*)(detail::SpatialHash*)> guardHash_{nullptr, nullptr};
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
 };

@@ -7,8 +7,16 @@
 // A new keyframe is taken once the deltas since the last one hold more than
 // `keyframeFactor` x vertexCount entries, so rebuilding any state costs at most one copy
 // plus keyframeFactor x vertexCount sequential writes, whatever the step.
+//
+// A delta stores each moved vertex's new position losslessly as the change of its float bits
+// relative to the vertex's change in the previous step (a smooth motion repeats itself), in
+// zigzag varints: ~3 bytes per moved vertex instead of 16. Fresh memory is what an append
+// costs on a VM (first-touch page faults ~1.5-2 ns per byte here), so bytes are time.
 #include <cstdint>
+#include <mutex>
+#include <new>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -28,6 +36,9 @@ template <class T> struct CacheAllocator {
   CacheAllocator() = default;
   template <class U> CacheAllocator(const CacheAllocator<U>&) noexcept {}
   T* allocate(std::size_t n) { return static_cast<T*>(allocateCacheBlock(n * sizeof(T))); }
+  // resize() default-initialises (no zero fill): every byte is written once, by the cache.
+  template <class U> void construct(U* p) noexcept { ::new (static_cast<void*>(p)) U; }
+  template <class U, class... A> void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
   void deallocate(T* p, std::size_t n) noexcept { freeCacheBlock(p, n * sizeof(T)); }
   template <class U> bool operator==(const CacheAllocator<U>&) const noexcept { return true; }
 };
@@ -36,8 +47,11 @@ template <class T> using CacheVector = std::vector<T, CacheAllocator<T>>;
 
 class IterationCache {
 public:
-  /// keyframeFactor: delta entries (per vertex) allowed between keyframes. Default 3.
-  explicit IterationCache(double keyframeFactor = 3.0) : keyframeFactor_(keyframeFactor) {}
+  /// keyframeFactor: delta entries (per vertex) allowed between keyframes. Default 4: a delta
+  /// entry decodes in ~1-2 ns (showing a step), a keyframe costs 13 bytes per vertex.
+  explicit IterationCache(double keyframeFactor = 4.0) : keyframeFactor_(keyframeFactor) {}
+  IterationCache(const IterationCache&) = delete;
+  IterationCache& operator=(const IterationCache&) = delete;
 
   /// Forgets everything and stores M_0.
   void reset(std::span<const glm::vec3> positions, std::span<const VertexState> states);
@@ -62,24 +76,46 @@ public:
   /// Bytes of one full copy of a state (positions + states), for comparisons.
   std::size_t fullStateBytes() const { return vertexCount_ * (sizeof(glm::vec3) + sizeof(VertexState)); }
 
+  struct Predictor {  // internal (public only for the encoder's helpers)
+    glm::ivec3 change;
+    std::uint32_t stamp;
+  };
+
 private:
   struct Keyframe {
     std::size_t step = 0;
     detail::CacheVector<glm::vec3> positions;
     detail::CacheVector<VertexState> states;
   };
+  struct Chunk {               // consecutive entries of a step's moved list, within one vertex block
+    std::uint32_t firstVertex;  // its first moved vertex
+    std::uint32_t count;        // its entries
+    std::uint64_t offset;       // where its bytes start in Delta::code
+  };
   struct Delta {  // M_{step-1} -> M_step; empty for keyframe steps
-    detail::CacheVector<std::uint32_t> moved;     // vertices whose position changed
-    detail::CacheVector<glm::vec3> positions;     // their new positions
+    std::size_t movedCount = 0;                   // vertices whose position changed
+    detail::CacheVector<Chunk> chunks;            // decodable in parallel
+    detail::CacheVector<std::uint8_t> code;       // runs of moved indices + varint residuals
     detail::CacheVector<std::uint32_t> restated;  // vertices whose state changed
     detail::CacheVector<VertexState> states;      // their new states
     std::size_t bytes() const {
-      return moved.size() * 4 + positions.size() * sizeof(glm::vec3) + restated.size() * 4 + states.size();
+      return chunks.size() * sizeof(Chunk) + code.size() + restated.size() * 4 + states.size();
     }
+  };
+  // Positions of a state plus the predictor of the next delta: each vertex's bit change in
+  // the step it last moved (`stamp`), in one 16-byte record (one cache line per vertex).
+  // The cache keeps one for its last state (to encode) and one as scratch for rebuilding
+  // (under `decodeMutex_`).
+  struct Tail {
+    std::vector<glm::vec3> positions;
+    std::vector<Predictor> pred;
   };
   const Keyframe& keyframeFor(std::size_t step) const;
   void checkStep(std::size_t step) const;
   void recount();
+  void encode(std::size_t step, std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, Delta& d);
+  // t = state `step` with its predictor; positions into `positions` (t.positions or a caller's).
+  void decode(std::size_t step, std::vector<glm::vec3>& positions, Tail& t) const;
 
   double keyframeFactor_;
   std::size_t vertexCount_ = 0;
@@ -88,6 +124,10 @@ private:
   std::vector<StepStats> stats_;
   std::size_t entriesSinceKeyframe_ = 0;
   std::size_t bytes_ = 0, peakBytes_ = 0;
+  Tail tail_;                         // the last state, for encoding the next delta
+  mutable Tail scratch_;
+  std::vector<std::size_t> chunkStarts_;  // encoder scratch
+  mutable std::mutex decodeMutex_;
 };
 
 }  // namespace surfwrap

@@ -1,0 +1,149 @@
+// The iteration cache's compact deltas (varint bit changes against a per-vertex predictor)
+// must rebuild every state bit for bit: many vertices (several chunks and decode ranges),
+// dense and sparse steps, motions of every size and sign, zero crossings, NaN-free but
+// extreme floats, truncation in the middle of a predictor run and continuing from there.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include <tbb/global_control.h>
+
+#include "surfwrap/core/error.h"
+#include "surfwrap/deform/iteration_cache.h"
+
+namespace surfwrap {
+namespace {
+
+bool sameBits(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(glm::vec3)) == 0;
+}
+
+struct Trajectory {
+  std::vector<std::vector<glm::vec3>> pos;
+  std::vector<std::vector<VertexState>> st;
+};
+
+// Step s moves a pattern of vertices: smooth runs (the predictor's case), jumps, sign flips,
+// tiny and huge coordinates; every 7th step is sparse, every 11th step moves nothing.
+void stepOnce(std::mt19937& rng, int s, std::vector<glm::vec3>& pos, std::vector<VertexState>& st,
+              std::vector<std::uint32_t>& moved, std::vector<std::uint32_t>& restated) {
+  moved.clear();
+  restated.clear();
+  std::uniform_real_distribution<float> jump(-1.0f, 1.0f);
+  const std::size_t nv = pos.size();
+  if (s % 11 == 0) return;
+  for (std::uint32_t v = 0; v < nv; ++v) {
+    const bool sparse = s % 7 == 0;
+    if (sparse ? (v * 2654435761u + std::uint32_t(s)) % 97 != 0 : (v + std::uint32_t(s)) % 13 == 0) continue;
+    glm::vec3 q = pos[v];
+    switch (v % 5) {
+      case 0: q += glm::vec3(0.25f, -0.125f, 0.01f); break;                // smooth
+      case 1: q += glm::vec3(jump(rng), jump(rng), jump(rng)); break;     // random
+      case 2: q = -q + glm::vec3(1e-3f); break;                            // sign flips
+      case 3: q *= (s % 2 ? 1e6f : 1e-6f); break;                          // huge / tiny
+      default: q.x = std::nextafter(q.x, 1e30f); break;                    // one ulp
+    }
+    if (q == pos[v] && std::memcmp(&q, &pos[v], sizeof q) == 0) continue;
+    pos[v] = q;
+    moved.push_back(v);
+    if (v % 3 == 0) {
+      st[v] = st[v] == VertexState::Fixed ? VertexState::Free : VertexState::Fixed;
+      restated.push_back(v);
+    }
+  }
+}
+
+TEST(IterationCacheTest, CompactDeltasRebuildEveryStateExactlyAtAnyThreadCount) {
+  const std::size_t nv = 70001;  // > 8 chunks of 8192 moved entries and > 16 decode ranges
+  for (int threads : {1, 2}) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    std::mt19937 rng(11);
+    std::vector<glm::vec3> pos(nv);
+    for (std::size_t v = 0; v < nv; ++v) pos[v] = glm::vec3(float(v % 300) * 0.7f, float(v / 300) * 0.3f, 0.5f);
+    std::vector<VertexState> st(nv, VertexState::Free);
+    IterationCache cache(4.0);
+    cache.reset(pos, st);
+    Trajectory truth{{pos}, {st}};
+    std::vector<std::uint32_t> moved, restated;
+    for (int s = 1; s <= 40; ++s) {
+      stepOnce(rng, s, pos, st, moved, restated);
+      cache.append(pos, st, moved, restated, StepStats{});
+      truth.pos.push_back(pos);
+      truth.st.push_back(st);
+    }
+    EXPECT_GT(cache.keyframeCount(), 3u);
+    for (std::size_t s = 0; s < truth.pos.size(); ++s) {
+      std::vector<glm::vec3> p;
+      std::vector<VertexState> q;
+      cache.positionsAt(s, p);
+      cache.statesAt(s, q);
+      ASSERT_TRUE(sameBits(p, truth.pos[s])) << "step " << s << ", " << threads << " threads";
+      ASSERT_EQ(q, truth.st[s]) << "step " << s;
+    }
+    // Truncate inside a run of deltas, continue with different motion: still exact.
+    cache.truncate(22);
+    pos = truth.pos[22];
+    st = truth.st[22];
+    truth.pos.resize(23);
+    truth.st.resize(23);
+    for (int s = 23; s <= 30; ++s) {
+      stepOnce(rng, s + 100, pos, st, moved, restated);
+      cache.append(pos, st, moved, restated, StepStats{});
+      truth.pos.push_back(pos);
+      truth.st.push_back(st);
+    }
+    ASSERT_EQ(cache.size(), 31u);
+    for (std::size_t s = 20; s < truth.pos.size(); ++s) {
+      std::vector<glm::vec3> p;
+      cache.positionsAt(s, p);
+      ASSERT_TRUE(sameBits(p, truth.pos[s])) << "after truncate, step " << s;
+    }
+  }
+}
+
+TEST(IterationCacheTest, SmoothMotionCostsAboutThreeBytesPerMovedVertex) {
+  // Every vertex moves by the same small amount each step (the steady state of a wrap):
+  // the bit change repeats, so each delta holds ~one byte per coordinate, not 16 bytes.
+  const std::size_t nv = 50000;
+  std::vector<glm::vec3> pos(nv);
+  for (std::size_t v = 0; v < nv; ++v) pos[v] = glm::vec3(100.0f + float(v % 200), 50.0f + float(v / 200) * 0.2f, 40.0f);
+  std::vector<VertexState> st(nv, VertexState::Free);
+  std::vector<std::uint32_t> all(nv);
+  for (std::uint32_t v = 0; v < nv; ++v) all[v] = v;
+  IterationCache cache(100.0);  // no keyframe in this test
+  cache.reset(pos, st);
+  cache.append(pos, st, {}, {}, StepStats{});
+  const std::size_t before = cache.bytes();
+  for (int s = 0; s < 10; ++s) {
+    for (auto& p : pos) p += glm::vec3(0.001f, -0.002f, 0.0005f);
+    cache.append(pos, st, all, {}, StepStats{});
+  }
+  EXPECT_EQ(cache.keyframeCount(), 1u);
+  const double perVertexStep = double(cache.bytes() - before) / (10.0 * double(nv));
+  EXPECT_LT(perVertexStep, 4.5);  // measured ~3.2 (the first step has no predictor)
+  std::vector<glm::vec3> p;
+  cache.positionsAt(cache.size() - 1, p);
+  EXPECT_TRUE(sameBits(p, pos));
+}
+
+TEST(IterationCacheTest, RejectsUnsortedOrOutOfRangeMovedLists) {
+  std::vector<glm::vec3> pos(10, glm::vec3(1.0f));
+  std::vector<VertexState> st(10, VertexState::Free);
+  IterationCache cache;
+  cache.reset(pos, st);
+  const std::vector<std::uint32_t> unsorted{3, 2}, outside{4, 10};
+  EXPECT_THROW(cache.append(pos, st, unsorted, {}, StepStats{}), ValueError);
+  EXPECT_THROW(cache.append(pos, st, outside, {}, StepStats{}), ValueError);
+  EXPECT_EQ(cache.size(), 1u);  // nothing appended
+  pos[2] = glm::vec3(2.0f);
+  const std::vector<std::uint32_t> ok{2};
+  cache.append(pos, st, ok, {}, StepStats{});
+  std::vector<glm::vec3> p;
+  cache.positionsAt(1, p);
+  EXPECT_TRUE(sameBits(p, pos));
+}
+
+}  // namespace
+}  // namespace surfwrap
