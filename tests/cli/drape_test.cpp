@@ -198,6 +198,16 @@ TEST_F(DrapeCli, MultiValuedMeshSurfaceIsRefused) {
   EXPECT_NE(w.err.find("covers no column"), std::string::npos) << w.err;
 }
 
+TEST_F(DrapeCli, SurfaceWhollyOnTheEventIsAnErrorNamingTheCount) {
+  // The true horizon itself, unshifted: every vertex starts on a trough voxel and none can move.
+  const CliRun r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("truth.xyz"),
+                                "--out", path("on_event.xyz")});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "surfwrap: error: all 8000 basis vertices start on target voxels, so none can move; shift the "
+                   "surface off the event with --shift\n");
+  EXPECT_FALSE(fs::exists(path("on_event.xyz")));
+}
+
 TEST_F(DrapeCli, RaiseFromBelow) {
   // The true horizon shifted 3 samples down, draped upward.
   const CliRun r = runSurfwrap({"drape", "--target", path("fh.nii"), "--range", "-100:-0.9", "--surface", path("truth.xyz"), "--shift",
