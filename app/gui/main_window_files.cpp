@@ -1,0 +1,223 @@
+// Main window: export (mesh, labels, Z-grid) and project files (save, open with everything
+// checked before the state is replaced, clear, ask to save). Split from main_window.cpp.
+#include <algorithm>
+
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QLabel>
+#include <QMessageBox>
+#include <QSignalBlocker>
+#include <QStackedWidget>
+#include <QStatusBar>
+#include <QTreeWidget>
+
+#include "main_window.h"
+#include "mesh_tools.h"
+#include "project_params.h"
+#include "surfwrap/core/classification.h"
+#include "surfwrap/core/synth.h"
+#include "surfwrap/io/mesh_io.h"
+#include "surfwrap/io/volume_io.h"
+#include "surfwrap/io/zgrid_io.h"
+#include "surfwrap/painter/basis_mesh.h"
+#include "surfwrap/painter/cell_grid.h"
+
+namespace surfwrap::gui {
+
+namespace {
+const char* kProjectFilter = "Surface Wrapping project (*.swproj)";
+QString qs(const std::string& s) { return QString::fromStdString(s); }
+}  // namespace
+
+// ---------------------------------------------------------------- export
+bool MainWindow::exportMesh(const QString& path) {
+  const MeshEntry* m = selectedMesh();
+  if (!m) m = meshByKind(MeshKind::Wrapped);
+  if (!m) m = meshByKind(MeshKind::Basis);
+  if (!m) {
+    reportError("There is no mesh to export.");
+    return false;
+  }
+  try {
+    writeMesh(path.toStdString(), m->mesh, m->toWorld);
+    addRecent(path);
+    statusBar()->showMessage("Exported " + m->name + " to " + path, 8000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot export %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::exportLabels(const QString& path) {
+  const MeshEntry* m = meshByKind(MeshKind::Wrapped);
+  const Volume* t = targetVolume();
+  if (!m || !t) {
+    reportError("Run Surface Wrapping first: labels are the inside of the wrapped mesh.");
+    return false;
+  }
+  try {
+    Volume labels = voxelizeMesh(m->mesh, *t);
+    writeVolume(path.toStdString(), labels, t);
+    statusBar()->showMessage(QString("Exported %1 labelled voxels to %2").arg(countTargets(labels)).arg(path), 8000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot export %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::exportZGrid(const QString& path) {
+  const MeshEntry* m = meshByKind(MeshKind::Wrapped);
+  if (!m) m = selectedMesh();
+  const Volume* t = targetVolume();
+  if (!m || !t) {
+    reportError("There is no surface to export as a Z-grid.");
+    return false;
+  }
+  try {
+    writeZGrid(path.toStdString(), meshToZGrid(m->mesh, *t), *t);
+    statusBar()->showMessage("Exported Z-grid to " + path, 8000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot export %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+// ---------------------------------------------------------------- projects
+
+ProjectFile MainWindow::currentProject() const {
+  ProjectFile p;
+  for (auto& v : volumes_) p.volumePaths.push_back(v->path.toStdString());
+  p.targetVolume = std::max(0, target_);
+  for (auto& m : meshes_) {
+    if (m->kind == MeshKind::Imported) p.meshPaths.push_back(m->path.toStdString());
+    if (m->kind == MeshKind::ZGrid) p.zgridPaths.push_back(m->path.toStdString());
+  }
+  try {
+    Classifier c = panel_->classifier();
+    p.range = c.first();
+    p.range2 = c.second();
+  } catch (const Error&) {
+    p.range = TargetRange{0, 0};  // an inverted range in the spin boxes is not saved
+  }
+  p.process = panel_->mode() == ProcessMode::Wrapping ? "wrapping" : "draping";
+  p.parameters = paramsToWords(panel_->params());
+  p.cellSize = basisCellSize_;
+  p.paintedCells = paintedCells_;
+  if (auto* b = meshByKind(MeshKind::Basis)) p.basis = b->mesh;
+  p.step = session_ ? panel_->currentStep() : -1;
+  p.tightenFrom = tightenFrom_;
+  return p;
+}
+
+bool MainWindow::saveProjectTo(const QString& path) {
+  try {
+    saveProject(path.toStdString(), currentProject());
+    projectPath_ = path;
+    dirty_ = false;
+    updateTitle();
+    addRecent(path);
+    statusBar()->showMessage("Saved " + path, 5000);
+    return true;
+  } catch (const Error& e) {
+    reportError(QString("Cannot save %1: %2").arg(path, e.what()));
+    return false;
+  }
+}
+
+bool MainWindow::openProject(const QString& path) {
+  if (isRunning()) {
+    reportError("Wait for the run to finish (or cancel it) before opening a project.");
+    return false;
+  }
+  // Everything is read and checked before the current state is touched.
+  ProjectFile p;
+  DeformParams params;
+  std::vector<std::pair<Volume, QString>> vols;
+  try {
+    p = loadProject(path.toStdString());
+    const bool wrap = p.process == "wrapping";
+    params = paramsFromWords(p.parameters, wrap ? DeformParams{} : DeformParams::drapingDefaults());
+    if (p.volumePaths.empty()) throw FormatError(path.toStdString() + ": the project names no volume");
+    for (const auto& vp : p.volumePaths) {
+      const QString q = qs(vp);
+      if (q.startsWith("demo:")) vols.emplace_back(makeSynthetic(q.mid(5).toStdString()).volume, q);
+      else vols.emplace_back(readVolume(vp), q);
+    }
+    const Volume& t = vols[std::size_t(p.targetVolume)].first;
+    if (p.basis.empty() && !p.paintedCells.empty()) {
+      // Only the paint was saved: rebuild the basis mesh from it (thesis 3.5.1).
+      painter::CellGrid cells = painter::CellGrid::forVolume(t.dims(), p.cellSize);
+      for (const auto& c : p.paintedCells) {
+        if (!cells.contains(c[0], c[1], c[2]))
+          throw FormatError(path.toStdString() + ": a painted cell lies outside the target volume");
+        cells.set(c[0], c[1], c[2], true);
+      }
+      p.basis = painter::buildBasisMesh(cells, p.cellSize, nullptr, t.dims());
+    }
+    for (const auto& v : p.basis.positions)
+      if (!(v.x > -2 && v.y > -2 && v.z > -2 && v.x < t.nx() + 1 && v.y < t.ny() + 1 && v.z < t.nz() + 1))
+        throw FormatError(path.toStdString() + ": the basis mesh lies outside the target volume");
+  } catch (const Error& e) {
+    reportError(QString("Cannot open project %1: %2").arg(path, e.what()));
+    return false;
+  }
+  clearAll();
+  for (auto& [v, q] : vols) addVolume(std::move(v), q, q.startsWith("demo:") ? "Demo: " + q.mid(5) : QFileInfo(q).fileName());
+  target_ = -1;
+  setTarget(p.targetVolume);
+  panel_->setMode(p.process == "wrapping" ? ProcessMode::Wrapping : ProcessMode::Draping, false);
+  panel_->setParams(params);
+  panel_->setTargetRanges(p.range, p.range2);
+  for (const auto& m : p.meshPaths) importMesh(qs(m));
+  for (const auto& z : p.zgridPaths) importZGrid(qs(z));
+  if (!p.basis.empty()) setBasis(p.basis, p.cellSize, p.cellSize > 0 ? QString("Painted basis: cell size %1").arg(p.cellSize) : QString("Basis from project"));
+  paintedCells_ = p.paintedCells;
+  projectPath_ = path;
+  addRecent(path);
+  dirty_ = false;
+  updateTitle();
+  if (p.step >= 0 && !p.basis.empty()) {
+    // Cached steps are not stored: re-run, then replay Tighten Mesh and show the saved step.
+    pendingStep_ = p.step;
+    pendingTighten_ = p.tightenFrom;
+    startRun();
+  }
+  return true;
+}
+
+void MainWindow::clearAll() {
+  if (isRunning()) return;
+  resetSession();
+  while (!meshes_.empty()) removeMeshEntry(meshes_.back()->uid);
+  {
+    QSignalBlocker b(dataList_);
+    for (auto& v : volumes_) delete v->item;
+  }
+  volumes_.clear();
+  target_ = -1;
+  view_->setVolume(Volume{});
+  volumeStatus_->clear();
+  volumeStatus_->hide();
+  paintedCells_.clear();
+  basisCellSize_ = 0;
+  panel_->setBasisAvailable(false, "No bounding mesh");
+  projectPath_.clear();
+  optionsStack_->setCurrentIndex(0);
+}
+
+bool MainWindow::maybeSave() {
+  if (!dirty_ || !interactive_) return true;
+  const auto answer = QMessageBox::question(this, "Unsaved changes",
+                                            "The project has unsaved changes (paint, parameters, wrapping). Save them?",
+                                            QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel);
+  if (answer == QMessageBox::Cancel) return false;
+  if (answer == QMessageBox::Discard) return true;
+  QString p = projectPath_;
+  if (p.isEmpty()) p = QFileDialog::getSaveFileName(this, "Save project", dialogFolder(), kProjectFilter);
+  return !p.isEmpty() && saveProjectTo(p);
+}
+
+}  // namespace surfwrap::gui
