@@ -6,4 +6,6 @@ cd "$(dirname "$0")/.."
 scripts/deps.sh
 scripts/build.sh
 cd build
+# deps.sh installed mricron-data and python3-segyio: tests needing them must run, not skip.
+export SURFWRAP_REQUIRE_FIXTURES=1
 xvfb-run -a -s "-screen 0 1600x1000x24" ctest --output-on-failure -j2 --timeout 900 "$@"

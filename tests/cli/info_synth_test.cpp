@@ -1,6 +1,8 @@
 // `surfwrap info` and `surfwrap synth`: the contract's output lines, exit codes and the
 // single stderr line on bad input, both in-process (runCli) and through the built binary.
 #include <gtest/gtest.h>
+
+#include "fixtures.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -76,7 +78,7 @@ protected:
 }  // namespace
 
 TEST_F(InfoSynthCli, InfoOnCh2PrintsGeometryFromTheSform) {
-  if (!fs::exists(kCh2)) GTEST_SKIP() << kCh2 << " missing: install Debian package mricron-data";
+  if (!fs::exists(kCh2)) SURFWRAP_SKIP_WITHOUT_FIXTURE(kCh2 << " missing: install Debian package mricron-data");
   const RunResult r = binary(std::string("info ") + kCh2, dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.err, "");

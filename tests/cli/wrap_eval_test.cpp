@@ -1,6 +1,8 @@
 // `surfwrap wrap` and `surfwrap eval` end to end: files in, files out, exit codes, the
 // report fields of the command-line contract, and accuracy on synthetic and real data.
 #include <gtest/gtest.h>
+
+#include "fixtures.h"
 #include <unistd.h>
 
 #include <chrono>
@@ -262,7 +264,7 @@ TEST_F(WrapEvalCli, EvalOfIdenticalMapsIsPerfect) {
 // with ch2bet, next to the basis' own agreement.
 TEST_F(WrapEvalCli, Ch2BrainFromRoughBasis) {
   const std::string ch2 = "/usr/share/mricron/templates/ch2.nii.gz", bet = "/usr/share/mricron/templates/ch2bet.nii.gz";
-  if (!fs::exists(ch2) || !fs::exists(bet)) GTEST_SKIP() << "mricron-data not installed";
+  if (!fs::exists(ch2) || !fs::exists(bet)) SURFWRAP_SKIP_WITHOUT_FIXTURE("mricron-data not installed");
   const Volume betVol = readVolume(bet);
   Volume truth = betVol.sameGrid(VoxelType::UInt8);
   for (std::int64_t i = 0; i < truth.voxelCount(); ++i) truth.setValue(i, betVol.value(i) > 0 ? 1.0 : 0.0);

@@ -2,6 +2,8 @@
 // with an oblique affine, header reuse for label maps, and every kind of bad file.
 #include <gtest/gtest.h>
 
+#include "fixtures.h"
+
 #include <cmath>
 
 #include "io_test_util.h"
@@ -15,7 +17,7 @@ namespace {
 const char* kCh2 = "/usr/share/mricron/templates/ch2.nii.gz";
 
 #define REQUIRE_CH2()                                                                     \
-  if (!std::filesystem::exists(kCh2)) GTEST_SKIP() << kCh2 << " missing: install Debian package mricron-data"
+  if (!std::filesystem::exists(kCh2)) SURFWRAP_SKIP_WITHOUT_FIXTURE(kCh2 << " missing: install Debian package mricron-data")
 
 }  // namespace
 
