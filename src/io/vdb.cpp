@@ -174,6 +174,14 @@ private:
       const std::uint32_t bytes = pod<std::uint32_t>("metadata size");
       const std::uint64_t start = pos_;
       skip(bytes, what + " entry '" + name + "'");
+      // OpenVDB reads a fixed-size value (vec3i, int64, ...) by its type, ignoring the
+      // stored size: a wrong size shifts every later length (a 40 s, gigabyte string).
+      if (type != "string" && type != "__delayedload" && openvdb::Metadata::isRegisteredType(type)) {
+        const openvdb::Index32 expected = openvdb::Metadata::createMetadata(type)->size();
+        if (expected > 0 && bytes != expected)
+          fail(what + " entry '" + name + "' of type " + type + " holds " + std::to_string(bytes) + " bytes, not " +
+               std::to_string(expected));
+      }
       if (type == "__delayedload" && bytes > 0) {
         const std::uint64_t outer = size_;
         pos_ = start;
@@ -430,7 +438,10 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
   }
 }
 
-void checkVdbStructure(const std::string& path) { VdbWalker(path, where(path)).walk(); }
+void checkVdbStructure(const std::string& path) {
+  initializeOpenVdb();  // the walk asks OpenVDB for the sizes of its metadata types
+  VdbWalker(path, where(path)).walk();
+}
 
 Volume readVdb(const std::string& path, Progress* progress) { return readVdb(path, VolumeReadOptions{}, progress); }
 

@@ -255,6 +255,16 @@ TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
   // OpenVDB resized a vector to that count, 17 GB, for a 20 KB file).
   m = patch32(good.find("__delayedload") + std::strlen("__delayedload") + 4, 0x72000004u);
   EXPECT_NE(m.find("claims 1912602628 leaf nodes"), std::string::npos) << m;
+  // A vec3i renamed vec4i (fuzz_vdb timeout-0ae0941d): OpenVDB reads 16 bytes where 12 are
+  // stored, every later length shifts, and it spent 40 s building a huge string.
+  {
+    std::string t = good;
+    const std::size_t at = t.find("vec3i");
+    t[at + 3] = '4';
+    writeAll(path("bad.vdb"), t);
+    m = errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
+    EXPECT_NE(m.find("of type vec4i holds 12 bytes, not 16"), std::string::npos) << m;
+  }
   // A grid whose end lies beyond the file (the artifact's descriptor too).
   const std::size_t gridName = good.find("density");
   const std::size_t endPos = gridName + std::strlen("density") + 4 + std::strlen("Tree_float_5_4_3") + 4 + 16;
