@@ -132,10 +132,20 @@ void MainWindow::offerRecovery() {
                             QString("Surface Wrapping did not close normally. Restore the work autosaved at %1%2?")
                                 .arg(when, what),
                             QMessageBox::Yes | QMessageBox::No, QMessageBox::Yes) != QMessageBox::Yes) {
+    // A reflex "No" must not lose the work: set it aside (this session's autosaves would
+    // overwrite it) where Open Project finds it.
+    const QString kept = declinedAutosavePath();
+    QFile::remove(kept);
+    if (QFile::rename(autosavePath_, kept))
+      statusBar()->showMessage("The autosaved work was kept as " + kept + " (File > Open Project)", 15000);
     removeAutosave();
     return;
   }
   restoreAutosave();  // says so in the status bar
+}
+
+QString MainWindow::declinedAutosavePath() const {
+  return autosavePath_.isEmpty() ? QString() : QFileInfo(autosavePath_).absolutePath() + "/declined-autosave.swproj";
 }
 
 void MainWindow::removeAutosave() {

@@ -121,8 +121,11 @@ public:
   bool hasRecoverableWork() const;
   /// Opens the autosave as unsaved work (the user saves it under a name); false on failure.
   bool restoreAutosave();
-  /// Asks the user whether to restore (interactive) or restores silently (tests).
+  /// Asks the user whether to restore (interactive) or restores silently (tests). "No" sets
+  /// the autosave aside as declinedAutosavePath() instead of deleting it.
   void offerRecovery();
+  /// `declined-autosave.swproj` next to the autosave: the last autosave the user declined.
+  QString declinedAutosavePath() const;
 
 signals:
   void runFinished(bool ok);

@@ -8,19 +8,23 @@
 #include <QApplication>
 #include <QDoubleSpinBox>
 #include <QTreeWidget>
+#include <QFileInfo>
 #include <QLabel>
+#include <QMessageBox>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QScrollArea>
 #include <QStatusBar>
 #include <QSignalSpy>
 #include <QTest>
+#include <QTimer>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include "main_window.h"
 #include "surfwrap/core/synth.h"
+#include "surfwrap/io/project_io.h"
 #include "surfwrap/io/volume_io.h"
 
 using namespace surfwrap;
@@ -291,4 +295,41 @@ TEST(MainWindowPolish, RunAndTheStepsSliderStayInViewOnASmallScreen) {
   auto* scroll = w.processPanel()->findChild<QScrollArea*>("parameterScroll");
   ASSERT_NE(scroll, nullptr);
   EXPECT_TRUE(scroll->isVisible());
+}
+
+TEST(MainWindowPolish, DecliningTheRestoreKeepsTheWorkAside) {
+  const fs::path dir = fs::temp_directory_path() / ("surfwrap_polish_decline_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const QString autosave = QString::fromStdString((dir / "autosave.swproj").string());
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    w.setAutosavePath(autosave);
+    w.show();
+    ASSERT_TRUE(w.loadDemo("salt-dome"));
+    ASSERT_TRUE(w.autosaveNow());
+  }  // no closeEvent: as after a crash
+  const ProjectFile before = loadProject(autosave.toStdString());
+  MainWindow again;  // interactive: the question is asked
+  again.setAutosavePath(autosave);
+  again.show();
+  ASSERT_TRUE(again.hasRecoverableWork());
+  bool answered = false;
+  QTimer::singleShot(200, &again, [&] {
+    auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
+    if (!box) return;
+    EXPECT_TRUE(box->text().contains("salt-dome demo")) << box->text().toStdString();
+    box->button(QMessageBox::No)->click();
+    answered = true;
+  });
+  again.offerRecovery();
+  ASSERT_TRUE(answered) << "no restore question was shown";
+  EXPECT_FALSE(again.hasRecoverableWork()) << "declined: not offered again";
+  ASSERT_TRUE(QFileInfo::exists(again.declinedAutosavePath())) << "declined work is kept, not deleted";
+  const ProjectFile kept = loadProject(again.declinedAutosavePath().toStdString());
+  EXPECT_EQ(kept.paintedCells, before.paintedCells);
+  EXPECT_EQ(kept.volumePaths, before.volumePaths);
+  EXPECT_EQ(again.paintedCellCount(), 0u) << "nothing was restored";
+  fs::remove_all(dir);
 }
