@@ -77,8 +77,8 @@ void densifySlab(const GridT& grid, const openvdb::CoordBBox& box, int zLo, int 
 // entry makes MetaMap::readMeta allocate up to 4 GB before it notices the file is short
 // (fuzz_vdb, robustness finding 10). Walk the header, the file metadata, the grid
 // descriptors and each grid's metadata first and check every length, count and offset
-// against the file size. Only the layout of file versions 222..224 (OpenVDB 3..11) is
-// walked; other versions are left to OpenVDB.
+// against the file size. File versions 220..224 (OpenVDB 2..11) are walked; older ones are
+// refused, newer ones left to OpenVDB (which refuses them).
 class VdbWalker {
 public:
   VdbWalker(const std::string& path, const std::string& prefix) : prefix_(prefix) {
@@ -94,9 +94,15 @@ public:
   void walk() {
     if (size_ < 8 || u64() != 0x56444220ull) return;  // not VDB: OpenVDB says so
     const std::uint32_t version = u32();
-    if (version < 222 || version > 224) return;
+    // Older layouts differ in ways OpenVDB reads without checks (a version-0 header sent it
+    // into a 4 GB string); files before OpenVDB 2.0 (2013) are not worth that risk.
+    if (version < 220)
+      throw UnsupportedError(prefix_ + "file format version " + std::to_string(version) +
+                             " is older than OpenVDB 2.0 files (220) and not supported");
+    if (version > 224) return;  // newer than OpenVDB 10 writes: OpenVDB refuses it itself
     u32(), u32();     // library major, minor
     const bool offsets = u8() != 0;
+    if (version < 222) u8();  // whole-file compression flag of versions 220-221
     skip(36, "file UUID");
     metaMap(size_, "file metadata");
     if (!offsets) return;  // grids stored back to back: nothing to locate up front
@@ -113,7 +119,7 @@ public:
         fail("grid '" + name + "' claims bytes " + std::to_string(gridPos) + ".." + std::to_string(endPos) +
              " of a " + std::to_string(size_) + "-byte file (truncated?)");
       pos_ = std::uint64_t(gridPos);
-      u32();  // compression flags
+      if (version >= 222) u32();  // per-grid compression flags
       metaMap(std::uint64_t(blockPos), "metadata of grid '" + name + "'");
       // The transform follows: its map type name (a corrupt length here made OpenVDB build
       // a gigabyte string for minutes).

@@ -8,8 +8,8 @@
 
 namespace surfwrap::detail {
 
-/// Throws FormatError naming the bad field (IoError if unreadable); returns for files it
-/// does not walk (not VDB, file versions other than 222..224).
+/// Throws FormatError naming the bad field (IoError if unreadable, UnsupportedError for
+/// file versions before 220); returns for files it does not walk (not VDB, versions > 224).
 void checkVdbStructure(const std::string& path);
 
 }  // namespace surfwrap::detail

@@ -274,6 +274,12 @@ TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
   writeAll(path("bad.vdb"), b);
   m = errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
   EXPECT_NE(m.find("truncated"), std::string::npos) << m;
+  // File version 0 (fuzz_vdb oom-03a4ed8d: OpenVDB read it as an old layout into a 4 GB
+  // string): versions before 220 are refused.
+  b = good;
+  std::memset(b.data() + 8, 0, 4);
+  writeAll(path("bad.vdb"), b);
+  EXPECT_THROW(detail::readVdb(path("bad.vdb"), nullptr), UnsupportedError);
   // Truncated inside the header.
   writeAll(path("bad.vdb"), good.substr(0, 40));
   errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
