@@ -7,6 +7,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_reduce.h>
 
 #include "spatial_hash.h"
@@ -379,7 +380,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   // more in page faults (tens of MB per step on 1M vertices) than the queries.
   if (!guardHash_) guardHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
   detail::SpatialHash& hash = *guardHash_;
-  hash.build(after, radius);
+  hash.build(after, before, radius);
   guardFlags_.assign(nv, 0);
   auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
@@ -387,39 +388,59 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
       if (w == u) return true;
     return false;
   };
-  auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv, const glm::vec3& pu) {
+  auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv, const glm::vec3& pu, const glm::vec3& bv,
+                      const glm::vec3& bu) {
     if (u == v) return false;
     const glm::vec3 d = pu - pv;
     const float dn = glm::dot(d, d);
     if (dn >= r2) return false;
-    const glm::vec3 d0 = before[u] - before[v];
+    const glm::vec3 d0 = bu - bv;
     if (dn >= glm::dot(d0, d0)) return false;
     return !adjacent(v, u);
+  };
+  // Vertices flagged (0 -> 1) are collected per task and sorted: the set is a pure function of
+  // the positions, so the sorted list is the same for any thread count, and each round costs
+  // what it flags instead of a scan of every vertex.
+  tbb::enumerable_thread_specific<std::vector<std::uint32_t>> found;
+  auto take = [&](std::vector<std::uint32_t>& out) {
+    out.clear();
+    for (auto& f : found) {
+      out.insert(out.end(), f.begin(), f.end());
+      f.clear();
+    }
+    std::sort(out.begin(), out.end());
   };
   // Round 1: every vertex that moved checks the new positions around it.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     detail::SpatialHash::Cursor cursor;  // per range: neighbouring vertices share hash blocks
+    std::vector<std::uint32_t>& mine = found.local();
     for (std::size_t v = r.begin(); v < r.end(); ++v) {
       if (!(flags[v] & kMoved)) continue;
       bool hit = false;
-      // The hash was built from `after`, so its stored position of u is after[u] (no random load).
-      hash.forEachNearWithPosition(cursor, after[v], [&](std::uint32_t u, const glm::vec3& pu) {
-        hit = hit || tooClose(std::uint32_t(v), u, after[v], pu);
+      const glm::vec3 pv = after[v], bv = before[v];
+      // The hash was built from `after` with `before` alongside, so it holds after[u] and
+      // before[u] in the cell's run (no random loads).
+      // tooClose is symmetric, so a pair of two moved vertices is tested once, from the lower
+      // index, and flags both; a vertex that did not move is never queried, so pairs with one
+      // are tested from the moved side, which alone is flagged (as before).
+      hash.forEachNearWithExtra(cursor, pv, [&](std::uint32_t u, const glm::vec3& pu, const glm::vec3& bu) {
+        const bool uMoved = (flags[u] & kMoved) != 0;
+        if (u < v && uMoved) return;  // tested from u
+        if (!tooClose(std::uint32_t(v), u, pv, pu, bv, bu)) return;
+        hit = true;
+        std::uint8_t expected = 0;
+        if (uMoved && flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
       });
-      if (hit) flag(v).store(1, std::memory_order_relaxed);
+      std::uint8_t expected = 0;
+      if (hit && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(std::uint32_t(v));
     }
   });
   std::size_t total = 0;
   std::vector<std::uint32_t> reverted;
-  for (int round = 0; round < 32; ++round) {
-    reverted.clear();
-    for (std::uint32_t v = 0; v < nv; ++v)
-      if (flag(v).load(std::memory_order_relaxed) == 1) {
-        flag(v).store(2, std::memory_order_relaxed);  // 2 = already sent back
-        reverted.push_back(v);
-      }
-    if (reverted.empty()) break;
+  take(reverted);
+  for (int round = 0; round < 32 && !reverted.empty(); ++round) {
     for (auto v : reverted) {
+      flag(v).store(2, std::memory_order_relaxed);  // 2 = already sent back
       after[v] = before[v];
       afterStates[v] = beforeStates[v] == VertexState::Fixed ? VertexState::Fixed : VertexState::Free;
       flags[v] = std::uint8_t((flags[v] & ~(kMoved | kSnapped | kStateChanged)) | kReverted);
@@ -429,6 +450,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     // A vertex sent back may now be too close to a neighbour that stayed moved: flag those
     // too (the hash still holds the moved ones at their new positions, which is current).
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, reverted.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+      std::vector<std::uint32_t>& mine = found.local();
       for (std::size_t k = r.begin(); k < r.end(); ++k) {
         const std::uint32_t v = reverted[k];
         hash.forEachNear(before[v], [&](std::uint32_t u) {
@@ -439,10 +461,11 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
           const glm::vec3 d0 = before[u] - before[v];
           if (dn >= glm::dot(d0, d0) || adjacent(v, u)) return;
           std::uint8_t expected = 0;
-          flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed);
+          if (flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
         });
       }
     });
+    take(reverted);
   }
   return total;
 }

@@ -7,6 +7,7 @@
 // are stored sorted by cell (CSR: a counting sort, stable in point index), each with a copy
 // of its position, so a query reads contiguous runs instead of chasing a linked list through
 // 1M random vertex slots (that pointer chase dominated Prevent Intersections).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <climits>
@@ -23,6 +24,9 @@ public:
   /// Indexes all points with cubic cells of side `cell` (> 0). Serial insertion in index
   /// order, so the structure (and every query) is the same for any thread count.
   void build(std::span<const glm::vec3> points, float cell);
+  /// Same, also keeping a copy of extra[u] next to each point (e.g. its previous position),
+  /// so queries read it from the cell's contiguous run instead of a random vertex slot.
+  void build(std::span<const glm::vec3> points, std::span<const glm::vec3> extra, float cell);
 
   /// Remembers the blocks of the last query: consecutive queries of a mesh are spatially
   /// coherent, so the 8 block look-ups (random reads of the hash table, the main cost of a
@@ -41,6 +45,15 @@ public:
 
   /// Same candidates, also passing the indexed position of u (as given to build()).
   template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& fn) const {
+    forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], sorted_[s]); });
+  }
+  /// Same candidates with u's position and its extra value (build() with `extra`).
+  template <class F> void forEachNearWithExtra(Cursor& cur, const glm::vec3& p, F&& fn) const {
+    forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], sorted_[s], sortedExtra_[s]); });
+  }
+
+private:
+  template <class F> void forEachSlot(Cursor& cur, const glm::vec3& p, F&& fn) const {
     const glm::ivec3 c = cellOf(p);
     // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
     const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
@@ -48,7 +61,7 @@ public:
       cur.b0 = b0;
       for (int z = 0; z < 2; ++z)
         for (int y = 0; y < 2; ++y)
-          for (int x = 0; x < 2; ++x) cur.blocks[z][y][x] = findBlock(pack(b0 + glm::ivec3(x, y, z)));
+          for (int x = 0; x < 2; ++x) cur.blocks[z][y][x] = findBlock(b0 + glm::ivec3(x, y, z));
     }
     // Squared gap (in cell units) from p to the neighbour cells on each side, per axis: a cell
     // whose box is farther than one cell (the query radius) holds no candidate within it. The
@@ -63,18 +76,24 @@ public:
       for (int dy = -1; dy <= 1; ++dy) {
         const float gyz = gap[2][dz + 1] + gap[1][dy + 1];
         if (gyz > kLimit) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          if (gyz + gap[0][dx + 1] > kLimit) continue;
-          const glm::ivec3 q = c + glm::ivec3(dx, dy, dz);
-          const std::int32_t block = cur.blocks[(q.z >> 2) - b0.z][(q.y >> 2) - b0.y][(q.x >> 2) - b0.x];
-          if (block < 0) continue;
-          const std::size_t cell = std::size_t(block) * 64 + std::size_t((q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4));
-          for (std::uint32_t s = cellStart_[cell], e = cellStart_[cell + 1]; s < e; ++s) fn(order_[s], sorted_[s]);
+        // The x cells of one (y, z) row that lie within the radius, visited as runs: within a
+        // block, cells adjacent in x are adjacent in the CSR, so a row is one or two runs
+        // instead of up to three cells (fewer loop heads and block look-ups per query).
+        const int lo = gyz + gap[0][0] > kLimit ? 0 : -1, hi = gyz + gap[0][2] > kLimit ? 0 : 1;
+        const int qy = c.y + dy, qz = c.z + dz;
+        for (int x = c.x + lo; x <= c.x + hi;) {
+          const int xEnd = std::min(c.x + hi, ((x >> 2) << 2) + 3);  // last cell of this run in x's block
+          const std::int32_t block = cur.blocks[(qz >> 2) - b0.z][(qy >> 2) - b0.y][(x >> 2) - b0.x];
+          if (block >= 0) {
+            const std::size_t base = std::size_t(block) * 64 + std::size_t(((qy & 3) << 2) | ((qz & 3) << 4));
+            for (std::uint32_t s = cellStart_[base + std::size_t(x & 3)], e = cellStart_[base + std::size_t(xEnd & 3) + 1]; s < e; ++s)
+              fn(s);
+          }
+          x = xEnd + 1;
         }
       }
   }
 
-private:
   static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
   glm::ivec3 cellOf(const glm::vec3& p) const {
     return glm::ivec3(int(std::floor(p.x * inv_)), int(std::floor(p.y * inv_)), int(std::floor(p.z * inv_)));
@@ -85,7 +104,13 @@ private:
            (((std::uint64_t(c.z) + bias) & mask) << 42);
   }
   std::size_t slotOf(std::uint64_t key) const { return std::size_t((key * 0x9E3779B97F4A7C15ull) >> shift_); }
-  std::int32_t findBlock(std::uint64_t key) const {
+  std::int32_t findBlock(const glm::ivec3& b) const {
+    if (!dense_.empty()) {  // dense grid of the blocks' bounding box: neighbours share cache lines
+      const glm::ivec3 q = b - denseLo_;
+      if (q.x < 0 || q.y < 0 || q.z < 0 || q.x >= denseDims_.x || q.y >= denseDims_.y || q.z >= denseDims_.z) return -1;
+      return dense_[std::size_t(q.x) + std::size_t(denseDims_.x) * (std::size_t(q.y) + std::size_t(denseDims_.y) * std::size_t(q.z))];
+    }
+    const std::uint64_t key = pack(b);
     for (std::size_t s = slotOf(key);; s = (s + 1) & slotMask_) {
       if (keys_[s] == key) return blockOfSlot_[s];
       if (keys_[s] == kEmpty) return -1;
@@ -95,13 +120,18 @@ private:
   float inv_ = 1.0f;
   int shift_ = 63;
   std::size_t slotMask_ = 0;
+  // Block index per block: a dense grid over the points' blocks when it is at most a few
+  // entries per point (one random, often cached read per look-up), else a hash table.
+  std::vector<std::int32_t> dense_;
+  glm::ivec3 denseLo_{0}, denseDims_{0};
   std::vector<std::uint64_t> keys_;         // block keys, open addressing
   std::vector<std::int32_t> blockOfSlot_;   // block index per slot
   std::vector<std::uint32_t> cellStart_;    // 64 cells per block + 1: CSR offsets into order_
   std::vector<std::uint32_t> order_;        // point indices sorted by cell, ascending within a cell
   std::vector<glm::vec3> sorted_;           // their positions, same order
+  std::vector<glm::vec3> sortedExtra_;      // their extra values (build with extra), same order
   std::vector<std::uint32_t> pointCell_;    // per point: block * 64 + local cell
-  std::vector<std::uint64_t> pointBlock_;
+  std::vector<std::uint64_t> pointBlock_;   // hash key, or dense index
   std::vector<std::uint8_t> pointLocal_;
   std::vector<std::uint32_t> scatter_;      // scratch cursors of the counting sort
 };
