@@ -22,6 +22,7 @@
 #include <QFileInfo>
 #include <QFormLayout>
 #include <QLabel>
+#include <QMenu>
 #include <QMenuBar>
 #include <QMessageBox>
 #include <QMimeData>
@@ -373,6 +374,24 @@ void MainWindow::buildDocks() {
   connect(panel_, &ProcessPanel::rangesChanged, this, [this] { markDirty(); });
   connect(panel_, &ProcessPanel::paintRequested, this, [this] { openPainter(); });
 
+  // Right click on an item: what a Slicer/Petrel user looks for there.
+  dataList_->setContextMenuPolicy(Qt::CustomContextMenu);
+  connect(dataList_, &QTreeWidget::customContextMenuRequested, this, [this](const QPoint& pos) {
+    QTreeWidgetItem* it = dataList_->itemAt(pos);
+    if (!it) return;
+    dataList_->setCurrentItem(it);
+    const MeshEntry* m = selectedMesh();
+    if (!m) return;
+    QMenu menu(this);
+    menu.addAction("Export Mesh...", this, [this] {
+      const QString p = QFileDialog::getSaveFileName(this, "Export mesh (world coordinates)", dialogFolder(), kMeshFilter);
+      if (!p.isEmpty()) exportMesh(p);
+    });
+    QAction* rm = menu.addAction("Remove from Data List", this, [this] { removeSelectedItem(); });
+    rm->setShortcut(QKeySequence::Delete);
+    rm->setEnabled(m->kind == MeshKind::Imported || m->kind == MeshKind::ZGrid);
+    menu.exec(dataList_->viewport()->mapToGlobal(pos));
+  });
   connect(dataList_, &QTreeWidget::itemSelectionChanged, this, &MainWindow::onSelectionChanged);
   connect(dataList_, &QTreeWidget::itemChanged, this, &MainWindow::onItemChanged);
 }
@@ -479,6 +498,10 @@ void MainWindow::buildMenus() {
   });
   file->addSeparator();
   add(file, "&Quit", QKeySequence::Quit, [this] { close(); });
+
+  auto* edit = menuBar()->addMenu("&Edit");
+  add(edit, "&Remove from Data List", QKeySequence::Delete, [this] { removeSelectedItem(); },
+      "Removes the selected imported mesh or Z-grid (the files stay on disk)");
 
   auto* proc = menuBar()->addMenu("&Process");
   add(proc, "&Paint Initial Bounding Mesh...", QKeySequence("Ctrl+P"), [this] { emit panel_->paintRequested(); });
@@ -1019,6 +1042,20 @@ void MainWindow::onItemChanged(QTreeWidgetItem* item, int) {
     m->visible = on;
     view_->setMeshVisible(m->viewId, on);
   }
+}
+
+bool MainWindow::removeSelectedItem() {
+  const MeshEntry* m = selectedMesh();
+  if (!m || (m->kind != MeshKind::Imported && m->kind != MeshKind::ZGrid)) {
+    reportError(m ? QString("%1 belongs to the process: change the basis or run again instead of removing it.").arg(m->name)
+                  : QString("Select an imported mesh or Z-grid in the Data List to remove it."));
+    return false;
+  }
+  const QString name = m->name;
+  removeMeshEntry(m->uid);
+  markDirty();
+  statusBar()->showMessage("Removed " + name + " from the Data List (the file is unchanged)", 8000);
+  return true;
 }
 
 bool MainWindow::importMesh(const QString& path) {

@@ -62,6 +62,9 @@ public:
   bool openVolume(const QString& path);
   bool importMesh(const QString& path);
   bool importZGrid(const QString& path);
+  /// Edit > Remove from Data List (Delete): removes the selected imported mesh or Z-grid;
+  /// the basis, the result and volumes belong to the process and are refused with a message.
+  bool removeSelectedItem();
   bool basisFromBox();
   /// Opens the Mesh Painter on the target, continuing from the current paint ("Paint Initial
   /// Bounding Mesh...", Ctrl+P); its Done sets the basis. nullptr (error reported) if impossible.

@@ -333,3 +333,40 @@ TEST(MainWindowPolish, DecliningTheRestoreKeepsTheWorkAside) {
   EXPECT_EQ(again.paintedCellCount(), 0u) << "nothing was restored";
   fs::remove_all(dir);
 }
+
+TEST(MainWindowPolish, DeleteRemovesAnImportedMeshButNotTheProcessData) {
+  const fs::path dir = fs::temp_directory_path() / ("surfwrap_polish_remove_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  // A mesh file to import: the demo's basis, exported.
+  const QString meshPath = QString::fromStdString((dir / "rough.ply").string());
+  ASSERT_TRUE(w.exportMesh(meshPath));
+  ASSERT_TRUE(w.importMesh(meshPath));
+  ASSERT_NE(w.importedMeshViewId(meshPath), 0);
+  const auto items = w.dataList()->findItems("rough.ply", Qt::MatchExactly | Qt::MatchRecursive);
+  ASSERT_EQ(items.size(), 1);
+  w.dataList()->setCurrentItem(items.first());
+  // The Edit menu's action, by its shortcut, as the Delete key triggers it.
+  QAction* remove = nullptr;
+  for (QAction* a : w.findChildren<QAction*>())
+    if (a->shortcut() == QKeySequence(QKeySequence::Delete)) remove = a;
+  ASSERT_NE(remove, nullptr) << "no action on the Delete key";
+  remove->trigger();
+  EXPECT_EQ(w.importedMeshViewId(meshPath), 0);
+  EXPECT_TRUE(w.dataList()->findItems("rough.ply", Qt::MatchExactly | Qt::MatchRecursive).isEmpty());
+  EXPECT_TRUE(fs::exists(meshPath.toStdString())) << "the file itself stays";
+  EXPECT_TRUE(w.isDirty());
+  // The bounding mesh belongs to the process: refused, nothing removed.
+  const auto basis = w.dataList()->findItems("Bounding Mesh", Qt::MatchExactly | Qt::MatchRecursive);
+  ASSERT_EQ(basis.size(), 1);
+  w.dataList()->setCurrentItem(basis.first());
+  EXPECT_FALSE(w.removeSelectedItem());
+  EXPECT_NE(w.basisMeshViewId(), 0);
+  EXPECT_TRUE(w.lastError().contains("belongs to the process")) << w.lastError().toStdString();
+  fs::remove_all(dir);
+}
