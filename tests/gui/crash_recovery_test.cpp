@@ -161,3 +161,34 @@ TEST(CrashRecovery, RecoverWithNothingAutosavedSaysSo) {
   EXPECT_FALSE(fs::exists(home / "out.swproj")) << "nothing is saved when nothing was recovered";
   if (!::testing::Test::HasFailure()) fs::remove_all(home);
 }
+
+TEST(CrashRecovery, BadScriptingFlagsGiveOneLineAndExitNonZero) {
+  const fs::path home = freshDir("flags");
+  struct Case {
+    QStringList args;
+    const char* says;
+  } cases[] = {
+      {{"--paint-stroke", "diagonal,40,47,20,30,70,50,6"}, "--paint-stroke expects"},
+      {{"--paint-stroke", "time,47,40,20,30,70,50,6"}, "--paint-stroke expects"},  // inverted slab
+      {{"--paint-stroke", "time,40,47,20,30,70,50,0"}, "--paint-stroke expects"},  // no brush
+      {{"--paint-stroke", "time,40,4700,20,30,70,50,6", "--save-project", "x.swproj"}, "outside 0.."},
+      {{"--autosave-seconds", "0"}, "--autosave-seconds expects"},
+  };
+  for (const auto& c : cases) {
+    QProcess p;
+    isolate(p, home);
+    p.setWorkingDirectory(QString::fromStdString(home.string()));
+    p.start(kGui, c.args);
+    ASSERT_TRUE(p.waitForStarted(30000));
+    ASSERT_TRUE(p.waitForFinished(60000)) << c.args.join(' ').toStdString();
+    const QString err = QString(p.readAllStandardError()).trimmed();
+    EXPECT_EQ(p.exitStatus(), QProcess::NormalExit) << c.args.join(' ').toStdString();
+    EXPECT_NE(p.exitCode(), 0) << c.args.join(' ').toStdString();
+    // One line from us (Qt may add its own XDG_RUNTIME_DIR notice before it).
+    const QStringList ours = err.split('\n').filter("surfwrap-gui:");
+    EXPECT_EQ(ours.size(), 1) << err.toStdString();
+    EXPECT_TRUE(err.contains(c.says)) << c.args.join(' ').toStdString() << ": " << err.toStdString();
+  }
+  EXPECT_FALSE(fs::exists(home / "x.swproj"));
+  if (!::testing::Test::HasFailure()) fs::remove_all(home);
+}
