@@ -104,6 +104,9 @@ bool MainWindow::restoreAutosave() {
   autosaveStatus_->show();
   statusBar()->showMessage("Restored the work autosaved at " +
                                QFileInfo(autosavePath_).lastModified().toString("yyyy-MM-dd hh:mm") +
+                               (paintedCells_.empty() || session_ || isRunning()
+                                    ? QString()
+                                    : QString("; Paint Initial Bounding Mesh (Ctrl+P) continues the painting")) +
                                "; save it under a name (Ctrl+S)",
                            15000);
   return true;

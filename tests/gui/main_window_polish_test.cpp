@@ -370,3 +370,42 @@ TEST(MainWindowPolish, DeleteRemovesAnImportedMeshButNotTheProcessData) {
   EXPECT_TRUE(w.lastError().contains("belongs to the process")) << w.lastError().toStdString();
   fs::remove_all(dir);
 }
+
+TEST(MainWindowPolish, AcceptingTheRestoreBringsThePaintBackAndSaysHowToContinue) {
+  const fs::path dir = fs::temp_directory_path() / ("surfwrap_polish_accept_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const QString autosave = QString::fromStdString((dir / "autosave.swproj").string());
+  std::size_t painted = 0;
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    w.setAutosavePath(autosave);
+    w.show();
+    ASSERT_TRUE(w.loadDemo("salt-dome"));
+    painted = w.paintedCellCount();
+    ASSERT_TRUE(w.autosaveNow());
+  }
+  MainWindow again;  // interactive: the question is asked
+  again.setAutosavePath(autosave);
+  again.show();
+  bool answered = false;
+  QTimer::singleShot(200, &again, [&] {
+    auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
+    if (!box) return;
+    EXPECT_TRUE(box->text().contains(QString("%1 painted cells").arg(painted))) << box->text().toStdString();
+    box->button(QMessageBox::Yes)->click();
+    answered = true;
+  });
+  again.offerRecovery();
+  ASSERT_TRUE(answered) << "no restore question was shown";
+  EXPECT_EQ(again.paintedCellCount(), painted);
+  EXPECT_NE(again.basisMeshViewId(), 0);
+  EXPECT_TRUE(again.isDirty());
+  const QString msg = again.statusBar()->currentMessage();
+  EXPECT_TRUE(msg.startsWith("Restored the work autosaved at") && msg.contains("Ctrl+P")) << msg.toStdString();
+  again.setInteractive(false);  // no save question on the way out
+  again.close();
+  EXPECT_FALSE(QFileInfo::exists(autosave)) << "a clean quit removes the autosave";
+  fs::remove_all(dir);
+}
