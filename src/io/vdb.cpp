@@ -112,7 +112,7 @@ public:
       fail("the file claims " + std::to_string(grids) + " grids in " + std::to_string(left()) + " bytes");
     for (std::int32_t g = 0; g < grids; ++g) {
       const std::string name = str("grid name");
-      str("grid type");
+      const std::string gridType = str("grid type");
       str("grid instance parent");
       const std::int64_t gridPos = i64(), blockPos = i64(), endPos = i64();
       if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || std::uint64_t(endPos) > size_)
@@ -125,7 +125,7 @@ public:
       // a gigabyte string for minutes).
       const std::uint64_t saved = size_;
       size_ = std::uint64_t(blockPos);
-      str("transform type");
+      topology(str("transform type"), name, gridType);
       size_ = saved;
       pos_ = std::uint64_t(endPos);  // the next descriptor follows this grid's data
     }
@@ -198,6 +198,32 @@ private:
       }
     }
     size_ = saved;
+  }
+
+  // After the transform's type name: its map (fixed size for the linear maps), then the
+  // tree topology: buffer count, root background, tile and child counts. OpenVDB loops
+  // over those counts without checking the stream (a corrupt count: minutes of reading
+  // nothing). A tile takes at least 14 bytes (coordinates, value, active flag) and a
+  // child at least 28 (coordinates and two masks); both must fit before the leaf data.
+  void topology(const std::string& mapType, const std::string& grid, const std::string& gridType) {
+    // Only the value types we read (float/double, full precision): the background's size.
+    std::uint64_t valueBytes = 0;
+    if (gridType == "Tree_float_5_4_3") valueBytes = 4;
+    else if (gridType == "Tree_double_5_4_3") valueBytes = 8;
+    else return;
+    std::uint64_t mapBytes = 0;
+    if (mapType == "AffineMap" || mapType == "UnitaryMap") mapBytes = 128;
+    else if (mapType == "ScaleMap" || mapType == "UniformScaleMap") mapBytes = 120;
+    else if (mapType == "ScaleTranslateMap" || mapType == "UniformScaleTranslateMap") mapBytes = 144;
+    else if (mapType == "TranslationMap") mapBytes = 24;
+    else return;  // frustum and unknown maps: not walked further
+    skip(mapBytes, "transform of grid '" + grid + "'");
+    i32();  // buffer count (OpenVDB only warns when it is not 1)
+    skip(valueBytes, "background of grid '" + grid + "'");
+    const std::uint32_t tiles = pod<std::uint32_t>("tile count"), children = pod<std::uint32_t>("child count");
+    if (double(tiles) * 14 + double(children) * 28 > double(left()))
+      fail("grid '" + grid + "' claims " + std::to_string(tiles) + " root tiles and " + std::to_string(children) +
+           " child nodes in " + std::to_string(left()) + " bytes of topology");
   }
 
   // OpenVDB's DelayedLoadMetadata: a leaf count, then a mask byte per leaf and optionally

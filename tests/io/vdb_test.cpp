@@ -274,6 +274,14 @@ TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
   writeAll(path("bad.vdb"), b);
   m = errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
   EXPECT_NE(m.find("truncated"), std::string::npos) << m;
+  // Root tile count 2^31 (fuzz_vdb timeout-5c046d38 corrupted the topology: OpenVDB loops
+  // over the count reading nothing): refused from the bytes the topology can hold.
+  {
+    const std::size_t map = good.find("UniformScaleTranslateMap") + 24;
+    const std::size_t tiles = map + 144 + 4 + 4;  // map, buffer count, float background
+    m = patch32(tiles, 0x80000000u);
+    EXPECT_NE(m.find("claims 2147483648 root tiles"), std::string::npos) << m;
+  }
   // File version 0 (fuzz_vdb oom-03a4ed8d: OpenVDB read it as an old layout into a 4 GB
   // string): versions before 220 are refused.
   b = good;
@@ -367,4 +375,28 @@ TEST_F(VdbTest, RandomHeaderCorruptionsGiveTypedErrors) {
   EXPECT_GT(errors, 0);
   EXPECT_EQ(errors + reads, 200);
   EXPECT_LT(rssAnonBytes(), before + (256ull << 20));
+}
+
+// A double grid (8-byte background in the topology the structure walk reads past) and
+// the other linear maps the walk knows pass it and read correctly.
+TEST_F(VdbTest, DoubleGridAndOtherMapsPassTheStructureWalk) {
+  auto d = openvdb::DoubleGrid::create(-2.0);
+  d->setName("d");
+  d->tree().setValue(openvdb::Coord(1, 2, 3), 0.25);
+  d->tree().setValue(openvdb::Coord(2, 2, 3), 0.5);
+  d->setTransform(openvdb::math::Transform::createLinearTransform(openvdb::math::Mat4d(
+      2.0, 0.5, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 10.0, 20.0, 30.0, 1.0)));  // AffineMap
+  auto f = openvdb::FloatGrid::create(0.0f);
+  f->setName("f");
+  f->tree().setValue(openvdb::Coord(0), 1.0f);
+  f->setTransform(openvdb::math::Transform::createLinearTransform(1.0));  // UniformScaleMap
+  write(path("d.vdb"), {d, f});
+  detail::checkVdbStructure(path("d.vdb"));
+  const Volume v = detail::readVdb(path("d.vdb"), nullptr);
+  ASSERT_EQ(v.dims(), (Dims{2, 1, 1}));
+  EXPECT_EQ(v.value(0), 0.25);
+  EXPECT_EQ(v.value(1), 0.5);
+  VolumeReadOptions o;
+  o.vdbGridName = "f";
+  EXPECT_EQ(detail::readVdb(path("d.vdb"), o, nullptr).value(0), 1.0);
 }
