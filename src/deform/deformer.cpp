@@ -410,30 +410,35 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     }
     std::sort(out.begin(), out.end());
   };
-  // Round 1: every vertex that moved checks the new positions around it.
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-    detail::SpatialHash::Cursor cursor;  // per range: neighbouring vertices share hash blocks
+  // Round 1: every vertex that moved checks the new positions around it, cell by cell: the
+  // points of a cell share one neighbourhood, read once from contiguous runs of the hash
+  // (which holds after[u] and before[u] side by side), instead of one scattered query per
+  // vertex. tooClose is symmetric, so a pair of two moved vertices is tested once, from the
+  // lower index, and flags both; a vertex that did not move is never the tested side, so
+  // pairs with one are tested from the moved side, which alone is flagged (as before).
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
-    for (std::size_t v = r.begin(); v < r.end(); ++v) {
-      if (!(flags[v] & kMoved)) continue;
-      bool hit = false;
-      const glm::vec3 pv = after[v], bv = before[v];
-      // The hash was built from `after` with `before` alongside, so it holds after[u] and
-      // before[u] in the cell's run (no random loads).
-      // tooClose is symmetric, so a pair of two moved vertices is tested once, from the lower
-      // index, and flags both; a vertex that did not move is never queried, so pairs with one
-      // are tested from the moved side, which alone is flagged (as before).
-      hash.forEachNearWithExtra(cursor, pv, [&](std::uint32_t u, const glm::vec3& pu, const glm::vec3& bu) {
-        const bool uMoved = (flags[u] & kMoved) != 0;
-        if (u < v && uMoved) return;  // tested from u
-        if (!tooClose(std::uint32_t(v), u, pv, pu, bv, bu)) return;
-        hit = true;
+    hash.forEachCell(r.begin(), r.end(), [&](std::uint32_t own0, std::uint32_t own1,
+                                              const detail::SpatialHash::SlotRange* ranges, int count) {
+      for (std::uint32_t i = own0; i < own1; ++i) {
+        const std::uint32_t v = hash.pointAt(i);
+        if (!(flags[v] & kMoved)) continue;
+        const glm::vec3 pv = hash.positionAt(i), bv = hash.extraAt(i);
+        bool hit = false;
+        for (int k = 0; k < count; ++k)
+          for (std::uint32_t s = ranges[k].begin; s < ranges[k].end; ++s) {
+            const std::uint32_t u = hash.pointAt(s);
+            const bool uMoved = (flags[u] & kMoved) != 0;
+            if (u < v && uMoved) continue;  // tested from u
+            if (!tooClose(v, u, pv, hash.positionAt(s), bv, hash.extraAt(s))) continue;
+            hit = true;
+            std::uint8_t expected = 0;
+            if (uMoved && flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+          }
         std::uint8_t expected = 0;
-        if (uMoved && flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
-      });
-      std::uint8_t expected = 0;
-      if (hit && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(std::uint32_t(v));
-    }
+        if (hit && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(v);
+      }
+    });
   });
   std::size_t total = 0;
   std::vector<std::uint32_t> reverted;

@@ -77,9 +77,14 @@ void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::
   if (!dense_.empty()) {
     // Block numbers in order of first appearance, as the hash table path assigns them.
     std::size_t blocks = 0;
+    blockCoord_.clear();
     for (std::size_t v = 0; v < n; ++v) {
       std::int32_t& b = dense_[std::size_t(pointBlock_[v])];
-      if (b < 0) b = std::int32_t(blocks++);
+      if (b < 0) {
+        b = std::int32_t(blocks++);
+        const glm::ivec3 q = cellOf(points[v]);
+        blockCoord_.push_back(glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2));
+      }
       pointCell_[v] = std::uint32_t(b) * 64u + pointLocal_[v];
     }
     sortByCell(blocks);
@@ -94,6 +99,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::
     keys_.assign(capacity, kEmpty);
     blockOfSlot_.assign(capacity, -1);
     std::size_t blocks = 0;
+    blockCoord_.clear();
     bool full = false;
     std::uint64_t lastKey = kEmpty;
     std::int32_t lastBlock = -1;
@@ -109,6 +115,8 @@ void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::
           }
           keys_[s] = key;
           blockOfSlot_[s] = std::int32_t(blocks++);
+          const glm::ivec3 q = cellOf(points[v]);
+          blockCoord_.push_back(glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2));
         }
         lastKey = key;
         lastBlock = blockOfSlot_[s];

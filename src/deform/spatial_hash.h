@@ -47,9 +47,49 @@ public:
   template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& fn) const {
     forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], sorted_[s]); });
   }
-  /// Same candidates with u's position and its extra value (build() with `extra`).
-  template <class F> void forEachNearWithExtra(Cursor& cur, const glm::vec3& p, F&& fn) const {
-    forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], sorted_[s], sortedExtra_[s]); });
+
+  struct SlotRange {
+    std::uint32_t begin, end;
+  };
+  std::size_t blockCount() const { return blockCoord_.size(); }
+  std::uint32_t pointAt(std::uint32_t slot) const { return order_[slot]; }
+  const glm::vec3& positionAt(std::uint32_t slot) const { return sorted_[slot]; }
+  const glm::vec3& extraAt(std::uint32_t slot) const { return sortedExtra_[slot]; }
+
+  /// Cell by cell instead of point by point (all points of a cell share their 27 neighbour
+  /// cells, and cells are visited in storage order, so the reads stay in cache): for every
+  /// non-empty cell of blocks [blockBegin, blockEnd), calls f(ownBegin, ownEnd, ranges, count)
+  /// with the cell's own slots and the slot ranges of the 3x3x3 cells around it (itself included).
+  template <class F> void forEachCell(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
+    for (std::size_t b = blockBegin; b < blockEnd; ++b) {
+      const glm::ivec3 bc = blockCoord_[b];
+      std::int32_t nb[3][3][3];
+      for (int z = 0; z < 3; ++z)
+        for (int y = 0; y < 3; ++y)
+          for (int x = 0; x < 3; ++x) nb[z][y][x] = findBlock(bc + glm::ivec3(x - 1, y - 1, z - 1));
+      for (int l = 0; l < 64; ++l) {
+        const std::size_t own = b * 64 + std::size_t(l);
+        if (cellStart_[own] == cellStart_[own + 1]) continue;
+        const int lx = l & 3, ly = (l >> 2) & 3, lz = l >> 4;
+        SlotRange ranges[18];
+        int count = 0;
+        for (int dz = -1; dz <= 1; ++dz)
+          for (int dy = -1; dy <= 1; ++dy) {
+            const int qy = ly + dy + 4, qz = lz + dz + 4;  // +4: local coordinates of the 3x3x3 blocks
+            for (int x = lx - 1 + 4; x <= lx + 1 + 4;) {
+              const int xEnd = std::min(lx + 1 + 4, ((x >> 2) << 2) + 3);
+              const std::int32_t blk = nb[qz >> 2][qy >> 2][x >> 2];
+              if (blk >= 0) {
+                const std::size_t base = std::size_t(blk) * 64 + std::size_t(((qy & 3) << 2) | ((qz & 3) << 4));
+                const std::uint32_t s0 = cellStart_[base + std::size_t(x & 3)], s1 = cellStart_[base + std::size_t(xEnd & 3) + 1];
+                if (s1 > s0) ranges[count++] = {s0, s1};
+              }
+              x = xEnd + 1;
+            }
+          }
+        f(cellStart_[own], cellStart_[own + 1], ranges, count);
+      }
+    }
   }
 
 private:
@@ -130,6 +170,7 @@ private:
   std::vector<std::uint32_t> order_;        // point indices sorted by cell, ascending within a cell
   std::vector<glm::vec3> sorted_;           // their positions, same order
   std::vector<glm::vec3> sortedExtra_;      // their extra values (build with extra), same order
+  std::vector<glm::ivec3> blockCoord_;      // block coordinates, per block number
   std::vector<std::uint32_t> pointCell_;    // per point: block * 64 + local cell
   std::vector<std::uint64_t> pointBlock_;   // hash key, or dense index
   std::vector<std::uint8_t> pointLocal_;
