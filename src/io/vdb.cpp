@@ -105,7 +105,6 @@ public:
     if (version < 222) u8();  // whole-file compression flag of versions 220-221
     skip(36, "file UUID");
     metaMap(size_, "file metadata");
-    if (!offsets) return;  // grids stored back to back: nothing to locate up front
     const std::int32_t grids = i32();
     // Each grid is a descriptor (three string lengths, three 64-bit offsets) and its data.
     if (grids < 0 || std::uint64_t(grids) * 36 > left())
@@ -114,7 +113,12 @@ public:
       const std::string name = str("grid name");
       const std::string gridType = str("grid type");
       str("grid instance parent");
-      const std::int64_t gridPos = i64(), blockPos = i64(), endPos = i64();
+      std::int64_t gridPos = i64(), blockPos = i64(), endPos = i64();
+      if (!offsets) {
+        // Grids stored back to back (no offsets): the first one follows its descriptor; the
+        // next can only be found by reading the tree, so the walk stops after it.
+        gridPos = std::int64_t(pos_), blockPos = endPos = std::int64_t(size_);
+      }
       if (gridPos < 0 || blockPos < gridPos || endPos < blockPos || std::uint64_t(endPos) > size_)
         fail("grid '" + name + "' claims bytes " + std::to_string(gridPos) + ".." + std::to_string(endPos) +
              " of a " + std::to_string(size_) + "-byte file (truncated?)");
@@ -127,6 +131,7 @@ public:
       size_ = std::uint64_t(blockPos);
       topology(str("transform type"), name, gridType);
       size_ = saved;
+      if (!offsets) return;
       pos_ = std::uint64_t(endPos);  // the next descriptor follows this grid's data
     }
   }

@@ -282,6 +282,18 @@ TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
     m = patch32(tiles, 0x80000000u);
     EXPECT_NE(m.find("claims 2147483648 root tiles"), std::string::npos) << m;
   }
+  // No grid offsets (fuzz_vdb oom-b262795d: the grid follows its descriptor, so OpenVDB
+  // read the corrupt metadata from there): the walk checks that layout too.
+  {
+    std::string t = good;
+    t[20] = 0;  // hasGridOffsets
+    const std::size_t name = t.find("file_bbox_max") - 4;
+    const std::uint32_t huge = 0xae000000u;
+    std::memcpy(t.data() + name, &huge, 4);
+    writeAll(path("bad.vdb"), t);
+    m = errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
+    EXPECT_NE(m.find("corrupt file"), std::string::npos) << m;
+  }
   // File version 0 (fuzz_vdb oom-03a4ed8d: OpenVDB read it as an old layout into a 4 GB
   // string): versions before 220 are refused.
   b = good;
