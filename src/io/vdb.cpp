@@ -77,8 +77,8 @@ void densifySlab(const GridT& grid, const openvdb::CoordBBox& box, int zLo, int 
 // entry makes MetaMap::readMeta allocate up to 4 GB before it notices the file is short
 // (fuzz_vdb, robustness finding 10). Walk the header, the file metadata, the grid
 // descriptors and each grid's metadata first and check every length, count and offset
-// against the file size. File versions 220..224 (OpenVDB 2..11) are walked; older ones are
-// refused, newer ones left to OpenVDB (which refuses them).
+// against the file size. File versions 220..224 (OpenVDB 2..12) are walked; others are
+// refused.
 class VdbWalker {
 public:
   VdbWalker(const std::string& path, const std::string& prefix) : prefix_(prefix) {
@@ -99,7 +99,11 @@ public:
     if (version < 220)
       throw UnsupportedError(prefix_ + "file format version " + std::to_string(version) +
                              " is older than OpenVDB 2.0 files (220) and not supported");
-    if (version > 224) return;  // newer than OpenVDB 10 writes: OpenVDB refuses it itself
+    // OpenVDB 10 does not refuse newer versions itself; it reads on (version 0xf60000e0
+    // took it into an 84 MB grid type name).
+    if (version > 224)
+      throw UnsupportedError(prefix_ + "file format version " + std::to_string(version) +
+                             " is newer than this OpenVDB reads (224)");
     u32(), u32();     // library major, minor
     const bool offsets = u8() != 0;
     if (version < 222) u8();  // whole-file compression flag of versions 220-221

@@ -9,7 +9,7 @@
 namespace surfwrap::detail {
 
 /// Throws FormatError naming the bad field (IoError if unreadable, UnsupportedError for
-/// file versions before 220); returns for files it does not walk (not VDB, versions > 224).
+/// file versions outside 220..224); returns for files that are not VDB at all.
 void checkVdbStructure(const std::string& path);
 
 }  // namespace surfwrap::detail

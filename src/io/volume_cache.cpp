@@ -215,16 +215,21 @@ std::uint64_t freeDiskBytes(const std::string& folder) {
 std::string volumeCacheProblem(const std::string& folder, std::uint64_t bytes) {
   if (!hostLittleEndian()) return "the volume cache needs a little-endian host";
   if (folder.empty()) return "no cache folder (set SURFWRAP_CACHE_DIR or HOME)";
+  // Free space of the file system the folder is (or will be) on: its nearest existing
+  // ancestor, so a cache that would not fit never creates the folder.
   std::error_code ec;
-  fs::create_directories(folder, ec);
-  if (ec) return "cannot create the cache folder " + folder + ": " + ec.message();
-  if (::access(folder.c_str(), W_OK) != 0) return "cannot write the cache folder " + folder + ": " + std::strerror(errno);
-  // Keep a margin so the conversion never fills the disk to the last block.
+  fs::path probe = fs::absolute(folder, ec);
+  while (!probe.empty() && !fs::exists(probe, ec) && probe != probe.parent_path()) probe = probe.parent_path();
+  if (fs::exists(probe, ec) && !fs::is_directory(probe, ec))
+    return "cannot create the cache folder " + folder + ": " + probe.string() + " is not a folder";
   const std::uint64_t margin = std::max<std::uint64_t>(256ull << 20, bytes / 50);
-  const std::uint64_t free = freeDiskBytes(folder);
+  const std::uint64_t free = freeDiskBytes(probe.string());
   if (free != UINT64_MAX && (free < margin || free - margin < bytes))
     return "the cache folder " + folder + " has " + formatByteCount(free) + " of disk space free, the cache needs " +
            formatByteCount(bytes) + " (+ " + formatByteCount(margin) + " margin)";
+  fs::create_directories(folder, ec);
+  if (ec) return "cannot create the cache folder " + folder + ": " + ec.message();
+  if (::access(folder.c_str(), W_OK) != 0) return "cannot write the cache folder " + folder + ": " + std::strerror(errno);
   return "";
 }
 

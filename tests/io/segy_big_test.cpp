@@ -176,7 +176,7 @@ TEST(SegyBig, NeitherMemoryNorDiskIsRefusedWithTheNumbers) {
   EXPECT_NE(msg.find("of memory is available"), std::string::npos) << msg;
   EXPECT_NE(msg.find("of disk space free, the cache needs"), std::string::npos) << msg;
   EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
-  EXPECT_FALSE(fs::exists(o.volumeCacheDir) && !fs::is_empty(o.volumeCacheDir)) << "something was written";
+  EXPECT_FALSE(fs::exists(o.volumeCacheDir)) << "the refused volume created the cache folder";
 }
 
 }  // namespace

@@ -300,6 +300,13 @@ TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
   std::memset(b.data() + 8, 0, 4);
   writeAll(path("bad.vdb"), b);
   EXPECT_THROW(detail::readVdb(path("bad.vdb"), nullptr), UnsupportedError);
+  // Version 0xf60000e0 (fuzz_vdb timeout-b958dc8f: OpenVDB 10 reads newer versions on,
+  // into an 84 MB grid type name): refused too.
+  b = good;
+  const std::uint32_t newer = 0xf60000e0u;
+  std::memcpy(b.data() + 8, &newer, 4);
+  writeAll(path("bad.vdb"), b);
+  EXPECT_THROW(detail::readVdb(path("bad.vdb"), nullptr), UnsupportedError);
   // Truncated inside the header.
   writeAll(path("bad.vdb"), good.substr(0, 40));
   errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
