@@ -42,6 +42,7 @@
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/io/mesh_io.h"
+#include "surfwrap/painter/zgrid_mesh.h"
 #include "surfwrap/io/volume_io.h"
 #include "surfwrap/io/zgrid_io.h"
 #include "surfwrap/painter/basis_mesh.h"
@@ -264,6 +265,7 @@ void MainWindow::buildDocks() {
   colorButton_->setToolTip("Mesh colour");
   mf->addRow("Colour", colorButton_);
   wireframeCheck_ = new QCheckBox("Wireframe");
+  wireframeCheck_->setObjectName("meshWireframe");
   wireframeCheck_->setToolTip("Draw the mesh edges instead of a surface.");
   mf->addRow(wireframeCheck_);
   opacitySpin_ = new QDoubleSpinBox;
@@ -301,6 +303,15 @@ void MainWindow::buildDocks() {
     m->color = c;
     view_->setMeshColor(m->viewId, c);
     refreshMeshColours(*m);
+  });
+  // W / S in the 3D view switch every mesh: keep the flags (saved in projects) and the
+  // checkbox of the selected mesh in step with what is drawn.
+  connect(view_, &SceneView::allMeshesWireframeChanged, this, [this](bool on) {
+    for (auto& m : meshes_) m->wireframe = on;
+    if (selectedMesh()) {
+      QSignalBlocker b(wireframeCheck_);
+      wireframeCheck_->setChecked(on);
+    }
   });
   connect(wireframeCheck_, &QCheckBox::toggled, this, [this](bool on) {
     if (auto* m = selectedMesh()) {
@@ -407,6 +418,10 @@ MeshPainterWindow* MainWindow::openPainter() {
     auto* w = new MeshPainterWindow(*t, panel_->classifier(), this);
     w->setObjectName("meshPainter");
     w->setAttribute(Qt::WA_DeleteOnClose);
+    // Display Volume menu (C.3.3.2): the other loaded volumes on the target's grid (others
+    // are not offered: the painter refuses them since paint cells follow the target grid).
+    for (std::size_t i = 0; i < volumes_.size(); ++i)
+      if (int(i) != target_ && volumes_[i]->volume.dims() == t->dims()) w->addDisplayVolume(volumes_[i]->name, volumes_[i]->volume);
     // Continue from the current paint (e.g. a reopened project or an earlier session).
     if (!paintedCells_.empty() && basisCellSize_ > 0) {
       w->model().setCellSize(basisCellSize_);
@@ -578,7 +593,13 @@ void MainWindow::restoreSettings() {
   s.endGroup();
   if (!words.empty()) {
     try {
-      panel_->setParams(paramsFromWords(words, panel_->params()));
+      if (panel_->mode() == ProcessMode::Draping) {
+        const DrapingParams d = drapingParamsFromWords(words, panel_->params());
+        panel_->setParams(d.params);
+        panel_->setRaiseMesh(d.raise);
+      } else {
+        panel_->setParams(paramsFromWords(words, panel_->params()));
+      }
     } catch (const Error&) {
       // Stale or hand-edited settings: keep the thesis defaults.
     }
@@ -594,7 +615,10 @@ void MainWindow::saveSettings() {
   s.setValue("process/mode", panel_->mode() == ProcessMode::Draping ? "draping" : "wrapping");
   s.remove("params");
   s.beginGroup("params");
-  for (const auto& [k, v] : paramsToWords(panel_->params())) s.setValue(qs(k), qs(v));
+  const ParamWords words = panel_->mode() == ProcessMode::Draping
+                               ? drapingParamsToWords(panel_->params(), panel_->raiseMesh())
+                               : paramsToWords(panel_->params());
+  for (const auto& [k, v] : words) s.setValue(qs(k), qs(v));
   s.endGroup();
 }
 
@@ -901,6 +925,11 @@ int MainWindow::basisMeshViewId() const {
   return m ? m->viewId : 0;
 }
 
+const TriMesh* MainWindow::basisMesh() const {
+  auto* m = meshByKind(MeshKind::Basis);
+  return m ? &m->mesh : nullptr;
+}
+
 int MainWindow::importedMeshViewId(const QString& path) const {
   for (auto& m : meshes_)
     if ((m->kind == MeshKind::Imported || m->kind == MeshKind::ZGrid) && m->path == path) return m->viewId;
@@ -1065,13 +1094,26 @@ bool MainWindow::importMesh(const QString& path) {
     return false;
   }
   try {
-    TriMesh m = readMesh(path.toStdString(), t->indexToWorld());
-    addMeshEntry(MeshKind::Imported, std::move(m), t->indexToWorld(), QFileInfo(path).fileName(), path,
+    // The target's vertical convention (a Petrel TSurf's ZPOSITIVE Elevation), as the CLI reads it.
+    TriMesh m = readMesh(path.toStdString(), t->indexToWorld(), meshFileOptionsFor(*t));
+    addMeshEntry(MeshKind::Imported, m, t->indexToWorld(), QFileInfo(path).fileName(), path,
                  nextMeshColor(int(meshes_.size())));
     addRecent(path);
-    // An imported mesh can serve as the bounding mesh / initial surface.
-    if (!meshByKind(MeshKind::Basis)) setBasis(meshes_.back()->mesh, 0, "Basis: " + QFileInfo(path).fileName());
     markDirty();
+    if (panel_->mode() == ProcessMode::Draping) {
+      // The draping Initial Surface, as `surfwrap drape --surface MESH` takes it: one vertex
+      // per column, wound to face the drape direction (issue 5 item 2, C.4.2).
+      try {
+        std::string what;
+        TriMesh surface = drapingSurfaceFromMesh(m, *t, panel_->raiseMesh(), &what);
+        setBasis(surface, 0, "Initial surface: " + QFileInfo(path).fileName() + " (" + qs(what) + ")");
+      } catch (const Error& e) {
+        reportError(QString("%1 cannot be the initial surface: %2").arg(QFileInfo(path).fileName(), e.what()));
+      }
+    } else if (!meshByKind(MeshKind::Basis)) {
+      // An imported mesh can serve as the bounding mesh.
+      setBasis(m, 0, "Basis: " + QFileInfo(path).fileName());
+    }
     return true;
   } catch (const Error& e) {
     reportError(QString("Cannot import %1: %2").arg(path, e.what()));
@@ -1087,7 +1129,7 @@ bool MainWindow::importZGrid(const QString& path) {
   }
   try {
     ZGrid z = readZGrid(path.toStdString(), *t);
-    TriMesh m = zgridToMesh(z);
+    TriMesh m = zgridToMesh(z, panel_->raiseMesh());
     addMeshEntry(MeshKind::ZGrid, m, t->indexToWorld(), QFileInfo(path).fileName(), path, QColor(120, 200, 120));
     addRecent(path);
     if (panel_->mode() == ProcessMode::Draping) setBasis(m, 0, "Initial surface: " + QFileInfo(path).fileName());
@@ -1144,7 +1186,7 @@ bool MainWindow::basisFromBox() {
       }
     } else {
       const int stride = int(std::max<std::int64_t>(1, std::int64_t(std::ceil(std::sqrt(double(t->nx() * t->ny()) / 40000.0)))));
-      TriMesh m = flatDrapeSurface(*t, 1.0f, stride);
+      TriMesh m = flatDrapeSurface(*t, 1.0f, stride, panel_->raiseMesh());
       setBasis(m, 0, QString("Flat surface at the volume top, every %1 column(s)").arg(stride));
     }
     return true;
@@ -1183,9 +1225,20 @@ bool MainWindow::startRun() {
                     .arg(hist.hi, 0, 'g', 6));
     return false;
   }
+  job->basis = basis->mesh;
+  if (panel_->mode() == ProcessMode::Draping) {
+    // As `surfwrap drape`: normals face the drape direction (down, or up with Raise Mesh)
+    // and the sheet moves along +normal, so Snap Down applies to a downward drape. Done at
+    // Run so toggling Raise Mesh after choosing the surface (or an old project) still works.
+    try {
+      orientForDraping(job->basis, panel_->raiseMesh());
+    } catch (const Error& e) {
+      reportError(QString("The initial surface cannot be draped: %1").arg(e.what()));
+      return false;
+    }
+  }
   resetSession();
   sessionVolume_ = *t;  // shares the voxels; the session references this member
-  job->basis = basis->mesh;
   job->volume = &sessionVolume_;
   job->progress.panel = panel_;
   job_ = job;

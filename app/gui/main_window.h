@@ -90,6 +90,8 @@ public:
   const WrapSession* session() const { return session_.get(); }
   int wrappedMeshViewId() const;
   int basisMeshViewId() const;
+  /// The bounding mesh / initial surface as shown (nullptr if none).
+  const TriMesh* basisMesh() const;
   /// View id of the mesh imported from `path` (0 if none).
   int importedMeshViewId(const QString& path) const;
   const Volume* targetVolume() const;

@@ -39,7 +39,10 @@ bool MainWindow::exportMesh(const QString& path) {
     return false;
   }
   try {
-    writeMesh(path.toStdString(), m->mesh, m->toWorld);
+    // The target's vertical convention, as `surfwrap` writes it (TSurf ZPOSITIVE).
+    const Volume* t = targetVolume();
+    if (t) writeMesh(path.toStdString(), m->mesh, m->toWorld, meshFileOptionsFor(*t));
+    else writeMesh(path.toStdString(), m->mesh, m->toWorld);
     addRecent(path);
     statusBar()->showMessage("Exported " + m->name + " to " + path, 8000);
     return true;
@@ -103,7 +106,8 @@ ProjectFile MainWindow::currentProject() const {
     p.range = TargetRange{0, 0};  // an inverted range in the spin boxes is not saved
   }
   p.process = panel_->mode() == ProcessMode::Wrapping ? "wrapping" : "draping";
-  p.parameters = paramsToWords(panel_->params());
+  p.parameters = panel_->mode() == ProcessMode::Draping ? drapingParamsToWords(panel_->params(), panel_->raiseMesh())
+                                                        : paramsToWords(panel_->params());
   p.cellSize = basisCellSize_;
   p.paintedCells = paintedCells_;
   if (auto* b = meshByKind(MeshKind::Basis)) p.basis = b->mesh;
@@ -135,11 +139,18 @@ bool MainWindow::openProject(const QString& path) {
   // Everything is read and checked before the current state is touched.
   ProjectFile p;
   DeformParams params;
+  bool raise = false;
   std::vector<std::pair<Volume, QString>> vols;
   try {
     p = loadProject(path.toStdString());
     const bool wrap = p.process == "wrapping";
-    params = paramsFromWords(p.parameters, wrap ? DeformParams{} : DeformParams::drapingDefaults());
+    if (wrap) {
+      params = paramsFromWords(p.parameters, DeformParams{});
+    } else {
+      const DrapingParams d = drapingParamsFromWords(p.parameters, DeformParams::drapingDefaults());
+      params = d.params;
+      raise = d.raise;
+    }
     if (p.volumePaths.empty()) throw FormatError(path.toStdString() + ": the project names no volume");
     for (const auto& vp : p.volumePaths) {
       const QString q = qs(vp);
@@ -170,6 +181,7 @@ bool MainWindow::openProject(const QString& path) {
   setTarget(p.targetVolume);
   panel_->setMode(p.process == "wrapping" ? ProcessMode::Wrapping : ProcessMode::Draping, false);
   panel_->setParams(params);
+  panel_->setRaiseMesh(raise);
   panel_->setTargetRanges(p.range, p.range2);
   for (const auto& m : p.meshPaths) importMesh(qs(m));
   for (const auto& z : p.zgridPaths) importZGrid(qs(z));

@@ -74,7 +74,7 @@ TriMesh volumeBoxBasis(const Volume& volume, float* spacingOut) {
   return makeBoxMesh(lo, hi, spacing);
 }
 
-TriMesh flatDrapeSurface(const Volume& volume, float k, int stride) {
+TriMesh flatDrapeSurface(const Volume& volume, float k, int stride, bool raise) {
   if (volume.empty()) throw ValueError("no target volume");
   stride = std::max(1, stride);
   const std::int64_t cols = (volume.nx() - 1) / stride + 1, rows = (volume.ny() - 1) / stride + 1;
@@ -82,7 +82,7 @@ TriMesh flatDrapeSurface(const Volume& volume, float k, int stride) {
   for (std::int64_t r = 0; r < rows; ++r)
     for (std::int64_t c = 0; c < cols; ++c) flat.set(c, r, k);
   // The draping library's own Z-grid mesh, then spread its nodes `stride` columns apart.
-  TriMesh mesh = gui::zgridToMesh(flat);
+  TriMesh mesh = gui::zgridToMesh(flat, raise);
   for (auto& p : mesh.positions) {
     p.x = float(std::min<std::int64_t>(std::int64_t(p.x) * stride, volume.nx() - 1));
     p.y = float(std::min<std::int64_t>(std::int64_t(p.y) * stride, volume.ny() - 1));
@@ -90,10 +90,30 @@ TriMesh flatDrapeSurface(const Volume& volume, float k, int stride) {
   return mesh;
 }
 
-TriMesh zgridToMesh(const ZGrid& grid) {
+TriMesh zgridToMesh(const ZGrid& grid, bool raise) {
+  // The CLI's convention (zgrid_mesh.h): normals face the drape direction, so the normal's
+  // k sign picks Snap Down for a downward drape (thesis 3.6.2), as in `surfwrap drape`.
   ZGridMeshOptions o;
-  o.raise = true;  // normals up (toward smaller k), as the window's draping run expects
+  o.raise = raise;
   return surfwrap::zgridToMesh(grid, o).mesh;
+}
+
+TriMesh drapingSurfaceFromMesh(const TriMesh& mesh, const Volume& volume, bool raise, std::string* what) {
+  // Same steps as cmd_drape.cpp: a coarse surface from another package drapes at voxel
+  // resolution, and only a single-Z surface has one start per column.
+  MeshToZGridInfo info;
+  const ZGrid z = surfwrap::meshToZGrid(mesh, volume.nx(), volume.ny(), {}, &info);
+  if (info.multiValuedColumns)
+    throw ValueError("the surface is not single-Z: it crosses " + std::to_string(info.multiValuedColumns) +
+                     " columns more than once (draping needs one Z per inline/crossline position)");
+  if (z.definedCount() == 0)
+    throw ValueError(std::string("the surface covers no column of the target volume") +
+                     (info.verticalTriangles == mesh.triangleCount() ? " (it has no horizontal extent)" : ""));
+  TriMesh out = gui::zgridToMesh(z, raise);
+  if (what)
+    *what = "mesh of " + std::to_string(mesh.vertexCount()) + " vertices resampled to " +
+            std::to_string(out.vertexCount()) + " columns";
+  return out;
 }
 
 ZGrid meshToZGrid(const TriMesh& mesh, const Volume& volume) {

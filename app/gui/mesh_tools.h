@@ -4,6 +4,7 @@
 // the Z-grid of a single-Z mesh, and mesh-to-mesh distances for the distance colouring
 // (thesis Fig. 4.1, 4.8).
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -22,13 +23,22 @@ TriMesh makeBoxMesh(const glm::vec3& lo, const glm::vec3& hi, float spacing);
 /// The box one voxel inside the volume bounds, about 24 cells along the longest axis.
 TriMesh volumeBoxBasis(const Volume& volume, float* spacingOut = nullptr);
 
-/// Open grid at index depth `k` with a vertex every `stride` columns; normals point up
-/// (toward smaller k), so contraction moves it down. Throws ValueError for an empty volume.
-TriMesh flatDrapeSurface(const Volume& volume, float k, int stride = 1);
+/// Open grid at index depth `k` with a vertex every `stride` columns. Wound like
+/// `surfwrap drape`: normals face the drape direction (down, or up with `raise`), so the
+/// run moves it along +normal (expand = true). Throws ValueError for an empty volume.
+TriMesh flatDrapeSurface(const Volume& volume, float k, int stride = 1, bool raise = false);
 
 /// Triangulated Z-grid (one vertex per defined column, triangles where all three corners
-/// are defined), normals up. Throws ValueError when fewer than 3 nodes are defined.
-TriMesh zgridToMesh(const ZGrid& grid);
+/// are defined), normals down (up with `raise`) as in `surfwrap drape`. Throws ValueError
+/// when fewer than 3 nodes are defined.
+TriMesh zgridToMesh(const ZGrid& grid, bool raise = false);
+
+/// A mesh imported as the draping Initial Surface, as `surfwrap drape --surface MESH` takes
+/// it (issue 5 item 2, C.4.2): resampled to one vertex per column of `volume` and wound to
+/// face the drape direction. Throws ValueError naming the problem when the mesh crosses a
+/// column more than once (not single-Z) or covers no column. `*what` (optional) gets a
+/// one-line description for the panel.
+TriMesh drapingSurfaceFromMesh(const TriMesh& mesh, const Volume& volume, bool raise, std::string* what = nullptr);
 
 /// Z-grid of a mesh over the columns of `volume`: per column the k of the mesh surface
 /// (smallest k where several layers cross; NaN where none does).

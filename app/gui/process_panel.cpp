@@ -25,6 +25,21 @@
 #include "plots.h"
 
 namespace surfwrap::gui {
+
+namespace {
+// QScrollArea's sizeHint leaves out an as-needed vertical scroll bar, so the panel's default
+// width would need a horizontal bar as soon as the vertical one shows.
+class PanelScrollArea : public QScrollArea {
+public:
+  QSize sizeHint() const override {
+    QSize s = QScrollArea::sizeHint();
+    if (widget()) s.setWidth(std::max(s.width(), widget()->sizeHint().width() + 2 * frameWidth()) +
+                             verticalScrollBar()->sizeHint().width());
+    return s;
+  }
+};
+}  // namespace
+
 namespace {
 // Progress bar text while nothing is computed: what to do next, with the shortcut.
 const char* const kNotRunText = "Not run yet: Run (Ctrl+R) pre-computes the steps";
@@ -59,7 +74,7 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   auto* outer = new QVBoxLayout(this);
   outer->setContentsMargins(0, 0, 0, 0);
   outer->setSpacing(0);
-  auto* scroll = new QScrollArea;
+  auto* scroll = new PanelScrollArea;
   scroll->setObjectName("parameterScroll");
   scroll->setWidgetResizable(true);
   scroll->setFrameShape(QFrame::NoFrame);
@@ -196,7 +211,9 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   top->addWidget(paramsBox_);
   top->addStretch(1);
   scroll->setWidget(content);
-  scroll->setMinimumWidth(content->sizeHint().width() + scroll->verticalScrollBar()->sizeHint().width());
+  // Room for the content and its vertical scroll bar by default (sizeHint), but a small
+  // window (e.g. --size 800x600) may squeeze the panel: it then scrolls sideways too.
+  scroll->setMinimumWidth(240);
   outer->addWidget(scroll, 1);
 
   // --- run (pinned below the scrolling part) ---
@@ -314,14 +331,19 @@ void ProcessPanel::setMode(ProcessMode mode, bool applyDefaults) {
                               : "Use a flat surface one voxel below the top of the volume as the initial "
                                 "surface (one vertex per column; Ctrl+B); drape it down onto the target.");
   stepsLabel_->setText(wrap ? "Wrapping Steps" : "Draping Steps");
-  if (applyDefaults) setParams(wrap ? DeformParams{} : DeformParams::drapingDefaults());
+  if (applyDefaults) {
+    setParams(wrap ? DeformParams{} : DeformParams::drapingDefaults());
+    if (!wrap) setRaiseMesh(false);  // Table C.2: Raise Mesh Off
+  }
   updateEnabled();
   emit modeChanged(mode);
 }
 
 DeformParams ProcessPanel::params() const {
   DeformParams p = mode_ == ProcessMode::Wrapping ? DeformParams{} : DeformParams::drapingDefaults();
-  p.expand = expand_->isChecked();
+  // Draping: the checkbox is Raise Mesh, which winds the basis (orientForDraping); the sheet
+  // always moves along +normal, the CLI's convention (cmd_drape.cpp).
+  p.expand = mode_ == ProcessMode::Wrapping ? expand_->isChecked() : true;
   p.permeability = permeability_->value();
   p.elasticity = elasticity_->value();
   p.constraint = DeformationConstraint(constraint_->currentData().toInt());
@@ -337,8 +359,14 @@ DeformParams ProcessPanel::params() const {
   return p;
 }
 
+bool ProcessPanel::raiseMesh() const { return mode_ == ProcessMode::Draping && expand_->isChecked(); }
+
+void ProcessPanel::setRaiseMesh(bool raise) {
+  if (mode_ == ProcessMode::Draping) expand_->setChecked(raise);
+}
+
 void ProcessPanel::setParams(const DeformParams& p) {
-  expand_->setChecked(p.expand);
+  if (mode_ == ProcessMode::Wrapping) expand_->setChecked(p.expand);
   permeability_->setValue(p.permeability);
   elasticity_->setValue(p.elasticity);
   constraint_->setCurrentIndex(constraint_->findData(int(p.constraint)));

@@ -39,8 +39,14 @@ public:
   /// Switches labels and (when `applyDefaults`) the defaults between Table C.1 and C.2.
   void setMode(ProcessMode mode, bool applyDefaults = true);
 
+  /// The run's parameters. Draping always runs with expand = true: the initial surface is
+  /// wound to face the drape direction (orientForDraping), as in `surfwrap drape`.
   DeformParams params() const;
+  /// Sets every control from `p`; in draping mode `p.expand` is ignored (see raiseMesh).
   void setParams(const DeformParams& p);
+  /// Draping only: the "Raise Mesh" checkbox (C.4), the drape moves up (normals up).
+  bool raiseMesh() const;
+  void setRaiseMesh(bool raise);
 
   /// Throws ValueError for an inverted range.
   Classifier classifier() const;

@@ -3,6 +3,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <utility>
 
 #include "surfwrap/core/error.h"
 
@@ -76,6 +78,33 @@ DeformParams paramsFromWords(const ParamWords& words, DeformParams p) {
   }
   p.validate();
   return p;
+}
+
+ParamWords drapingParamsToWords(const DeformParams& p, bool raise) {
+  DeformParams q = p;
+  q.expand = true;
+  ParamWords w = paramsToWords(q);
+  w.emplace_back("raise", raise ? "on" : "off");
+  return w;
+}
+
+DrapingParams drapingParamsFromWords(const ParamWords& words, DeformParams base) {
+  ParamWords rest;
+  std::optional<bool> raise;
+  for (const auto& [k, v] : words) {
+    if (k == "raise") raise = toBool(k, v);
+    else rest.emplace_back(k, v);
+  }
+  DrapingParams out;
+  out.params = paramsFromWords(rest, base);
+  if (raise) {
+    out.raise = *raise;
+  } else {  // a project from before the CLI convention: expand meant Raise Mesh
+    out.raise = out.params.expand;
+    if (!out.raise) std::swap(out.params.snapUp, out.params.snapDown);
+  }
+  out.params.expand = true;
+  return out;
 }
 
 }  // namespace surfwrap::gui

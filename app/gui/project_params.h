@@ -15,4 +15,18 @@ ParamWords paramsToWords(const DeformParams& p);
 /// name, malformed number, value out of range per DeformParams::validate).
 DeformParams paramsFromWords(const ParamWords& words, DeformParams base);
 
+/// Draping parameters plus the Raise Mesh state: "expand" is always on (the basis faces the
+/// drape direction, as in `surfwrap drape`) and the word "raise" holds the checkbox.
+ParamWords drapingParamsToWords(const DeformParams& p, bool raise);
+
+struct DrapingParams {
+  DeformParams params;  ///< expand = true
+  bool raise = false;   ///< Raise Mesh
+};
+/// Reads drapingParamsToWords output, and draping words saved before the window followed the
+/// CLI's convention (no "raise" word): there "expand" meant Raise Mesh and the basis normals
+/// always pointed up, so Snap Up was the mode a downward drape used; it moves to Snap Down
+/// (and Snap Down, which never applied, to Snap Up) so the old project drapes as before.
+DrapingParams drapingParamsFromWords(const ParamWords& words, DeformParams base);
+
 }  // namespace surfwrap::gui

@@ -268,6 +268,7 @@ void SceneView::keyPressEvent(QKeyEvent* e) {
   } else if (t == "w" || t == "s") {
     for (auto& [id, m] : d_->meshes) m.actor->GetProperty()->SetRepresentation(t == "w" ? VTK_WIREFRAME : VTK_SURFACE);
     renderNow();
+    emit allMeshesWireframeChanged(t == "w");
   } else {
     QWidget::keyPressEvent(e);
   }
@@ -482,6 +483,11 @@ void SceneView::setMeshSpecular(int id, double specular) {
 double SceneView::meshSpecular(int id) const {
   auto it = d_->meshes.find(id);
   return it == d_->meshes.end() ? 0.0 : it->second.actor->GetProperty()->GetSpecular();
+}
+
+bool SceneView::meshWireframe(int id) const {
+  auto it = d_->meshes.find(id);
+  return it != d_->meshes.end() && it->second.actor->GetProperty()->GetRepresentation() == VTK_WIREFRAME;
 }
 
 void SceneView::setMeshWireframe(int id, bool wireframe) {

@@ -49,6 +49,8 @@ public:
   void setMeshColor(int id, QColor color);
   void setMeshVisible(int id, bool visible);
   void setMeshWireframe(int id, bool wireframe);
+  /// Whether the mesh is drawn as wireframe (what VTK holds; false for an unknown id).
+  bool meshWireframe(int id) const;
   /// 0 (invisible) .. 1 (opaque, default): see slices and other meshes through a mesh.
   void setMeshOpacity(int id, double opacity);
   double meshOpacity(int id) const;
@@ -87,6 +89,9 @@ public:
 
 signals:
   void frameRendered(double milliseconds);
+  /// The W / S keys switched every mesh to wireframe / surface (the owner keeps its
+  /// per-mesh flags and the Wireframe checkbox in step).
+  void allMeshesWireframeChanged(bool wireframe);
 
 protected:
   void paintEvent(QPaintEvent* e) override;

@@ -220,6 +220,8 @@ TEST(MainWindowFiles, PaintButtonOpensThePainterAndDoneSetsTheBasisAndPaint) {
 }
 #endif
 
+#include "surfwrap/core/zgrid.h"
+#include "surfwrap/deform/params.h"
 #include "surfwrap/io/zgrid_io.h"
 
 TEST(MainWindowFiles, DrapingDemoExportsAZGridOfTheHorizon) {
@@ -230,6 +232,9 @@ TEST(MainWindowFiles, DrapingDemoExportsAZGridOfTheHorizon) {
   ASSERT_TRUE(w.loadDemo("faulted-horizon"));
   EXPECT_EQ(w.processPanel()->mode(), ProcessMode::Draping);
   ASSERT_TRUE(w.basisFromBox());  // the flat initial surface at the volume top
+  DeformParams params = w.processPanel()->params();
+  params.snapDown = SnapMode::Trough;  // as `surfwrap drape --snap-down trough`
+  w.processPanel()->setParams(params);
   QSignalSpy done(&w, &MainWindow::runFinished);
   ASSERT_TRUE(w.startRun());
   ASSERT_TRUE(done.wait(60000));
@@ -239,10 +244,14 @@ TEST(MainWindowFiles, DrapingDemoExportsAZGridOfTheHorizon) {
   const Volume& t = *w.targetVolume();
   const ZGrid z = readZGrid(path.toStdString(), t);
   EXPECT_GT(double(z.definedCount()), 0.95 * double(t.nx() * t.ny()));
-  // The draped surface moved down from k = 1 onto the event.
-  const auto [kmin, kmax] = z.kRange();
-  EXPECT_GT(kmin, 2.0f);
-  EXPECT_LT(kmax, float(t.nz()));
+  // What the user checks: the exported horizon against the synthetic truth, column by
+  // column (as tests/drape measures the CLI). A sheet stopped above the trough, on the
+  // volume bottom or at the start fails this.
+  const ZGrid truth(t.nx(), t.ny(), makeSynthetic("faulted-horizon").horizonK);
+  const ZGridComparison c = compareZGrids(z, truth);
+  EXPECT_GE(c.compared, std::size_t(0.95 * double(t.nx() * t.ny())));
+  EXPECT_GE(c.shareWithin(1.0), 0.90);
+  w.processPanel()->setMode(ProcessMode::Wrapping, true);
 }
 
 TEST(MainWindowFiles, VolumeBoxBasisWrapsTheDemoWithoutFolding) {

@@ -50,7 +50,10 @@ TEST(MeshTools, FlatSurfaceAndZGridRoundTrip) {
   const TriMesh flat = flatDrapeSurface(grid, 5.0f);
   EXPECT_EQ(flat.vertexCount(), 12u * 9u);
   const auto n = vertexNormals(flat, MeshTopology::build(flat));
-  EXPECT_LT(n[0].z, -0.99f) << "normals point up (toward smaller k)";
+  // The CLI's draping convention: normals face the drape direction (down, toward larger k).
+  EXPECT_GT(n[0].z, 0.99f) << "normals point down (toward larger k)";
+  const TriMesh raised = flatDrapeSurface(grid, 5.0f, 1, /*raise=*/true);
+  EXPECT_LT(vertexNormals(raised, MeshTopology::build(raised))[0].z, -0.99f) << "Raise Mesh: normals up";
   const ZGrid z = meshToZGrid(flat, grid);
   EXPECT_EQ(z.definedCount(), 12u * 9u);
   EXPECT_NEAR(z.at(3, 4), 5.0f, 1e-5);
