@@ -82,9 +82,9 @@ for t in "${targets[@]}"; do
   echo "== $t: ${seconds}s (log $log)"
   # -timeout: one input taking 10 s is a hang; -rss_limit_mb: a parser needing 2 GB for a
   # few-KB input is a bug (headers must be checked before allocating).
-  # VTK-internal leaks are suppressed by function name, which needs full malloc stacks.
+  # VTK- and OpenVDB-internal leaks are suppressed by function name, which needs full malloc stacks.
   asan=$ASAN_OPTIONS
-  [ "$t" = fuzz_mesh_vtp ] && asan="$asan:fast_unwind_on_malloc=0"
+  case $t in fuzz_mesh_vtp | fuzz_vdb) asan="$asan:fast_unwind_on_malloc=0" ;; esac
   set +e
   # shellcheck disable=SC2046 # limits_for prints separate options
   ASAN_OPTIONS=$asan "$exe" "$corpus" "${seeds[@]}" -max_total_time="$seconds" $(limits_for "$t") \
