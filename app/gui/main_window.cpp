@@ -21,6 +21,7 @@
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QFormLayout>
+#include <QInputDialog>
 #include <QLabel>
 #include <QMenu>
 #include <QMenuBar>
@@ -51,6 +52,7 @@
 #include "mesh_tools.h"
 #include "plots.h"
 #include "project_params.h"
+#include "read_options_dialog.h"
 
 #if __has_include("painter/mesh_painter_window.h")
 #include "painter/mesh_painter_window.h"
@@ -464,6 +466,10 @@ void MainWindow::buildMenus() {
     const QString p = QFileDialog::getExistingDirectory(this, "Open DICOM series folder", dialogFolder());
     if (!p.isEmpty()) openVolume(p);
   });
+  add(file, "Open SEG-Y with &Options...", QKeySequence(), [this] {
+    const QString p = QFileDialog::getOpenFileName(this, "Open SEG-Y", dialogFolder(), "SEG-Y (*.sgy *.segy *.SGY *.SEGY)");
+    if (!p.isEmpty()) openSegyWithOptions(p);
+  }, "Open a SEG-Y file whose inline/crossline numbers are not at bytes 189/193, or whose vertical axis is depth");
   recentMenu_ = file->addMenu("Open &Recent");
   rebuildRecentMenu();
   auto* demos = file->addMenu("&Demo Data");
@@ -722,14 +728,41 @@ bool MainWindow::loadDemo(const QString& name, int size, int paintCell) {
   }
 }
 
-bool MainWindow::openVolume(const QString& path) {
+QString MainWindow::chooseDicomSeries(const QString& path, const QString& refusal) {
+  const std::vector<DicomSeriesChoice> series = dicomSeriesInMessage(refusal);
+  QStringList labels;
+  for (const auto& c : series) labels << c.label;
+  int chosen = -1;
+  if (seriesChooser_) {
+    chosen = seriesChooser_(labels);
+  } else if (interactive_ && !labels.isEmpty()) {
+    bool ok = false;
+    const QString item = QInputDialog::getItem(this, "Open DICOM Folder",
+                                               QString("%1 holds %2 series. Open which one?").arg(path).arg(series.size()),
+                                               labels, 0, false, &ok);
+    if (ok) chosen = int(labels.indexOf(item));
+  }
+  return chosen >= 0 && chosen < int(series.size()) ? series[std::size_t(chosen)].uid : QString();
+}
+
+bool MainWindow::openSegyWithOptions(const QString& path) {
+  VolumeReadOptions o;
+  if (interactive_) {
+    SegyOptionsDialog dialog(o, this);
+    if (dialog.exec() != QDialog::Accepted) return false;
+    o = dialog.options();
+  }
+  return openVolume(path, o);
+}
+
+bool MainWindow::openVolume(const QString& path, const VolumeReadOptions& options) {
   if (isRunning()) {
     reportError("Wait for the run to finish (or cancel it) before opening a volume.");
     return false;
   }
   try {
     QApplication::setOverrideCursor(Qt::WaitCursor);
-    Volume v = readVolume(path.toStdString());
+    Volume v = readVolume(path.toStdString(), options);
     QApplication::restoreOverrideCursor();
     addVolume(std::move(v), path, QFileInfo(path).fileName());
     addRecent(path);
@@ -742,7 +775,22 @@ bool MainWindow::openVolume(const QString& path) {
     return true;
   } catch (const Error& e) {
     QApplication::restoreOverrideCursor();
-    reportError(QString("Cannot open %1: %2").arg(path, e.what()));
+    const QString what = QString::fromUtf8(e.what());
+    // A DICOM folder with several series: ask which one instead of failing (audit 8).
+    const std::size_t seriesCount = dicomSeriesInMessage(what).size();
+    if (seriesCount && options.dicomSeriesUid.empty()) {
+      if (const QString uid = chooseDicomSeries(path, what); !uid.isEmpty()) {
+        VolumeReadOptions o = options;
+        o.dicomSeriesUid = uid.toStdString();
+        return openVolume(path, o);
+      }
+      reportError(QString("Cannot open %1: it holds %2 series and none was chosen").arg(path).arg(seriesCount));
+      return false;
+    }
+    const bool segy = path.endsWith(".sgy", Qt::CaseInsensitive) || path.endsWith(".segy", Qt::CaseInsensitive);
+    reportError(QString("Cannot open %1: %2%3").arg(path, what,
+                                                     segy ? " (File > Open SEG-Y with Options... sets the inline/crossline header bytes)"
+                                                          : ""));
     return false;
   }
 }

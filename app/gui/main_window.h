@@ -4,6 +4,7 @@
 // Surface Wrapping / Surface Draping. It only translates user actions into library calls
 // (WrapSession, readers/writers, project files); the deformation runs on a worker thread.
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -22,6 +23,7 @@
 #include "surfwrap/core/volume.h"
 #include "surfwrap/deform/wrap_session.h"
 #include "surfwrap/io/project_io.h"
+#include "surfwrap/io/volume_io.h"
 
 #include "process_panel.h"
 #include "scene_view.h"
@@ -59,7 +61,15 @@ public:
   /// "salt-dome", "mr-phantom", ... (makeSynthetic); `size` 0 = the default size, `paintCell`
   /// = cell size of the stand-in paint (the object grown by one cell).
   bool loadDemo(const QString& name, int size = 0, int paintCell = 4);
-  bool openVolume(const QString& path);
+  bool openVolume(const QString& path, const VolumeReadOptions& options = {});
+  /// File > Open SEG-Y with Options...: asks for the inline/crossline bytes (and depth) when
+  /// interactive, then opens `path` with them.
+  bool openSegyWithOptions(const QString& path);
+  /// Picks one of a DICOM folder's series (labels as the reader names them); returns its
+  /// index or -1 to cancel. Default: a list dialog when interactive, else cancel.
+  void setSeriesChooser(std::function<int(const QStringList& series)> chooser) { seriesChooser_ = std::move(chooser); }
+  /// The UID the user picks from a DICOM "several series" refusal (empty: none / not that error).
+  QString chooseDicomSeries(const QString& path, const QString& refusal);
   bool importMesh(const QString& path);
   bool importZGrid(const QString& path);
   /// Edit > Remove from Data List (Delete): removes the selected imported mesh or Z-grid;
@@ -230,6 +240,8 @@ private:
   // mesh options
   QPushButton* colorButton_ = nullptr;
   QCheckBox* wireframeCheck_ = nullptr;
+  std::function<int(const QStringList&)> seriesChooser_;
+  Volume readVolumeAsking(const std::string& path);
   QDoubleSpinBox* opacitySpin_ = nullptr;
   QDoubleSpinBox* specularSpin_ = nullptr;
   QCheckBox* fixedCheck_ = nullptr;

@@ -131,6 +131,19 @@ bool MainWindow::saveProjectTo(const QString& path) {
   }
 }
 
+Volume MainWindow::readVolumeAsking(const std::string& path) {
+  // Projects store volumes by path only: a DICOM folder with several series asks again.
+  try {
+    return readVolume(path);
+  } catch (const FormatError& e) {
+    const QString uid = chooseDicomSeries(qs(path), QString::fromUtf8(e.what()));
+    if (uid.isEmpty()) throw;
+    VolumeReadOptions o;
+    o.dicomSeriesUid = uid.toStdString();
+    return readVolume(path, o);
+  }
+}
+
 bool MainWindow::openProject(const QString& path) {
   if (isRunning()) {
     reportError("Wait for the run to finish (or cancel it) before opening a project.");
@@ -155,7 +168,7 @@ bool MainWindow::openProject(const QString& path) {
     for (const auto& vp : p.volumePaths) {
       const QString q = qs(vp);
       if (q.startsWith("demo:")) vols.emplace_back(makeSynthetic(q.mid(5).toStdString()).volume, q);
-      else vols.emplace_back(readVolume(vp), q);
+      else vols.emplace_back(readVolumeAsking(vp), q);
     }
     const Volume& t = vols[std::size_t(p.targetVolume)].first;
     if (p.basis.empty() && !p.paintedCells.empty()) {

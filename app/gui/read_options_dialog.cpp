@@ -1,0 +1,63 @@
+#include "read_options_dialog.h"
+
+#include <QCheckBox>
+#include <QDialogButtonBox>
+#include <QFormLayout>
+#include <QLabel>
+#include <QSpinBox>
+
+namespace surfwrap::gui {
+
+SegyOptionsDialog::SegyOptionsDialog(const VolumeReadOptions& start, QWidget* parent) : QDialog(parent), base_(start) {
+  setWindowTitle("Open SEG-Y with Options");
+  auto* form = new QFormLayout(this);
+  auto* hint = new QLabel("Trace header byte positions (1-based, 4-byte fields) of the inline and crossline "
+                          "numbers. SEG-Y rev1 puts them at 189 and 193; many older files use others "
+                          "(e.g. 9 and 21, or 17 and 13).");
+  hint->setWordWrap(true);
+  form->addRow(hint);
+  // 237 is the last start of a 4-byte field in the 240-byte header; the reader checks the rest.
+  inlineByte_ = new QSpinBox;
+  inlineByte_->setObjectName("inlineByte");
+  inlineByte_->setRange(1, 237);
+  inlineByte_->setValue(start.inlineByte);
+  form->addRow("Inline byte", inlineByte_);
+  crosslineByte_ = new QSpinBox;
+  crosslineByte_->setObjectName("crosslineByte");
+  crosslineByte_->setRange(1, 237);
+  crosslineByte_->setValue(start.crosslineByte);
+  form->addRow("Crossline byte", crosslineByte_);
+  depth_ = new QCheckBox("Vertical axis is depth (m or ft), not time (ms)");
+  depth_->setObjectName("segyDepth");
+  depth_->setChecked(start.segyDepth);
+  form->addRow(depth_);
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel);
+  connect(buttons, &QDialogButtonBox::accepted, this, &QDialog::accept);
+  connect(buttons, &QDialogButtonBox::rejected, this, &QDialog::reject);
+  form->addRow(buttons);
+}
+
+VolumeReadOptions SegyOptionsDialog::options() const {
+  VolumeReadOptions o = base_;
+  o.inlineByte = inlineByte_->value();
+  o.crosslineByte = crosslineByte_->value();
+  o.segyDepth = depth_->isChecked();
+  return o;
+}
+
+std::vector<DicomSeriesChoice> dicomSeriesInMessage(const QString& message) {
+  // Format of src/io/dicom.cpp (tested in DicomTest.TwoSeriesAreNamedAndNoneIsPicked).
+  static const QString kMarker = "series, choose one by its UID: ";
+  const int at = message.indexOf(kMarker);
+  if (at < 0) return {};
+  std::vector<DicomSeriesChoice> out;
+  for (const QString& part : message.mid(at + kMarker.size()).split("; ", Qt::SkipEmptyParts)) {
+    const QString label = part.trimmed();
+    const QString uid = label.section(' ', 0, 0);  // DICOM UIDs hold digits and dots only
+    if (uid.isEmpty() || uid.startsWith('(')) continue;  // "(no series UID)" cannot be asked for
+    out.push_back({uid, label});
+  }
+  return out;
+}
+
+}  // namespace surfwrap::gui

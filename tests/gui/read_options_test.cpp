@@ -1,0 +1,163 @@
+// Audit 8: reading options in the window. A DICOM folder with several series asks which
+// one; File > Open SEG-Y with Options reads a file whose inline/crossline numbers are not
+// at bytes 189/193 (VolumeReadOptions).
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <QCheckBox>
+#include <QRegularExpression>
+#include <QSpinBox>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "main_window.h"
+#include "read_options_dialog.h"
+#include "surfwrap/io/dicom_write.h"
+
+using namespace surfwrap;
+using namespace surfwrap::gui;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tempDir(const char* name) {
+  fs::path d = fs::temp_directory_path() / ("surfwrap_readopt_" + std::to_string(::getpid()) + "_" + std::string(name));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void writeSeries(const fs::path& folder, int slices, const std::string& uid, const std::string& description) {
+  fs::create_directories(folder);
+  for (int k = 0; k < slices; ++k) {
+    DicomSlice s;
+    s.rows = 6;
+    s.columns = 5;
+    for (int j = 0; j < s.rows; ++j)
+      for (int i = 0; i < s.columns; ++i) s.pixels.push_back(std::int16_t(100 * k + 10 * j + i));
+    s.position = {0.0, 0.0, 2.0 * k};
+    s.seriesUid = uid;
+    s.seriesDescription = description;
+    s.instanceNumber = k + 1;
+    writeDicomSlice((folder / (uid + "_" + std::to_string(k) + ".dcm")).string(), s);
+  }
+}
+
+void put16(std::string& b, std::size_t at, int v) {
+  b[at] = char((v >> 8) & 0xff);
+  b[at + 1] = char(v & 0xff);
+}
+void put32(std::string& b, std::size_t at, std::int32_t v) {
+  for (int i = 0; i < 4; ++i) b[at + std::size_t(i)] = char((std::uint32_t(v) >> (24 - 8 * i)) & 0xff);
+}
+
+// A big-endian IEEE-float (format 5) SEG-Y of nil x nxl traces, ns samples, whose inline
+// numbers sit at trace byte 9 and crossline numbers at byte 21; 189/193 stay zero.
+void writeOddByteSegy(const std::string& path, int nil, int nxl, int ns) {
+  std::string file(3600, '\0');
+  std::memset(file.data(), ' ', 3200);
+  put16(file, 3216, 4000);  // sample interval, microseconds (bytes 3217-3218)
+  put16(file, 3220, ns);    // samples per trace (3221-3222)
+  put16(file, 3224, 5);     // IEEE float (3225-3226)
+  for (int il = 0; il < nil; ++il)
+    for (int xl = 0; xl < nxl; ++xl) {
+      std::string t(240 + 4 * std::size_t(ns), '\0');
+      put32(t, 8, 100 + il);   // byte 9
+      put32(t, 20, 500 + xl);  // byte 21
+      put16(t, 114, ns);       // bytes 115-116
+      put16(t, 116, 4000);     // bytes 117-118
+      for (int k = 0; k < ns; ++k) {
+        const float v = float(il * 100 + xl + k);
+        std::uint32_t u;
+        std::memcpy(&u, &v, 4);
+        put32(t, 240 + 4 * std::size_t(k), std::int32_t(u));
+      }
+      file += t;
+    }
+  std::ofstream(path, std::ios::binary).write(file.data(), std::streamsize(file.size()));
+}
+}  // namespace
+
+TEST(ReadOptions, DicomFolderWithTwoSeriesAsksWhichOneAndOpensIt) {
+  const fs::path dir = tempDir("dicom");
+  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  const QString folder = QString::fromStdString((dir / "study").string());
+  MainWindow w;
+  w.setInteractive(false);
+  QStringList offered;
+  w.setSeriesChooser([&](const QStringList& series) {
+    offered = series;
+    return int(series.indexOf(QRegularExpression(".*T2 axial.*")));
+  });
+  ASSERT_TRUE(w.openVolume(folder)) << w.lastError().toStdString();
+  ASSERT_EQ(offered.size(), 2);
+  EXPECT_TRUE(offered[0].contains("1.2.3.111 'T1 axial' (3 files)")) << offered[0].toStdString();
+  ASSERT_NE(w.targetVolume(), nullptr);
+  EXPECT_EQ(w.targetVolume()->nz(), 4);  // the T2 series
+
+  // A project names the folder only: reopening it asks again.
+  const QString project = QString::fromStdString((dir / "t2.swproj").string());
+  ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  MainWindow again;
+  again.setInteractive(false);
+  int asked = 0;
+  again.setSeriesChooser([&](const QStringList& series) {
+    ++asked;
+    return int(series.indexOf(QRegularExpression(".*T2 axial.*")));
+  });
+  ASSERT_TRUE(again.openProject(project)) << again.lastError().toStdString();
+  EXPECT_EQ(asked, 1);
+  ASSERT_NE(again.targetVolume(), nullptr);
+  EXPECT_EQ(again.targetVolume()->nz(), 4);
+
+  // Cancelling the choice opens nothing and says so.
+  MainWindow w2;
+  w2.setInteractive(false);
+  w2.setSeriesChooser([](const QStringList&) { return -1; });
+  EXPECT_FALSE(w2.openVolume(folder));
+  EXPECT_EQ(w2.targetVolume(), nullptr);
+  EXPECT_NE(w2.lastError().indexOf("2 series and none was chosen"), -1) << w2.lastError().toStdString();
+}
+
+TEST(ReadOptions, SegyWithInlineAtByte9OpensWithTheOptionsDialog) {
+  const fs::path dir = tempDir("segy");
+  const std::string path = (dir / "old.sgy").string();
+  writeOddByteSegy(path, 4, 3, 20);
+  MainWindow w;
+  w.setInteractive(false);
+  // The standard bytes put every trace in one bin: refused, with a pointer to the options.
+  EXPECT_FALSE(w.openVolume(QString::fromStdString(path)));
+  EXPECT_NE(w.lastError().indexOf("Open SEG-Y with Options"), -1) << w.lastError().toStdString();
+
+  SegyOptionsDialog dialog;
+  auto* il = dialog.findChild<QSpinBox*>("inlineByte");
+  auto* xl = dialog.findChild<QSpinBox*>("crosslineByte");
+  ASSERT_TRUE(il && xl && dialog.findChild<QCheckBox*>("segyDepth"));
+  EXPECT_EQ(il->value(), 189);
+  EXPECT_EQ(xl->value(), 193);
+  il->setValue(9);
+  xl->setValue(21);
+  const VolumeReadOptions o = dialog.options();
+  EXPECT_EQ(o.inlineByte, 9);
+  EXPECT_EQ(o.crosslineByte, 21);
+  EXPECT_FALSE(o.segyDepth);
+  ASSERT_TRUE(w.openVolume(QString::fromStdString(path), o)) << w.lastError().toStdString();
+  const Volume* t = w.targetVolume();
+  ASSERT_NE(t, nullptr);
+  EXPECT_EQ(t->nx(), 4);
+  EXPECT_EQ(t->ny(), 3);
+  EXPECT_EQ(t->nz(), 20);
+  EXPECT_DOUBLE_EQ(t->value(2, 1, 5), 2 * 100 + 1 + 5);
+}
+
+TEST(ReadOptions, SeriesListIsParsedOnlyFromTheSeveralSeriesRefusal) {
+  const auto two = dicomSeriesInMessage(
+      "DICOM folder 'x': holds 2 series, choose one by its UID: 1.2.3 'T1' (3 files); 1.2.4 'T2 axial' (4 files)");
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[1].uid, "1.2.4");
+  EXPECT_EQ(two[1].label, "1.2.4 'T2 axial' (4 files)");
+  EXPECT_TRUE(dicomSeriesInMessage("DICOM folder 'x': holds no DICOM images (3 files checked)").empty());
+}
