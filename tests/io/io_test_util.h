@@ -39,6 +39,23 @@ private:
   fs::path path_;
 };
 
+/// Anonymous (heap) resident memory of this process, from /proc/self/status: what a
+/// memory-mapped volume must not grow (file-backed pages do not count).
+inline std::uint64_t rssAnonBytes() {
+  std::ifstream in("/proc/self/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "RssAnon:") {
+      std::uint64_t kb = 0;
+      in >> kb;
+      return kb * 1024;
+    }
+    std::string rest;
+    std::getline(in, rest);
+  }
+  return 0;
+}
+
 inline std::vector<std::uint8_t> readBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

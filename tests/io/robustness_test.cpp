@@ -79,22 +79,6 @@ template <class F> std::string expectTypedError(F&& f) {
   return {};
 }
 
-/// Anonymous (heap) resident memory of this process, from /proc/self/status.
-std::uint64_t rssAnonBytes() {
-  std::ifstream in("/proc/self/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "RssAnon:") {
-      std::uint64_t kb = 0;
-      in >> kb;
-      return kb * 1024;
-    }
-    std::string rest;
-    std::getline(in, rest);
-  }
-  return 0;
-}
-
 /// Makes `path` exactly `size` bytes long without writing the gap (a sparse file: no disk
 /// space, no time), keeping what was written before.
 void extendSparse(const std::string& path, std::uint64_t size) {

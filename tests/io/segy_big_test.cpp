@@ -24,21 +24,6 @@ using namespace surfwrap;
 
 namespace {
 
-std::uint64_t rssAnonBytes() {
-  std::ifstream in("/proc/self/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "RssAnon:") {
-      std::uint64_t kb = 0;
-      in >> kb;
-      return kb * 1024;
-    }
-    std::string rest;
-    std::getline(in, rest);
-  }
-  return 0;
-}
-
 void putBe16(char* p, int v) {
   p[0] = char((v >> 8) & 0xff);
   p[1] = char(v & 0xff);
@@ -120,10 +105,10 @@ TEST(SegyBig, ConvertedOnceThenMappedWithoutAHeapCopy) {
   o.volumeCacheDir = tmp.file("cache");
   o.volumeCacheSlabBytes = 32ull << 20;  // 5 passes over the traces
 
-  const std::uint64_t before = rssAnonBytes();
+  const std::uint64_t before = iotest::rssAnonBytes();
   {
     const Volume v = readVolume(path, o);
-    const std::uint64_t afterLoad = rssAnonBytes();
+    const std::uint64_t afterLoad = iotest::rssAnonBytes();
     EXPECT_LT(afterLoad, before + (24ull << 20))
         << "first load: the heap grew by " << (afterLoad - before) / 1e6 << " MB for " << voxelBytes / 1e6
         << " MB of voxels";
@@ -131,7 +116,7 @@ TEST(SegyBig, ConvertedOnceThenMappedWithoutAHeapCopy) {
     const auto range = v.valueRange();  // touches every voxel: file-backed pages, not heap
     EXPECT_EQ(range.first, 0.0);
     EXPECT_EQ(range.second, double(BigSurvey::value(s.nx - 1, s.ny - 1, s.ns - 1)));
-    EXPECT_LT(rssAnonBytes(), before + (24ull << 20)) << "reading every voxel copied them";
+    EXPECT_LT(iotest::rssAnonBytes(), before + (24ull << 20)) << "reading every voxel copied them";
   }
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(o.volumeCacheDir)) files.push_back(e.path());
@@ -139,9 +124,9 @@ TEST(SegyBig, ConvertedOnceThenMappedWithoutAHeapCopy) {
   EXPECT_GE(fs::file_size(files[0]), voxelBytes);
   const auto stamp = fs::last_write_time(files[0]);
 
-  const std::uint64_t before2 = rssAnonBytes();
+  const std::uint64_t before2 = iotest::rssAnonBytes();
   const Volume again = readVolume(path, o);
-  EXPECT_LT(rssAnonBytes(), before2 + (8ull << 20)) << "second load copied the voxels";
+  EXPECT_LT(iotest::rssAnonBytes(), before2 + (8ull << 20)) << "second load copied the voxels";
   spotCheck(again, s);
   EXPECT_EQ(fs::last_write_time(files[0]), stamp) << "second load converted again";
 }

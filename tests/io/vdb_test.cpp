@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "../../src/io/formats.h"
+#include "io_test_util.h"
 #include "../../src/io/vdb_check.h"
 
 namespace fs = std::filesystem;
@@ -188,20 +189,6 @@ std::string readAll(const std::string& p) {
 void writeAll(const std::string& p, const std::string& bytes) {
   std::ofstream(p, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
 }
-std::uint64_t rssAnonBytes() {
-  std::ifstream in("/proc/self/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "RssAnon:") {
-      std::uint64_t kb = 0;
-      in >> kb;
-      return kb * 1024;
-    }
-    std::string rest;
-    std::getline(in, rest);
-  }
-  return 0;
-}
 // Offset of the 32-bit length in front of the metadata name `name` (grid metadata).
 std::size_t lengthBefore(const std::string& bytes, const std::string& name) {
   const std::size_t at = bytes.find(name);
@@ -227,10 +214,10 @@ std::string errorOf(const std::function<void()>& f) {
 // 5.5 KB file before noticing it is short. The reader's structure walk refuses it first.
 TEST_F(VdbTest, CorruptLengthsAreRefusedBeforeOpenVdbAllocates) {
   const std::string artifact = std::string(SURFWRAP_TEST_DATA_DIR) + "/../fuzz/fuzz_vdb_oom_8a7af848.vdb";
-  const std::uint64_t before = rssAnonBytes();
+  const std::uint64_t before = iotest::rssAnonBytes();
   const std::string msg = errorOf([&] { detail::readVdb(artifact, nullptr); });
   EXPECT_NE(msg.find("corrupt file"), std::string::npos) << msg;
-  EXPECT_LT(rssAnonBytes(), before + (64ull << 20)) << "OpenVDB allocated the corrupt length";
+  EXPECT_LT(iotest::rssAnonBytes(), before + (64ull << 20)) << "OpenVDB allocated the corrupt length";
 
   write(path("a.vdb"), {makeGrid()});
   const std::string good = readAll(path("a.vdb"));
@@ -375,7 +362,7 @@ TEST_F(VdbTest, RandomHeaderCorruptionsGiveTypedErrors) {
   ASSERT_LT(walked, good.size());
   std::mt19937 rng(8);
   int errors = 0, reads = 0;
-  const std::uint64_t before = rssAnonBytes();
+  const std::uint64_t before = iotest::rssAnonBytes();
   for (int round = 0; round < 200; ++round) {
     std::string b = good;
     for (int n = 0, flips = 1 + int(rng() % 4); n < flips; ++n) b[rng() % walked] = char(rng() & 0xff);
@@ -393,7 +380,7 @@ TEST_F(VdbTest, RandomHeaderCorruptionsGiveTypedErrors) {
   }
   EXPECT_GT(errors, 0);
   EXPECT_EQ(errors + reads, 200);
-  EXPECT_LT(rssAnonBytes(), before + (256ull << 20));
+  EXPECT_LT(iotest::rssAnonBytes(), before + (256ull << 20));
 }
 
 // A double grid (8-byte background in the topology the structure walk reads past) and
