@@ -30,6 +30,7 @@
 #include <gdcmTrace.h>
 
 #include "formats.h"
+#include "surfwrap/io/dicom_series.h"
 
 namespace surfwrap::detail {
 namespace {
@@ -310,6 +311,48 @@ Volume toFloat(const Volume& v) {
   return f;
 }
 
+// The DICOM files of a folder (recursively), each checked by the part 10 walker before
+// GDCM sees it; throws for a missing folder, no files, no DICOM, or a corrupt file.
+struct FolderFiles {
+  gdcm::Directory::FilenamesType files;
+  std::map<std::string, std::int64_t> pixelBytesOf;  // native pixel bytes present per file
+};
+
+FolderFiles dicomFilesIn(const std::string& folder) {
+  namespace fs = std::filesystem;
+  gdcm::Directory dir;
+  dir.Load(folder, true);
+  FolderFiles out;
+  std::size_t seen = 0;
+  for (const auto& f : dir.GetFilenames()) {
+    if (fs::path(f).filename() == "DICOMDIR") continue;
+    ++seen;
+    const Part10Check check = checkPart10(f);
+    if (check.problem == "not DICOM") continue;  // notes, thumbnails, pre-part-10 files
+    if (!check.problem.empty()) throw FormatError(where(folder) + f + ": " + check.problem);
+    out.files.push_back(f);
+    out.pixelBytesOf[f] = check.pixelBytes;
+  }
+  if (seen == 0) throw FormatError(where(folder) + "holds no files");
+  if (out.files.empty())
+    throw FormatError(where(folder) + "holds no DICOM images (" + std::to_string(seen) + " files checked)");
+  return out;
+}
+
+// Images (files with Rows/Columns) grouped by series UID; other DICOM objects are ignored.
+std::map<std::string, std::vector<std::string>> groupBySeries(const std::string& folder, gdcm::Scanner& scanner,
+                                                              const gdcm::Directory::FilenamesType& files) {
+  std::map<std::string, std::vector<std::string>> series;
+  for (const auto& f : files) {
+    if (!scanner.IsKey(f.c_str())) continue;
+    if (!scanner.GetValue(f.c_str(), kRows) || !scanner.GetValue(f.c_str(), kColumns)) continue;
+    series[trim(scanner.GetValue(f.c_str(), kSeriesUid))].push_back(f);
+  }
+  if (series.empty())
+    throw FormatError(where(folder) + "holds no DICOM images (" + std::to_string(files.size()) + " files checked)");
+  return series;
+}
+
 }  // namespace
 
 static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOptions& options, Progress* progress) {
@@ -320,23 +363,9 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
   std::ostringstream& sink = gdcmSink();
   reportProgress(progress, 0.0, "Scanning DICOM folder");
 
-  gdcm::Directory dir;
-  dir.Load(folder, true);
-  gdcm::Directory::FilenamesType files;
-  std::map<std::string, std::int64_t> pixelBytesOf;  // native pixel bytes present per file
-  std::size_t seen = 0;
-  for (const auto& f : dir.GetFilenames()) {
-    if (fs::path(f).filename() == "DICOMDIR") continue;
-    ++seen;
-    const Part10Check check = checkPart10(f);
-    if (check.problem == "not DICOM") continue;  // notes, thumbnails, pre-part-10 files
-    if (!check.problem.empty()) throw FormatError(where(folder) + f + ": " + check.problem);
-    files.push_back(f);
-    pixelBytesOf[f] = check.pixelBytes;
-  }
-  if (seen == 0) throw FormatError(where(folder) + "holds no files");
-  if (files.empty())
-    throw FormatError(where(folder) + "holds no DICOM images (" + std::to_string(seen) + " files checked)");
+  FolderFiles found = dicomFilesIn(folder);
+  const gdcm::Directory::FilenamesType& files = found.files;
+  std::map<std::string, std::int64_t>& pixelBytesOf = found.pixelBytesOf;
 
   gdcm::Scanner scanner;
   for (const gdcm::Tag& t : {kSeriesUid, kSeriesDescription, kPosition, kOrientation, kPixelSpacing, kRows, kColumns,
@@ -345,14 +374,7 @@ static Volume readDicomUnguarded(const std::string& folder, const VolumeReadOpti
     scanner.AddTag(t);
   if (!scanner.Scan(files)) throw IoError(where(folder) + "cannot scan the files");
 
-  // Group images (files with Rows/Columns) by series; other DICOM objects are ignored.
-  std::map<std::string, std::vector<std::string>> series;
-  for (const auto& f : files) {
-    if (!scanner.IsKey(f.c_str())) continue;
-    if (!scanner.GetValue(f.c_str(), kRows) || !scanner.GetValue(f.c_str(), kColumns)) continue;
-    series[trim(scanner.GetValue(f.c_str(), kSeriesUid))].push_back(f);
-  }
-  if (series.empty()) throw FormatError(where(folder) + "holds no DICOM images (" + std::to_string(files.size()) + " files checked)");
+  std::map<std::string, std::vector<std::string>> series = groupBySeries(folder, scanner, files);
   auto describe = [&](const std::string& uid, const std::vector<std::string>& group) {
     return (uid.empty() ? std::string("(no series UID)") : uid) + " '" +
            trim(scanner.GetValue(group.front().c_str(), kSeriesDescription)) + "' (" + std::to_string(group.size()) +
@@ -553,3 +575,41 @@ Volume readDicomSeries(const std::string& folder, Progress* progress) {
 }
 
 }  // namespace surfwrap::detail
+
+namespace surfwrap {
+
+static std::vector<DicomSeriesInfo> listDicomSeriesUnguarded(const std::string& folder) {
+  using namespace detail;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(folder, ec)) throw IoError(where(folder) + "not a folder");
+  const std::lock_guard<std::mutex> lock(gdcmMutex());
+  gdcmSink();  // GDCM stays silent here too
+  const FolderFiles found = dicomFilesIn(folder);
+  gdcm::Scanner scanner;
+  for (const gdcm::Tag& t : {kSeriesUid, kSeriesDescription, kRows, kColumns, kFrames}) scanner.AddTag(t);
+  if (!scanner.Scan(found.files)) throw IoError(where(folder) + "cannot scan the files");
+  std::vector<DicomSeriesInfo> out;
+  for (const auto& [uid, group] : groupBySeries(folder, scanner, found.files)) {
+    DicomSeriesInfo info;
+    info.uid = uid;
+    info.description = trim(scanner.GetValue(group.front().c_str(), kSeriesDescription));
+    info.files = std::int64_t(group.size());
+    for (const auto& f : group) info.images += std::max<std::int64_t>(1, std::int64_t(number(scanner.GetValue(f.c_str(), kFrames), 1)));
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
+std::vector<DicomSeriesInfo> listDicomSeries(const std::string& folder) {
+  try {
+    return listDicomSeriesUnguarded(folder);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw ResourceError(detail::where(folder) + "out of memory while scanning");
+  } catch (const std::exception& e) {
+    throw FormatError(detail::where(folder) + "corrupt DICOM data (" + e.what() + ")");
+  }
+}
+
+}  // namespace surfwrap

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "../../src/io/formats.h"
+#include "surfwrap/io/dicom_series.h"
 #include "surfwrap/io/dicom_write.h"
 
 namespace fs = std::filesystem;
@@ -113,6 +114,39 @@ TEST_F(DicomTest, TwoSeriesAreNamedAndNoneIsPicked) {
   EXPECT_EQ(detail::readDicomSeries((dir_ / "s").string(), o, nullptr).dims(), (Dims{kCols, kRows, 4}));
   o.dicomSeriesUid = "9.9";
   EXPECT_THROW(detail::readDicomSeries((dir_ / "s").string(), o, nullptr), ValueError);
+}
+
+TEST_F(DicomTest, ListDicomSeriesNamesBothSeriesOfAFolder) {
+  writeAxial(dir_ / "s", 3, "1.2.3.111", "T1 axial");
+  writeAxial(dir_ / "s" / "sub", 4, "1.2.3.222", "T2 axial");
+  std::ofstream(dir_ / "s" / "notes.txt") << "not DICOM";  // skipped, as by the reader
+  const std::vector<DicomSeriesInfo> series = listDicomSeries((dir_ / "s").string());
+  ASSERT_EQ(series.size(), 2u);
+  EXPECT_EQ(series[0].uid, "1.2.3.111");
+  EXPECT_EQ(series[0].description, "T1 axial");
+  EXPECT_EQ(series[0].files, 3);
+  EXPECT_EQ(series[0].images, 3);
+  EXPECT_EQ(series[1].uid, "1.2.3.222");
+  EXPECT_EQ(series[1].description, "T2 axial");
+  EXPECT_EQ(series[1].files, 4);
+  EXPECT_EQ(series[1].images, 4);
+  // Each listed UID is what the reader takes.
+  VolumeReadOptions o;
+  o.dicomSeriesUid = series[1].uid;
+  EXPECT_EQ(detail::readDicomSeries((dir_ / "s").string(), o, nullptr).dims().nz, 4);
+  // A folder with one series lists it; bad folders give the reader's typed errors.
+  ASSERT_EQ(listDicomSeries((dir_ / "s" / "sub").string()).size(), 1u);
+  fs::create_directories(dir_ / "empty");
+  std::ofstream(dir_ / "empty" / "notes.txt") << "not DICOM";
+  const std::string msg = iotest::errorOf<FormatError>([&] { listDicomSeries((dir_ / "empty").string()); });
+  EXPECT_NE(msg.find("no DICOM images"), std::string::npos) << msg;
+  EXPECT_THROW(listDicomSeries((dir_ / "nope").string()), IoError);
+}
+
+TEST_F(DicomTest, ListDicomSeriesRefusesATruncatedFile) {
+  const auto paths = writeAxial(dir_ / "s", 3, "1.2.3.4", "cut");
+  fs::resize_file(paths[1], fs::file_size(paths[1]) / 2);
+  EXPECT_THROW(listDicomSeries((dir_ / "s").string()), FormatError);
 }
 
 TEST_F(DicomTest, MissingSliceIsRefused) {
