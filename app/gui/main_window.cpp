@@ -728,14 +728,20 @@ bool MainWindow::loadDemo(const QString& name, int size, int paintCell) {
   }
 }
 
-QString MainWindow::chooseDicomSeries(const QString& path, const QString& refusal) {
-  const std::vector<DicomSeriesChoice> series = dicomSeriesInMessage(refusal);
+QString MainWindow::chooseDicomSeries(const QString& path) {
+  std::vector<DicomSeriesChoice> series;
+  try {
+    series = dicomSeriesChoices(path);
+  } catch (const Error&) {
+    return {};  // not a readable DICOM folder: the reader's own error is reported
+  }
+  if (series.size() < 2) return {};
   QStringList labels;
   for (const auto& c : series) labels << c.label;
   int chosen = -1;
   if (seriesChooser_) {
     chosen = seriesChooser_(labels);
-  } else if (interactive_ && !labels.isEmpty()) {
+  } else if (interactive_) {
     bool ok = false;
     const QString item = QInputDialog::getItem(this, "Open DICOM Folder",
                                                QString("%1 holds %2 series. Open which one?").arg(path).arg(series.size()),
@@ -765,6 +771,7 @@ bool MainWindow::openVolume(const QString& path, const VolumeReadOptions& option
     Volume v = readVolume(path.toStdString(), options);
     QApplication::restoreOverrideCursor();
     addVolume(std::move(v), path, QFileInfo(path).fileName());
+    volumes_.back()->readOptions = options;  // projects and autosaves reopen it the same way
     addRecent(path);
     markDirty();
     // The next steps, so a first-time user is not left with the start-up hint.
@@ -777,15 +784,21 @@ bool MainWindow::openVolume(const QString& path, const VolumeReadOptions& option
     QApplication::restoreOverrideCursor();
     const QString what = QString::fromUtf8(e.what());
     // A DICOM folder with several series: ask which one instead of failing (audit 8).
-    const std::size_t seriesCount = dicomSeriesInMessage(what).size();
-    if (seriesCount && options.dicomSeriesUid.empty()) {
-      if (const QString uid = chooseDicomSeries(path, what); !uid.isEmpty()) {
-        VolumeReadOptions o = options;
-        o.dicomSeriesUid = uid.toStdString();
-        return openVolume(path, o);
+    if (options.dicomSeriesUid.empty() && QFileInfo(path).isDir()) {
+      std::size_t seriesCount = 0;
+      try {
+        seriesCount = dicomSeriesChoices(path).size();
+      } catch (const Error&) {
       }
-      reportError(QString("Cannot open %1: it holds %2 series and none was chosen").arg(path).arg(seriesCount));
-      return false;
+      if (seriesCount > 1) {
+        if (const QString uid = chooseDicomSeries(path); !uid.isEmpty()) {
+          VolumeReadOptions o = options;
+          o.dicomSeriesUid = uid.toStdString();
+          return openVolume(path, o);
+        }
+        reportError(QString("Cannot open %1: it holds %2 series and none was chosen").arg(path).arg(seriesCount));
+        return false;
+      }
     }
     const bool segy = path.endsWith(".sgy", Qt::CaseInsensitive) || path.endsWith(".segy", Qt::CaseInsensitive);
     reportError(QString("Cannot open %1: %2%3").arg(path, what,

@@ -65,11 +65,13 @@ public:
   /// File > Open SEG-Y with Options...: asks for the inline/crossline bytes (and depth) when
   /// interactive, then opens `path` with them.
   bool openSegyWithOptions(const QString& path);
-  /// Picks one of a DICOM folder's series (labels as the reader names them); returns its
-  /// index or -1 to cancel. Default: a list dialog when interactive, else cancel.
+  /// Picks one of a DICOM folder's series (labels "UID 'description' (N files)", from
+  /// listDicomSeries); returns its index or -1 to cancel. Default: a list dialog when
+  /// interactive, else cancel.
   void setSeriesChooser(std::function<int(const QStringList& series)> chooser) { seriesChooser_ = std::move(chooser); }
-  /// The UID the user picks from a DICOM "several series" refusal (empty: none / not that error).
-  QString chooseDicomSeries(const QString& path, const QString& refusal);
+  /// The UID the user picks among the series of DICOM folder `path` (empty: cancelled, or
+  /// the folder does not hold several series).
+  QString chooseDicomSeries(const QString& path);
   bool importMesh(const QString& path);
   bool importZGrid(const QString& path);
   /// Edit > Remove from Data List (Delete): removes the selected imported mesh or Z-grid;
@@ -155,6 +157,7 @@ private:
   struct VolumeEntry {
     Volume volume;
     QString path;   // file path or "demo:NAME"
+    VolumeReadOptions readOptions;  // how it was read: saved in projects and autosaves
     QString name;
     Histogram hist;
     Colormap cmap = Colormap::Gray;
@@ -241,7 +244,9 @@ private:
   QPushButton* colorButton_ = nullptr;
   QCheckBox* wireframeCheck_ = nullptr;
   std::function<int(const QStringList&)> seriesChooser_;
-  Volume readVolumeAsking(const std::string& path);
+  /// Reads with `options`; a DICOM folder whose series is not (or no longer) known asks
+  /// which one and records the choice in `options`.
+  Volume readVolumeAsking(const std::string& path, VolumeReadOptions& options);
   QDoubleSpinBox* opacitySpin_ = nullptr;
   QDoubleSpinBox* specularSpin_ = nullptr;
   QCheckBox* fixedCheck_ = nullptr;

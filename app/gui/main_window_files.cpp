@@ -92,7 +92,10 @@ bool MainWindow::exportZGrid(const QString& path) {
 
 ProjectFile MainWindow::currentProject() const {
   ProjectFile p;
-  for (auto& v : volumes_) p.volumePaths.push_back(v->path.toStdString());
+  for (auto& v : volumes_) {
+    p.volumePaths.push_back(v->path.toStdString());
+    p.volumeOptions.push_back(v->readOptions);
+  }
   p.targetVolume = std::max(0, target_);
   for (auto& m : meshes_) {
     if (m->kind == MeshKind::Imported) p.meshPaths.push_back(m->path.toStdString());
@@ -131,16 +134,20 @@ bool MainWindow::saveProjectTo(const QString& path) {
   }
 }
 
-Volume MainWindow::readVolumeAsking(const std::string& path) {
-  // Projects store volumes by path only: a DICOM folder with several series asks again.
+Volume MainWindow::readVolumeAsking(const std::string& path, VolumeReadOptions& options) {
+  // The project's reading options say which series; a project without one (older files),
+  // or whose series has gone from the folder, asks again.
   try {
-    return readVolume(path);
-  } catch (const FormatError& e) {
-    const QString uid = chooseDicomSeries(qs(path), QString::fromUtf8(e.what()));
+    return readVolume(path, options);
+  } catch (const Error&) {
+    if (!QFileInfo(qs(path)).isDir()) throw;
+    const QString uid = chooseDicomSeries(qs(path));
     if (uid.isEmpty()) throw;
-    VolumeReadOptions o;
+    VolumeReadOptions o = options;
     o.dicomSeriesUid = uid.toStdString();
-    return readVolume(path, o);
+    Volume v = readVolume(path, o);
+    options = o;
+    return v;
   }
 }
 
@@ -153,7 +160,12 @@ bool MainWindow::openProject(const QString& path) {
   ProjectFile p;
   DeformParams params;
   bool raise = false;
-  std::vector<std::pair<Volume, QString>> vols;
+  struct ReadVolume {
+    Volume volume;
+    QString path;
+    VolumeReadOptions options;
+  };
+  std::vector<ReadVolume> vols;
   try {
     p = loadProject(path.toStdString());
     const bool wrap = p.process == "wrapping";
@@ -165,12 +177,17 @@ bool MainWindow::openProject(const QString& path) {
       raise = d.raise;
     }
     if (p.volumePaths.empty()) throw FormatError(path.toStdString() + ": the project names no volume");
-    for (const auto& vp : p.volumePaths) {
-      const QString q = qs(vp);
-      if (q.startsWith("demo:")) vols.emplace_back(makeSynthetic(q.mid(5).toStdString()).volume, q);
-      else vols.emplace_back(readVolumeAsking(vp), q);
+    for (std::size_t i = 0; i < p.volumePaths.size(); ++i) {
+      const QString q = qs(p.volumePaths[i]);
+      VolumeReadOptions o = i < p.volumeOptions.size() ? p.volumeOptions[i] : VolumeReadOptions{};
+      if (q.startsWith("demo:")) {
+        vols.push_back({makeSynthetic(q.mid(5).toStdString()).volume, q, o});
+      } else {
+        Volume v = readVolumeAsking(p.volumePaths[i], o);
+        vols.push_back({std::move(v), q, o});
+      }
     }
-    const Volume& t = vols[std::size_t(p.targetVolume)].first;
+    const Volume& t = vols[std::size_t(p.targetVolume)].volume;
     if (p.basis.empty() && !p.paintedCells.empty()) {
       // Only the paint was saved: rebuild the basis mesh from it (thesis 3.5.1).
       painter::CellGrid cells = painter::CellGrid::forVolume(t.dims(), p.cellSize);
@@ -189,7 +206,10 @@ bool MainWindow::openProject(const QString& path) {
     return false;
   }
   clearAll();
-  for (auto& [v, q] : vols) addVolume(std::move(v), q, q.startsWith("demo:") ? "Demo: " + q.mid(5) : QFileInfo(q).fileName());
+  for (auto& rv : vols) {
+    addVolume(std::move(rv.volume), rv.path, rv.path.startsWith("demo:") ? "Demo: " + rv.path.mid(5) : QFileInfo(rv.path).fileName());
+    volumes_.back()->readOptions = rv.options;
+  }
   target_ = -1;
   setTarget(p.targetVolume);
   panel_->setMode(p.process == "wrapping" ? ProcessMode::Wrapping : ProcessMode::Draping, false);

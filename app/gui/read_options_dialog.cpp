@@ -6,6 +6,8 @@
 #include <QLabel>
 #include <QSpinBox>
 
+#include "surfwrap/io/dicom_series.h"
+
 namespace surfwrap::gui {
 
 SegyOptionsDialog::SegyOptionsDialog(const VolumeReadOptions& start, QWidget* parent) : QDialog(parent), base_(start) {
@@ -45,17 +47,13 @@ VolumeReadOptions SegyOptionsDialog::options() const {
   return o;
 }
 
-std::vector<DicomSeriesChoice> dicomSeriesInMessage(const QString& message) {
-  // Format of src/io/dicom.cpp (tested in DicomTest.TwoSeriesAreNamedAndNoneIsPicked).
-  static const QString kMarker = "series, choose one by its UID: ";
-  const int at = message.indexOf(kMarker);
-  if (at < 0) return {};
+std::vector<DicomSeriesChoice> dicomSeriesChoices(const QString& folder) {
   std::vector<DicomSeriesChoice> out;
-  for (const QString& part : message.mid(at + kMarker.size()).split("; ", Qt::SkipEmptyParts)) {
-    const QString label = part.trimmed();
-    const QString uid = label.section(' ', 0, 0);  // DICOM UIDs hold digits and dots only
-    if (uid.isEmpty() || uid.startsWith('(')) continue;  // "(no series UID)" cannot be asked for
-    out.push_back({uid, label});
+  for (const DicomSeriesInfo& s : listDicomSeries(folder.toStdString())) {
+    if (s.uid.empty()) continue;  // the reader cannot be asked for a series without a UID
+    QString label = QString("%1 '%2' (%3 files").arg(QString::fromStdString(s.uid), QString::fromStdString(s.description)).arg(s.files);
+    if (s.images != s.files) label += QString(", %1 images").arg(s.images);
+    out.push_back({QString::fromStdString(s.uid), label + ")"});
   }
   return out;
 }

@@ -1,7 +1,7 @@
 #pragma once
 // Reading options the window asks for (audit 8, issue 6 item 3 "open any supported volume"):
-// SEG-Y inline/crossline header bytes and depth axis, and the parsing of a DICOM folder's
-// "several series" refusal into a list the user picks from.
+// SEG-Y inline/crossline header bytes and depth axis, and a DICOM folder's series (from
+// listDicomSeries) as a list the user picks from.
 #include <QDialog>
 #include <QStringList>
 
@@ -27,14 +27,15 @@ private:
   QCheckBox* depth_;
 };
 
-/// One series of a DICOM folder as the reader names it when it refuses to guess.
+/// One series of a DICOM folder, as offered to the user.
 struct DicomSeriesChoice {
   QString uid;    ///< SeriesInstanceUID (what VolumeReadOptions::dicomSeriesUid takes)
-  QString label;  ///< "UID 'description' (N files)", shown to the user
+  QString label;  ///< "UID 'description' (N files)", or "(N files, M images)" for multi-frame files
 };
 
-/// The series listed in the reader's "holds N series, choose one by its UID: A 'd' (n
-/// files); B ..." message; empty when `message` is not that refusal.
-std::vector<DicomSeriesChoice> dicomSeriesInMessage(const QString& message);
+/// The series of DICOM folder `folder` that can be asked for by UID (listDicomSeries;
+/// series without a UID are left out). Throws the reader's typed errors for a missing,
+/// empty or corrupt folder.
+std::vector<DicomSeriesChoice> dicomSeriesChoices(const QString& folder);
 
 }  // namespace surfwrap::gui

@@ -110,12 +110,105 @@ std::string restAfterKey(std::string_view line, std::string_view key) {
   return std::string(rest);
 }
 
+// ---- per-volume reading options ----
+constexpr int kLastHeaderByte = 237;  // last start of a 4-byte field in the 240-byte trace header
+
+// Names and grid names may hold anything; in the file they are one word: bytes <= ' ',
+// '%' and DEL as %XX.
+std::string encodeWord(const std::string& s) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : s) {
+    if (c <= 0x20 || c == '%' || c == 0x7f) {
+      out += '%';
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += char(c);
+    }
+  }
+  return out;
+}
+
+std::string decodeWord(const LineReader& r, std::string_view w, const char* what) {
+  auto nibble = [](char c) {
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'A' && c <= 'F' ? c - 'A' + 10 : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+  };
+  std::string out;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] != '%') {
+      out += w[i];
+      continue;
+    }
+    const bool complete = i + 2 < w.size();
+    const int hi = complete ? nibble(w[i + 1]) : -1, lo = complete ? nibble(w[i + 2]) : -1;
+    if (hi < 0 || lo < 0) r.fail(std::string("bad escape in ") + what + " '" + std::string(w) + "'");
+    out += char(hi * 16 + lo);
+    i += 2;
+  }
+  return out;
+}
+
+// The stored fields only (see ProjectFile::volumeOptions).
+bool sameStoredOptions(const VolumeReadOptions& a, const VolumeReadOptions& b) {
+  return a.inlineByte == b.inlineByte && a.crosslineByte == b.crosslineByte && a.segyDepth == b.segyDepth &&
+         a.segyMinLiveFraction == b.segyMinLiveFraction && a.dicomSeriesUid == b.dicomSeriesUid &&
+         a.vdbGridName == b.vdbGridName;
+}
+
+const VolumeReadOptions& optionsOf(const ProjectFile& p, std::size_t i) {
+  static const VolumeReadOptions kDefaults;
+  return i < p.volumeOptions.size() ? p.volumeOptions[i] : kDefaults;
+}
+
+void writeOptions(std::ostream& os, const VolumeReadOptions& o, const std::string& path) {
+  const VolumeReadOptions d;
+  for (int byte : {o.inlineByte, o.crosslineByte})
+    if (byte < 1 || byte > kLastHeaderByte)
+      throw ValueError("SEG-Y header byte " + std::to_string(byte) + " of '" + path + "' is outside 1.." +
+                       std::to_string(kLastHeaderByte));
+  if (!(o.segyMinLiveFraction >= 0.0 && o.segyMinLiveFraction <= 1.0))
+    throw ValueError("SEG-Y minimum live fraction of '" + path + "' must lie in 0..1");
+  if (o.inlineByte != d.inlineByte) os << "volopt segy-inline-byte " << o.inlineByte << '\n';
+  if (o.crosslineByte != d.crosslineByte) os << "volopt segy-crossline-byte " << o.crosslineByte << '\n';
+  if (o.segyDepth != d.segyDepth) os << "volopt segy-depth " << (o.segyDepth ? 1 : 0) << '\n';
+  if (o.segyMinLiveFraction != d.segyMinLiveFraction) os << "volopt segy-min-live " << num(o.segyMinLiveFraction) << '\n';
+  if (!o.dicomSeriesUid.empty()) os << "volopt dicom-series " << encodeWord(o.dicomSeriesUid) << '\n';
+  if (!o.vdbGridName.empty()) os << "volopt vdb-grid " << encodeWord(o.vdbGridName) << '\n';
+}
+
+void parseOption(const LineReader& r, const std::vector<std::string_view>& w, VolumeReadOptions& o) {
+  if (w.size() != 3) r.fail("volopt needs KEY VALUE");
+  const std::string_view key = w[1], value = w[2];
+  if (key == "segy-inline-byte") {
+    o.inlineByte = int(toInt(r, value, "SEG-Y inline byte", 1, kLastHeaderByte));
+  } else if (key == "segy-crossline-byte") {
+    o.crosslineByte = int(toInt(r, value, "SEG-Y crossline byte", 1, kLastHeaderByte));
+  } else if (key == "segy-depth") {
+    o.segyDepth = toInt(r, value, "SEG-Y depth flag", 0, 1) == 1;
+  } else if (key == "segy-min-live") {
+    o.segyMinLiveFraction = toDouble(r, value, "SEG-Y minimum live fraction");
+    if (o.segyMinLiveFraction < 0.0 || o.segyMinLiveFraction > 1.0)
+      r.fail("SEG-Y minimum live fraction " + num(o.segyMinLiveFraction) + " out of range 0..1");
+  } else if (key == "dicom-series") {
+    o.dicomSeriesUid = decodeWord(r, value, "DICOM series UID");
+    if (o.dicomSeriesUid.empty()) r.fail("empty DICOM series UID");
+  } else if (key == "vdb-grid") {
+    o.vdbGridName = decodeWord(r, value, "VDB grid name");
+    if (o.vdbGridName.empty()) r.fail("empty VDB grid name");
+  } else {
+    r.fail("unknown volume reading option '" + std::string(key) + "'");
+  }
+}
+
 }  // namespace
 
 bool ProjectFile::operator==(const ProjectFile& o) const {
   auto rangeEq = [](const TargetRange& a, const TargetRange& b) { return a.lo == b.lo && a.hi == b.hi; };
   if (range2.has_value() != o.range2.has_value()) return false;
   if (range2 && !rangeEq(*range2, *o.range2)) return false;
+  for (std::size_t i = 0; i < volumePaths.size(); ++i)
+    if (!sameStoredOptions(optionsOf(*this, i), optionsOf(o, i))) return false;
   return volumePaths == o.volumePaths && targetVolume == o.targetVolume && meshPaths == o.meshPaths &&
          zgridPaths == o.zgridPaths && rangeEq(range, o.range) && process == o.process &&
          parameters == o.parameters && cellSize == o.cellSize && paintedCells == o.paintedCells &&
@@ -133,7 +226,10 @@ std::string serializeProject(const ProjectFile& p) {
   std::ostringstream os;
   os << kMagic << ' ' << kVersion << '\n';
   os << "# Surface Wrapping project: volumes by path, target ranges, parameters, paint, basis, step\n";
-  for (const auto& v : p.volumePaths) os << "volume " << v << '\n';
+  for (std::size_t i = 0; i < p.volumePaths.size(); ++i) {
+    os << "volume " << p.volumePaths[i] << '\n';
+    writeOptions(os, optionsOf(p, i), p.volumePaths[i]);
+  }
   os << "target " << p.targetVolume << '\n';
   for (const auto& m : p.meshPaths) os << "mesh " << m << '\n';
   for (const auto& z : p.zgridPaths) os << "zgrid " << z << '\n';
@@ -182,6 +278,11 @@ ProjectFile parseProject(std::string_view text, const std::string& name) {
       // can never be saved (serializeProject refuses it; fuzz_project crash-7820c8c9).
       if (path.find('\r') != std::string::npos) r.fail(std::string(key) + " path contains a carriage return");
       (key == "volume" ? p.volumePaths : key == "mesh" ? p.meshPaths : p.zgridPaths).push_back(path);
+      if (key == "volume") p.volumeOptions.emplace_back();
+    } else if (key == "volopt") {
+      // Applies to the volume line above it.
+      if (p.volumeOptions.empty()) r.fail("volopt before any volume");
+      parseOption(r, w, p.volumeOptions.back());
     } else if (key == "target") {
       if (w.size() != 2) r.fail("target needs one index");
       p.targetVolume = int(toInt(r, w[1], "target index", 0, 1 << 20));

@@ -58,6 +58,108 @@ TEST(ProjectIo, RoundTripIsExact) {
   EXPECT_EQ(d.constraint, DeformationConstraint::TimeOnly);
 }
 
+TEST(ProjectIo, RoundTripKeepsEachVolumesReadingOptions) {
+  const fs::path dir = tempDir("volopt");
+  ProjectFile p = sample();
+  p.volumePaths = {"/data/old.sgy", "/data/dicom study", "/data/grids.vdb", "demo:sphere"};
+  p.volumeOptions.resize(3);  // the demo (4th) keeps the defaults implicitly
+  p.volumeOptions[0].inlineByte = 9;
+  p.volumeOptions[0].crosslineByte = 21;
+  p.volumeOptions[0].segyDepth = true;
+  p.volumeOptions[0].segyMinLiveFraction = 0.5;
+  p.volumeOptions[0].volumeCacheDir = "/machine/cache";  // a machine setting: not stored
+  p.volumeOptions[1].dicomSeriesUid = "1.2.3.222";
+  p.volumeOptions[2].vdbGridName = "den sity%2\n";  // blanks, '%' and a newline survive
+  const std::string path = (dir / "o.swproj").string();
+  saveProject(path, p);
+  const std::string text = readAll(path);
+  // Each option follows its own volume; defaults write nothing.
+  EXPECT_NE(text.find("volume /data/old.sgy\nvolopt segy-inline-byte 9\nvolopt segy-crossline-byte 21\n"
+                      "volopt segy-depth 1\nvolopt segy-min-live 0.5\nvolume /data/dicom study\n"
+                      "volopt dicom-series 1.2.3.222\nvolume /data/grids.vdb\nvolopt vdb-grid den%20sity%252%0A\n"
+                      "volume demo:sphere\ntarget"),
+            std::string::npos)
+      << text;
+  EXPECT_EQ(text.find("cache"), std::string::npos) << text;
+  const ProjectFile q = loadProject(path);
+  EXPECT_TRUE(p == q);
+  ASSERT_EQ(q.volumeOptions.size(), 4u);
+  EXPECT_EQ(q.volumeOptions[0].inlineByte, 9);
+  EXPECT_EQ(q.volumeOptions[0].crosslineByte, 21);
+  EXPECT_TRUE(q.volumeOptions[0].segyDepth);
+  EXPECT_EQ(q.volumeOptions[0].segyMinLiveFraction, 0.5);
+  EXPECT_TRUE(q.volumeOptions[0].volumeCacheDir.empty());
+  EXPECT_EQ(q.volumeOptions[1].dicomSeriesUid, "1.2.3.222");
+  EXPECT_EQ(q.volumeOptions[1].inlineByte, 189);
+  EXPECT_EQ(q.volumeOptions[2].vdbGridName, "den sity%2\n");
+  EXPECT_TRUE(q.volumeOptions[3].dicomSeriesUid.empty() && q.volumeOptions[3].vdbGridName.empty());
+  // A changed option is a different project (autosave and "unsaved changes" see it).
+  ProjectFile r = q;
+  r.volumeOptions[0].crosslineByte = 17;
+  EXPECT_FALSE(r == q);
+}
+
+TEST(ProjectIo, OldProjectWithoutReadingOptionsLoadsWithTheDefaults) {
+  // Written before reading options were stored (format unchanged: still version 1).
+  const std::string old =
+      "surfwrap-project 1\n# Surface Wrapping project\nvolume /data/a.sgy\nvolume demo:sphere\ntarget 1\n"
+      "range 1 2\nprocess wrapping\nstep -1\ntighten 0\ncells 0 0\nbasis 0 0\nend\n";
+  const ProjectFile p = parseProject(old, "old.swproj");
+  ASSERT_EQ(p.volumePaths.size(), 2u);
+  ASSERT_EQ(p.volumeOptions.size(), 2u);
+  for (const auto& o : p.volumeOptions) {
+    EXPECT_EQ(o.inlineByte, 189);
+    EXPECT_EQ(o.crosslineByte, 193);
+    EXPECT_FALSE(o.segyDepth);
+    EXPECT_TRUE(o.dicomSeriesUid.empty());
+    EXPECT_TRUE(o.vdbGridName.empty());
+  }
+  EXPECT_EQ(p.targetVolume, 1);
+  // Saving it again writes no option lines.
+  EXPECT_EQ(serializeProject(p).find("volopt"), std::string::npos);
+}
+
+TEST(ProjectIo, BadReadingOptionsAreRefusedWithTheirLineNumber) {
+  const std::string head = "surfwrap-project 1\nvolume /data/a.sgy\n";
+  const std::string tail = "range 0 1\ncells 0 0\nbasis 0 0\nend\n";
+  struct Case { std::string line, expect; };
+  const std::vector<Case> cases = {
+      {"volopt segy-inline-byte 0", "SEG-Y inline byte 0 out of range 1..237"},
+      {"volopt segy-crossline-byte 238", "SEG-Y crossline byte 238 out of range"},
+      {"volopt segy-inline-byte nine", "bad SEG-Y inline byte 'nine'"},
+      {"volopt segy-depth 2", "SEG-Y depth flag 2 out of range"},
+      {"volopt segy-min-live 1.5", "minimum live fraction 1.5 out of range"},
+      {"volopt segy-min-live nan", "bad SEG-Y minimum live fraction"},
+      {"volopt dicom-series 1.2.%G3", "bad escape in DICOM series UID"},
+      {"volopt vdb-grid abc%2", "bad escape in VDB grid name"},
+      {"volopt vdb-grid", "volopt needs KEY VALUE"},
+      {"volopt colour red", "unknown volume reading option 'colour'"},
+  };
+  for (const auto& c : cases) {
+    const std::string text = head + c.line + "\n" + tail;
+    try {
+      parseProject(text, "t.swproj");
+      ADD_FAILURE() << "accepted: " << c.line;
+    } catch (const FormatError& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind("t.swproj:3: ", 0), 0u) << msg;
+      EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
+    }
+  }
+  // An option needs a volume above it to belong to.
+  try {
+    parseProject("surfwrap-project 1\nvolopt segy-inline-byte 9\nvolume /a.sgy\n" + tail, "t.swproj");
+    ADD_FAILURE() << "option before any volume accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("t.swproj:2: volopt before any volume"), std::string::npos) << e.what();
+  }
+  // Saving refuses what loading would refuse, so a saved project always loads again.
+  ProjectFile p = sample();
+  p.volumeOptions.resize(1);
+  p.volumeOptions[0].inlineByte = 300;
+  EXPECT_THROW(serializeProject(p), ValueError);
+}
+
 TEST(ProjectIo, SaveKeepsThePreviousVersionAsBak) {
   const fs::path dir = tempDir("bak");
   const std::string path = (dir / "p.swproj").string();

@@ -15,7 +15,9 @@
 
 #include "main_window.h"
 #include "read_options_dialog.h"
+#include "surfwrap/core/error.h"
 #include "surfwrap/io/dicom_write.h"
+#include "surfwrap/io/project_io.h"
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
@@ -98,20 +100,42 @@ TEST(ReadOptions, DicomFolderWithTwoSeriesAsksWhichOneAndOpensIt) {
   ASSERT_NE(w.targetVolume(), nullptr);
   EXPECT_EQ(w.targetVolume()->nz(), 4);  // the T2 series
 
-  // A project names the folder only: reopening it asks again.
+  // The project keeps the chosen series: reopening it opens T2 without asking.
   const QString project = QString::fromStdString((dir / "t2.swproj").string());
   ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  ASSERT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).dicomSeriesUid, "1.2.3.222");
   MainWindow again;
   again.setInteractive(false);
   int asked = 0;
   again.setSeriesChooser([&](const QStringList& series) {
     ++asked;
-    return int(series.indexOf(QRegularExpression(".*T2 axial.*")));
+    return int(series.indexOf(QRegularExpression(".*T1 axial.*")));
   });
   ASSERT_TRUE(again.openProject(project)) << again.lastError().toStdString();
-  EXPECT_EQ(asked, 1);
+  EXPECT_EQ(asked, 0);
   ASSERT_NE(again.targetVolume(), nullptr);
   EXPECT_EQ(again.targetVolume()->nz(), 4);
+
+  // A project written before series were stored names the folder only: it asks, and the
+  // answer is kept for the next save.
+  ProjectFile old = loadProject(project.toStdString());
+  old.volumeOptions.clear();
+  const QString oldProject = QString::fromStdString((dir / "old.swproj").string());
+  saveProject(oldProject.toStdString(), old);
+  ASSERT_EQ(serializeProject(old).find("volopt"), std::string::npos);
+  MainWindow fromOld;
+  fromOld.setInteractive(false);
+  asked = 0;
+  fromOld.setSeriesChooser([&](const QStringList& series) {
+    ++asked;
+    return int(series.indexOf(QRegularExpression(".*T1 axial.*")));
+  });
+  ASSERT_TRUE(fromOld.openProject(oldProject)) << fromOld.lastError().toStdString();
+  EXPECT_EQ(asked, 1);
+  ASSERT_NE(fromOld.targetVolume(), nullptr);
+  EXPECT_EQ(fromOld.targetVolume()->nz(), 3);  // the T1 series this time
+  ASSERT_TRUE(fromOld.saveProjectTo(oldProject)) << fromOld.lastError().toStdString();
+  EXPECT_EQ(loadProject(oldProject.toStdString()).volumeOptions.at(0).dicomSeriesUid, "1.2.3.111");
 
   // Cancelling the choice opens nothing and says so.
   MainWindow w2;
@@ -153,11 +177,65 @@ TEST(ReadOptions, SegyWithInlineAtByte9OpensWithTheOptionsDialog) {
   EXPECT_DOUBLE_EQ(t->value(2, 1, 5), 2 * 100 + 1 + 5);
 }
 
-TEST(ReadOptions, SeriesListIsParsedOnlyFromTheSeveralSeriesRefusal) {
-  const auto two = dicomSeriesInMessage(
-      "DICOM folder 'x': holds 2 series, choose one by its UID: 1.2.3 'T1' (3 files); 1.2.4 'T2 axial' (4 files)");
+TEST(ReadOptions, SegyBytesSurviveProjectAndAutosave) {
+  const fs::path dir = tempDir("segyproject");
+  const std::string path = (dir / "old.sgy").string();
+  writeOddByteSegy(path, 4, 3, 20);
+  VolumeReadOptions o;
+  o.inlineByte = 9;
+  o.crosslineByte = 21;
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString::fromStdString((dir / "autosave.swproj").string()));
+  ASSERT_TRUE(w.openVolume(QString::fromStdString(path), o)) << w.lastError().toStdString();
+  const QString project = QString::fromStdString((dir / "segy.swproj").string());
+  ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  const ProjectFile saved = loadProject(project.toStdString());
+  ASSERT_EQ(saved.volumeOptions.size(), 1u);
+  EXPECT_EQ(saved.volumeOptions[0].inlineByte, 9);
+  EXPECT_EQ(saved.volumeOptions[0].crosslineByte, 21);
+  ASSERT_TRUE(w.autosaveNow());
+  EXPECT_EQ(loadProject(w.autosavePath().toStdString()).volumeOptions.at(0).inlineByte, 9);
+
+  // Reopened with the stored bytes (with 189/193 the file is refused, see above).
+  for (const QString& p : {project, w.autosavePath()}) {
+    MainWindow again;
+    again.setInteractive(false);
+    ASSERT_TRUE(again.openProject(p)) << again.lastError().toStdString();
+    const Volume* t = again.targetVolume();
+    ASSERT_NE(t, nullptr);
+    EXPECT_EQ(t->nx(), 4);
+    EXPECT_EQ(t->ny(), 3);
+    EXPECT_EQ(t->nz(), 20);
+    EXPECT_DOUBLE_EQ(t->value(2, 1, 5), 2 * 100 + 1 + 5);
+    // ... and saved again with them.
+    const QString resaved = QString::fromStdString((dir / "resaved.swproj").string());
+    ASSERT_TRUE(again.saveProjectTo(resaved)) << again.lastError().toStdString();
+    EXPECT_EQ(loadProject(resaved.toStdString()).volumeOptions.at(0).crosslineByte, 21);
+  }
+
+  // The same project without the option lines (an old file) cannot read this SEG-Y.
+  ProjectFile old = saved;
+  old.volumeOptions.clear();
+  const QString oldProject = QString::fromStdString((dir / "old.swproj").string());
+  saveProject(oldProject.toStdString(), old);
+  MainWindow fromOld;
+  fromOld.setInteractive(false);
+  EXPECT_FALSE(fromOld.openProject(oldProject));
+  EXPECT_EQ(fromOld.targetVolume(), nullptr);
+}
+
+TEST(ReadOptions, SeriesChoicesComeFromTheFolder) {
+  const fs::path dir = tempDir("choices");
+  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  const auto two = dicomSeriesChoices(QString::fromStdString((dir / "study").string()));
   ASSERT_EQ(two.size(), 2u);
-  EXPECT_EQ(two[1].uid, "1.2.4");
-  EXPECT_EQ(two[1].label, "1.2.4 'T2 axial' (4 files)");
-  EXPECT_TRUE(dicomSeriesInMessage("DICOM folder 'x': holds no DICOM images (3 files checked)").empty());
+  EXPECT_EQ(two[0].uid, "1.2.3.111");
+  EXPECT_EQ(two[0].label, "1.2.3.111 'T1 axial' (3 files)");
+  EXPECT_EQ(two[1].uid, "1.2.3.222");
+  EXPECT_EQ(two[1].label, "1.2.3.222 'T2 axial' (4 files)");
+  EXPECT_EQ(dicomSeriesChoices(QString::fromStdString((dir / "study" / "sub").string())).size(), 1u);
+  fs::create_directories(dir / "empty");
+  EXPECT_THROW(dicomSeriesChoices(QString::fromStdString((dir / "empty").string())), FormatError);
 }

@@ -16,6 +16,7 @@
 
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/trimesh.h"
+#include "surfwrap/io/volume_io.h"
 
 namespace surfwrap {
 
@@ -23,6 +24,13 @@ struct ProjectFile {
   /// Volumes by path; "demo:NAME" stands for makeSynthetic(NAME). The first is the target
   /// unless `targetVolume` says otherwise.
   std::vector<std::string> volumePaths;
+  /// How each volume was read, parallel to volumePaths (shorter = defaults for the rest).
+  /// Only what says *what* is read is stored ("volopt KEY VALUE" lines after their volume,
+  /// written when not the default): SEG-Y inline/crossline bytes, depth axis and minimum
+  /// live fraction, the DICOM series UID, the VDB grid name. Cache and memory settings
+  /// belong to the machine, not the project, and stay at their defaults. Old projects
+  /// without these lines load with the defaults.
+  std::vector<VolumeReadOptions> volumeOptions;
   int targetVolume = 0;
   /// Meshes and Z-grids imported from files (re-read on load).
   std::vector<std::string> meshPaths;
@@ -55,7 +63,8 @@ void saveProject(const std::string& path, const ProjectFile& project, const Save
 
 /// Reads a project; throws IoError (missing/unreadable file) or FormatError
 /// "PATH:LINE: ..." for anything malformed (unknown version, bad numbers, parameters out
-/// of their syntax, mesh indices out of range, truncated sections).
+/// of their syntax, mesh indices out of range, truncated sections, reading options out of
+/// range or before any volume). The result has one volumeOptions entry per volume.
 ProjectFile loadProject(const std::string& path);
 
 /// The text saveProject writes, and its parser (used by the fuzz target and tests).
