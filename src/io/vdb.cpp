@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <climits>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -20,6 +21,24 @@
 #include "vdb_check.h"
 #include "volume_cache.h"
 
+// OpenVDB 10's LeafBuffer::doLoad (delayed loading) leaves a buffer half-switched when
+// decoding a corrupt leaf throws: the values are allocated but the buffer still says "out
+// of core", so its destructor deletes the value array as file info (a crash on a corrupt
+// file, found by VdbTest.RandomHeaderCorruptionsGiveTypedErrors). LeafBuffer names
+// ::TestLeaf (OpenVDB's unit test) as a friend; this is the one place we use that access,
+// to mark such a buffer in core again so it is freed as the value array it is.
+class TestLeaf {
+public:
+  template <class Buffer> static void load(Buffer& buffer) {
+    try {
+      buffer.loadValues();  // from the mapped file, if still out of core
+    } catch (...) {
+      if (buffer.isOutOfCore() && buffer.mData != nullptr) buffer.setOutOfCore(false);
+      throw;
+    }
+  }
+};
+
 namespace surfwrap::detail {
 namespace {
 
@@ -34,8 +53,13 @@ void initializeOpenVdb() {
 // value: only active values (leaf voxels and tiles) are copied. Fills the dense planes
 // z = zLo..zHi of `box` (out holds nx*ny*(zHi-zLo+1) values, x fastest); the in-memory read
 // is one slab over the whole box, the cache conversion several.
+//
+// The grid is read with delayed loading: its leaf buffers stay in the mapped file until a
+// value is touched. A leaf no later slab needs (it ends at or below zHi) has its buffer
+// released after the copy, so memory is the topology plus the leaves of one slab (plus
+// the row of leaves straddling the slab's upper boundary), not the whole tree.
 template <class GridT>
-void densifySlab(const GridT& grid, const openvdb::CoordBBox& box, int zLo, int zHi, float* out, Progress* progress,
+void densifySlab(GridT& grid, const openvdb::CoordBBox& box, int zLo, int zHi, float* out, Progress* progress,
                  double p0, double p1) {
   const openvdb::Coord dim = box.dim();
   const std::int64_t nx = dim.x(), ny = dim.y();
@@ -48,14 +72,21 @@ void densifySlab(const GridT& grid, const openvdb::CoordBBox& box, int zLo, int 
   const openvdb::CoordBBox slab(openvdb::Coord(lo.x(), lo.y(), zLo), openvdb::Coord(box.max().x(), box.max().y(), zHi));
   const auto leafCount = std::int64_t(grid.tree().leafCount());
   std::int64_t leaves = 0;
-  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf, ++leaves) {
+  constexpr int leafDim = int(GridT::TreeType::LeafNodeType::DIM);
+  for (auto leaf = grid.tree().beginLeaf(); leaf; ++leaf, ++leaves) {
     if ((leaves & 0x3fff) == 0 && leafCount > 0)
       reportProgress(progress, p0 + (p1 - p0) * double(leaves) / double(leafCount), "Reading OpenVDB grid");
     const openvdb::Coord o = leaf->origin();
-    if (o.z() > zHi || o.z() + int(GridT::TreeType::LeafNodeType::DIM) - 1 < zLo) continue;
-    for (auto v = leaf->cbeginValueOn(); v; ++v) {
+    if (o.z() > zHi || o.z() + leafDim - 1 < zLo) continue;
+    const auto& node = *leaf;
+    ::TestLeaf::load(leaf->buffer());
+    for (auto v = node.cbeginValueOn(); v; ++v) {
       const openvdb::Coord c = v.getCoord();
       if (c.z() >= zLo && c.z() <= zHi) out[at(c)] = float(*v);
+    }
+    if (o.z() + leafDim - 1 <= zHi) {  // never touched again: free its values (swap in an unallocated buffer)
+      typename GridT::TreeType::LeafNodeType::Buffer none(openvdb::PartialCreate(), grid.background());
+      leaf->buffer().swap(none);
     }
   }
   // Active tiles above the leaf level (a tile covers 8^3 .. 4096^3 voxels of one value).
@@ -128,6 +159,7 @@ public:
              " of a " + std::to_string(size_) + "-byte file (truncated?)");
       pos_ = std::uint64_t(gridPos);
       if (version >= 222) u32();  // per-grid compression flags
+      grid_ = name;
       metaMap(std::uint64_t(blockPos), "metadata of grid '" + name + "'");
       // The transform follows: its map type name (a corrupt length here made OpenVDB build
       // a gigabyte string for minutes).
@@ -135,10 +167,15 @@ public:
       size_ = std::uint64_t(blockPos);
       topology(str("transform type"), name, gridType);
       size_ = saved;
+      grid_.clear();
       if (!offsets) return;
       pos_ = std::uint64_t(endPos);  // the next descriptor follows this grid's data
     }
   }
+
+  /// Leaf counts from each grid's `__delayedload` metadata (grids without it are absent):
+  /// with delayed loading, what the tree costs before its leaf values are touched.
+  const std::map<std::string, std::uint64_t>& leafCounts() const { return leafCounts_; }
 
 private:
   [[noreturn]] void fail(const std::string& what) const {
@@ -244,6 +281,7 @@ private:
     // file's size is corrupt (and would allocate gigabytes).
     if (count > fileSize)
       fail(what + " claims " + std::to_string(count) + " leaf nodes in a " + std::to_string(fileSize) + "-byte file");
+    if (!grid_.empty()) leafCounts_[grid_] = count;
     const auto buffer = [&](std::uint64_t elementBytes, const char* part) {
       const std::uint32_t bytes = pod<std::uint32_t>("delayed-load buffer size");
       if (bytes == UINT32_MAX && elementBytes == 8) return;  // no compressed sizes stored
@@ -268,6 +306,8 @@ private:
   int fd_ = -1;
   std::uint64_t size_ = 0, pos_ = 0;
   std::string prefix_;
+  std::string grid_;  // the grid whose metadata is being walked ("" = file metadata)
+  std::map<std::string, std::uint64_t> leafCounts_;
 };
 
 // The grid's own statistics (written by OpenVDB by default), for refusing before the tree
@@ -306,12 +346,19 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
       return cached;
     }
   }
-  checkVdbStructure(path);  // lengths and offsets checked before OpenVDB allocates them
-  initializeOpenVdb();
+  initializeOpenVdb();  // the walk asks OpenVDB for the sizes of its metadata types
+  VdbWalker walker(path, where(path));
+  walker.walk();  // lengths and offsets checked before OpenVDB allocates them
   reportProgress(progress, 0.0, "Reading OpenVDB grid");
   try {
     openvdb::io::File file(path);
-    file.open(false);  // no delayed loading: we copy everything into a dense volume anyway
+    // Delayed loading (Debian's OpenVDB 10 is built with it: Boost iostreams mapped files):
+    // readGrid builds the topology and leaves each leaf's values in the mapped file until
+    // densifySlab touches them, so a tree bigger than memory can still be read slab by
+    // slab. No private copy of the file (OpenVDB copies files under 500 MB to $TMPDIR so
+    // they may change on disk meanwhile): the file is only mapped for this call.
+    file.setCopyMaxBytes(0);
+    file.open(true);
     const openvdb::GridPtrVecPtr grids = file.readAllGridMetadata();
     if (!grids || grids->empty()) throw FormatError(where(path) + "the file holds no grids");
 
@@ -363,22 +410,37 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
       return volumeCacheProblem(cacheFolder, std::uint64_t(denseBytes) + (1u << 20));
     };
     // Before the tree is read: the grid statistics OpenVDB writes (active box, in-memory
-    // size) already tell whether tree + dense copy (or tree + one cache slab) fit.
+    // size) and the leaf count of its delayed-load metadata tell whether the topology (the
+    // tree without its leaf values, which stay on disk) plus the dense copy, or plus one
+    // cache slab, fit. Only that is refused: the dense volume itself goes to disk.
     openvdb::CoordBBox statBox;
     std::uint64_t treeBytes = 0;
     if (gridStats(*chosen, statBox, treeBytes)) {
       if (const auto count = chosen->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT))
         checkSparse(statBox, double(count->value()));
+      // A delay-loaded leaf keeps its node (masks, origin) and a file reference in place of
+      // its 512 values; without the leaf count (files before OpenVDB 6) the whole tree counts.
+      std::uint64_t topologyBytes = treeBytes;
+      if (const auto leaves = walker.leafCounts().find(name); leaves != walker.leafCounts().end()) {
+        const std::uint64_t valueBytes = chosen->isType<openvdb::DoubleGrid>() ? 8 : 4;
+        const double values = double(leaves->second) * 512.0 * double(valueBytes);
+        if (values < double(treeBytes)) topologyBytes = treeBytes - std::uint64_t(values) + leaves->second * 96;
+      }
       const double denseBytes = boxVoxels(statBox) * sizeof(float);
       const std::string problem = cacheProblemFor(denseBytes);
-      const double dense = problem.empty() ? double(std::min<std::uint64_t>(slabBudget, std::uint64_t(denseBytes))) : denseBytes;
+      // Per pass: the slab, plus the leaves straddling its upper boundary (kept loaded for
+      // the next pass, at most 8 planes' worth).
+      const double planeBytes = denseBytes / (double(statBox.max().z()) - statBox.min().z() + 1);
+      const double dense =
+          problem.empty() ? std::min(double(slabBudget), denseBytes) + std::min(8 * planeBytes, denseBytes) : denseBytes;
       const std::uint64_t avail = availableMemoryBytes();
-      if (double(treeBytes) + dense > double(avail / 10 * 9)) {
+      if (double(topologyBytes) + dense > double(avail / 10 * 9)) {
         std::ostringstream msg;
         msg << where(path) << "grid '" << name << "' (" << (double(statBox.max().x()) - statBox.min().x() + 1) << " x "
             << (double(statBox.max().y()) - statBox.min().y() + 1) << " x "
-            << (double(statBox.max().z()) - statBox.min().z() + 1) << " voxels) needs " << formatByteCount(treeBytes)
-            << " for OpenVDB's tree plus " << (dense < 9e18 ? formatByteCount(std::uint64_t(dense)) : std::string("exabytes"))
+            << (double(statBox.max().z()) - statBox.min().z() + 1) << " voxels) needs " << formatByteCount(topologyBytes)
+            << " for OpenVDB's tree (leaf values stay on disk) plus "
+            << (dense < 9e18 ? formatByteCount(std::uint64_t(dense)) : std::string("exabytes"))
             << (problem.empty() ? " per conversion pass" : " for the dense copy") << " but only "
             << formatByteCount(avail) << " of memory is available";
         if (!problem.empty() && problem != "not wanted") msg << " (no disk cache: " << problem << ")";
@@ -386,8 +448,8 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
       }
     }
 
-    const openvdb::GridBase::Ptr base = file.readGrid(name);
-    file.close();
+    const openvdb::GridBase::Ptr base = file.readGrid(name);  // topology only; leaves stay mapped
+    file.close();  // the leaves hold the mapping until they are loaded or destroyed
     const openvdb::math::Transform& xf = base->transform();
     if (!xf.isLinear())
       throw UnsupportedError(where(path) + "grid '" + name + "' has a non-linear (" + xf.mapType() +
@@ -440,7 +502,7 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
         densifySlab(*openvdb::gridPtrCast<openvdb::DoubleGrid>(base), box, zLo, zHi, out, progress, p0, p1);
     };
     if (toCache) {
-      // Slabs of whole z planes: memory = the tree plus one slab, however big the box.
+      // Slabs of whole z planes: memory = the topology plus one slab, however big the box.
       VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
       const std::uint64_t planeBytes = std::uint64_t(dim.x()) * std::uint64_t(dim.y()) * sizeof(float);
       const int planes = int(std::clamp<std::uint64_t>(slabBudget / planeBytes, 1, std::uint64_t(dim.z())));

@@ -1,4 +1,8 @@
 // OpenVDB reader tests: grids written here with OpenVDB itself, read back by our reader.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -7,11 +11,13 @@
 #include <iterator>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include "../../src/io/formats.h"
@@ -405,4 +411,91 @@ TEST_F(VdbTest, DoubleGridAndOtherMapsPassTheStructureWalk) {
   VolumeReadOptions o;
   o.vdbGridName = "f";
   EXPECT_EQ(detail::readVdb(path("d.vdb"), o, nullptr).value(0), 1.0);
+}
+
+// Issue 8 item 4: a VDB bigger than memory opens delay-loaded. A 512 x 512 x 320 box
+// (320 MiB dense) with 81920 constant-valued leaves (160 MiB of leaf values in memory,
+// a few MB on disk) converts into the cache with heap growth far below tree + dense:
+// only the topology and one 16 MiB slab are resident (peak sampled every 2 ms).
+TEST_F(VdbTest, BigSparseGridOpensDelayLoadedWithBoundedHeap) {
+  const auto valueAt = [](int lx, int ly, int lz) { return float(lx + 64 * ly + 4096 * lz); };
+  std::uint64_t treeBytes = 0;
+  {
+    auto grid = openvdb::FloatGrid::create(-1.0f);
+    grid->setName("big");
+    for (int lz = 0; lz < 40; ++lz)
+      for (int ly = 0; ly < 64; ++ly)
+        for (int lx = 0; lx < 64; ++lx)
+          if ((lx + ly + lz) % 2 == 0) {
+            auto* leaf = grid->tree().touchLeaf(openvdb::Coord(8 * lx, 8 * ly, 8 * lz));
+            leaf->fill(valueAt(lx, ly, lz), true);
+            leaf->setValueOnly(openvdb::Coord(8 * lx + 1, 8 * ly + 2, 8 * lz + 3), -valueAt(lx, ly, lz));
+          }
+    ASSERT_EQ(grid->tree().leafCount(), 81920u);
+    treeBytes = grid->memUsage();
+    write(path("big.vdb"), {grid});
+  }
+  ::malloc_trim(0);  // the fixture's tree goes back to the system before the baseline
+  const std::uint64_t fileBytes = fs::file_size(path("big.vdb"));
+  EXPECT_LT(fileBytes, 32ull << 20);
+
+  // Debian's OpenVDB 10 is built with delayed loading: leaves stay on disk until touched.
+  {
+    openvdb::io::File f(path("big.vdb"));
+    f.setCopyMaxBytes(0);
+    f.open(true);
+    const auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(f.readGrid("big"));
+    EXPECT_TRUE(g->tree().cbeginLeaf()->buffer().isOutOfCore());
+  }
+  ::malloc_trim(0);
+
+  VolumeReadOptions o;
+  o.volumeCacheDir = path("cache");
+  o.volumeCacheSlabBytes = 16ull << 20;  // the default threshold (128 MiB) sends 320 MiB to the cache
+  const std::uint64_t before = iotest::rssAnonBytes();
+  std::atomic<bool> done{false};
+  std::atomic<std::uint64_t> peak{before};
+  std::thread sampler([&] {
+    while (!done) {
+      peak = std::max<std::uint64_t>(peak, iotest::rssAnonBytes());
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  Volume v;
+  try {
+    v = detail::readVdb(path("big.vdb"), o, nullptr);
+  } catch (...) {
+    done = true;
+    sampler.join();
+    throw;
+  }
+  done = true;
+  sampler.join();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::uint64_t growth = std::max(peak.load(), iotest::rssAnonBytes()) - before;
+  const std::uint64_t denseBytes = 512ull * 512 * 320 * 4;
+  std::printf("[ measured ] big VDB: file %.1f MB, tree %.1f MB, dense %.1f MB, peak heap growth %.1f MB, %.2f s\n",
+              fileBytes / 1e6, treeBytes / 1e6, denseBytes / 1e6, growth / 1e6, seconds);
+  ASSERT_EQ(v.dims(), (Dims{512, 512, 320}));
+  EXPECT_GT(treeBytes, 160ull << 20);
+  EXPECT_LT(growth, 80ull << 20) << "tree " << treeBytes << " + dense " << denseBytes;
+  EXPECT_EQ(std::distance(fs::directory_iterator(o.volumeCacheDir), fs::directory_iterator()), 1);
+
+  // Every voxel: the leaf's value, the one varied voxel, background between leaves.
+  const float* d = v.data<float>();
+  std::int64_t bad = 0;
+  for (int z = 0; z < 320; ++z)
+    for (int y = 0; y < 512; ++y)
+      for (int x = 0; x < 512; ++x) {
+        const int lx = x / 8, ly = y / 8, lz = z / 8;
+        float expect = -1.0f;
+        if ((lx + ly + lz) % 2 == 0)
+          expect = (x % 8 == 1 && y % 8 == 2 && z % 8 == 3) ? -valueAt(lx, ly, lz) : valueAt(lx, ly, lz);
+        bad += d[x + 512 * (y + 512 * std::int64_t(z))] != expect;
+      }
+  EXPECT_EQ(bad, 0);
+  // The second load maps the cache.
+  const Volume again = detail::readVdb(path("big.vdb"), o, nullptr);
+  EXPECT_EQ(0, std::memcmp(again.bytes(), v.bytes(), 4096));
 }
