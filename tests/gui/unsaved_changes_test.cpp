@@ -13,6 +13,7 @@
 
 #include "main_window.h"
 #include "surfwrap/io/project_io.h"
+#include "modal_answer.h"
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
@@ -22,9 +23,8 @@ namespace {
 // Clicks `button` of the next modal question; `asked` tells whether there was one.
 void answerNextQuestion(QObject* context, QMessageBox::StandardButton button, bool& asked) {
   asked = false;
-  QTimer::singleShot(100, context, [&asked, button] {
-    auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
-    if (!box || !box->button(button)) return;
+  guitest::answerNextMessageBox(context, [&asked, button](QMessageBox* box) {
+    if (!box->button(button)) return;
     asked = true;
     box->button(button)->click();
   });
