@@ -270,3 +270,45 @@ TEST(ProjectIo, MutatedProjectsParseOrFailCleanly) {
   }
   EXPECT_GT(rejected, 1000);
 }
+
+TEST(ProjectIo, MutatedReadingOptionsRoundTripOrFailCleanly) {
+  // As fuzz_project checks: every mutated project that loads saves again, and loads back
+  // equal, so an odd option can never trap the user's work (or the autosave).
+  ProjectFile base = sample();
+  base.volumeOptions.resize(2);
+  base.volumeOptions[0].inlineByte = 9;
+  base.volumeOptions[0].segyDepth = true;
+  base.volumeOptions[0].segyMinLiveFraction = 0.25;
+  base.volumeOptions[1].dicomSeriesUid = "1.2.3 4%";
+  base.volumeOptions[1].vdbGridName = "grid";
+  const std::string good = serializeProject(base);
+  ASSERT_LT(good.find("\nvolopt"), good.find("\ntarget "));
+  std::uint32_t state = 777u;
+  auto next = [&] { return state = state * 1664525u + 1013904223u; };
+  int parsed = 0;
+  for (int round = 0; round < 3000; ++round) {
+    std::string t = good;
+    // Mutations near the option lines, where this format is new.
+    const std::size_t from = good.find("\nvolopt"), to = good.find("\ntarget ");
+    const std::size_t at = from + next() % (to - from);
+    switch (next() % 4) {
+      case 0: t[at] = char(next() % 256); break;
+      case 1: t.erase(at, 1 + next() % 6); break;
+      case 2: t.insert(at, std::string(1, "%0A9 -.e"[next() % 8])); break;
+      default: t.insert(at, std::size_t(1), '\n'); break;
+    }
+    ProjectFile p;
+    try {
+      p = parseProject(t, "fuzz");
+    } catch (const FormatError&) {
+      continue;
+    }
+    ++parsed;
+    std::string text;
+    ASSERT_NO_THROW(text = serializeProject(p)) << t;
+    ProjectFile back;
+    ASSERT_NO_THROW(back = parseProject(text, "again")) << text;
+    ASSERT_TRUE(back == p) << t;
+  }
+  EXPECT_GT(parsed, 100);
+}
