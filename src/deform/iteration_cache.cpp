@@ -179,9 +179,7 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   // encoder's tail state would be corrupted.
   std::vector<std::size_t>& start = chunkStarts_;
   start.clear();
-  for (std::size_t k = 0; k < m; ++k) {
-    if (moved[k] >= vertexCount_ || (k > 0 && moved[k] <= moved[k - 1]))
-      throw ValueError("moved vertex list must be ascending vertex indices");
+  for (std::size_t k = 0; k < m; ++k) {  // append() checked the list: ascending, in range
     if (k == 0 || k - start.back() == kChunk || (moved[k] >> kBlockShift) != (moved[k - 1] >> kBlockShift))
       start.push_back(k);
   }
@@ -230,12 +228,19 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
   if (keyframes_.empty()) throw ValueError("iteration cache used before reset()");
   if (positions.size() != vertexCount_ || states.size() != vertexCount_)
     throw ValueError("mesh state size differs from the cached mesh");
+  // Both lists ascending and in range, for keyframes and deltas alike: a bad list would
+  // corrupt the encoder's tail state (or index out of bounds).
+  for (const auto list : {moved, restated})
+    for (std::size_t k = 0; k < list.size(); ++k)
+      if (list[k] >= vertexCount_ || (k > 0 && list[k] <= list[k - 1]))
+        throw ValueError(std::string(list.data() == moved.data() ? "moved" : "restated") +
+                         " vertex list must be ascending vertex indices below " + std::to_string(vertexCount_));
   const std::size_t step = stats_.size();
   const std::size_t entries = moved.size() + restated.size();
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
     keyframes_.push_back({step, {positions.begin(), positions.end()}, {states.begin(), states.end()}});
     deltas_.emplace_back();
-    for (auto v : moved) tail_.positions.at(v) = positions[v];  // stamps <= the keyframe predict nothing
+    for (auto v : moved) tail_.positions[v] = positions[v];  // stamps <= the keyframe predict nothing
     entriesSinceKeyframe_ = 0;
   } else {
     Delta d;

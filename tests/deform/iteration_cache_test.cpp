@@ -143,6 +143,17 @@ TEST(IterationCacheTest, RejectsUnsortedOrOutOfRangeMovedLists) {
   std::vector<glm::vec3> p;
   cache.positionsAt(1, p);
   EXPECT_TRUE(sameBits(p, pos));
+  // The same checks when the step becomes a keyframe (a tiny keyframe factor forces it), and
+  // for the restated list: typed errors, nothing appended.
+  IterationCache keyframing(0.01);
+  keyframing.reset(pos, st);
+  EXPECT_THROW(keyframing.append(pos, st, outside, {}, StepStats{}), ValueError);
+  EXPECT_THROW(keyframing.append(pos, st, unsorted, {}, StepStats{}), ValueError);
+  EXPECT_THROW(keyframing.append(pos, st, ok, outside, StepStats{}), ValueError);
+  EXPECT_EQ(keyframing.size(), 1u);
+  keyframing.append(pos, st, ok, {}, StepStats{});
+  keyframing.positionsAt(1, p);
+  EXPECT_TRUE(sameBits(p, pos));
 }
 
 }  // namespace
