@@ -14,7 +14,7 @@ if [ -z "${DISPLAY:-}" ] && [ -z "${WAYLAND_DISPLAY:-}" ]; then
   args=("$@")
   shot=build/demo-screenshot.png
   case " $* " in
-    *" --screenshot "*) shot="" ;;                    # the caller chose a file
+    *" --screenshot "* | *" --screenshot="*) shot="" ;;  # the caller chose a file
     *) args+=(--run --screenshot "$shot") ;;
   esac
   echo "no display found: running the demo under xvfb-run"
