@@ -618,6 +618,7 @@ WorldMesh readTsurf(const std::string& path, const MeshFileOptions& options) {
       for (std::size_t v = objectStart; v < w.points.size(); ++v) w.points[v].z = -w.points[v].z;
     fileZDown = -1;
     objectStart = w.points.size();
+    ids.clear();  // vertex ids are per object: the next object may number from 1 again
   };
   auto parseId = [&](const std::string& s) {
     long long v = 0;

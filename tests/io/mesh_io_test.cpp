@@ -125,6 +125,22 @@ TEST(MeshIo, ReadsOtherProgramsVariants) {
   EXPECT_EQ(m.vertexCount(), 4u);
   EXPECT_EQ(m.triangleCount(), 2u);
   EXPECT_EQ(m.triangles[1], glm::uvec3(1, 3, 2));
+
+  // Two objects in one file (GOCAD exports of several horizons), each numbering its
+  // vertices from 1: read into one mesh, the second object's triangle on its own vertices.
+  writeText(tmp.file("two.ts"),
+            "GOCAD TSurf 1\nHEADER {\nname: a\n}\nTFACE\nVRTX 1 0 0 5\nVRTX 2 1 0 5\nVRTX 3 0 1 5\nTRGL 1 2 3\nEND\n"
+            "GOCAD TSurf 1\nHEADER {\nname: b\n}\nTFACE\nVRTX 1 0 0 9\nVRTX 2 1 0 9\nVRTX 3 0 1 9\nTRGL 1 2 3\nEND\n");
+  m = readMesh(tmp.file("two.ts"), id);
+  ASSERT_EQ(m.vertexCount(), 6u);
+  ASSERT_EQ(m.triangleCount(), 2u);
+  EXPECT_EQ(m.triangles[1], glm::uvec3(3, 4, 5));
+  EXPECT_FLOAT_EQ(m.positions[m.triangles[1].x].z, 9.0f);
+  // A triangle may not use a vertex of an earlier object.
+  writeText(tmp.file("cross.ts"),
+            "GOCAD TSurf 1\nTFACE\nVRTX 1 0 0 5\nVRTX 2 1 0 5\nVRTX 3 0 1 5\nTRGL 1 2 3\nEND\n"
+            "GOCAD TSurf 1\nTFACE\nVRTX 7 0 0 9\nTRGL 1 2 7\nEND\n");
+  EXPECT_THROW(readMesh(tmp.file("cross.ts"), id), FormatError);
 }
 
 TEST(MeshIoBadInput, EachCorruptFileHasOneClearError) {
