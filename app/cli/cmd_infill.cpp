@@ -27,17 +27,20 @@ std::string num(double v) {
 }
 
 /// The natural step of survey numbers on one axis: 1 for whole numbers (SEG-Y headers hold
-/// integers), else the largest step s = 1/q (q = 2..1000) that every number is a multiple
-/// of, so half-numbered lines give 0.5. Throws when there is none (irregular numbers).
+/// integers), else the largest step s = 1/q (q = 2..16) that every number is a multiple
+/// of, so half-numbered lines give 0.5. Throws when there is none: irregular numbers, or
+/// coordinates with decimals (UTM x/y without a header) that are no line numbers.
 double naturalStep(const std::set<double>& values, const char* axisName) {
   auto fits = [&](double step) {
     for (double v : values) {
       const double r = v / step;
-      if (std::abs(r - std::round(r)) > 1e-6 * std::max(1.0, std::abs(r))) return false;
+      // Absolute tolerance in steps: picks are written with a few decimals, and a relative
+      // one would let 500012.37 pass as a whole number (UTM coordinates are no inlines).
+      if (std::abs(r - std::round(r)) > 1e-6) return false;
     }
     return true;
   };
-  for (int q = 1; q <= 1000; ++q)
+  for (int q = 1; q <= 16; ++q)
     if (fits(1.0 / q)) return 1.0 / q;
   throw ValueError(std::string("the picks' ") + axisName +
                    " numbers lie on no regular step; give --target VOLUME for the survey's numbering");

@@ -177,6 +177,11 @@ TEST(InfillContract, PicksSpanningNoSurveyAreRefusedBeforeAllocating) {
   std::ofstream(path("odd_picks.xyz")) << "1 1 5\n1.0001234 2 6\n";
   expectOneErrorLine(runSurfwrap({"infill", "--points", path("odd_picks.xyz"), "--axis", "inline", "--out", path("odd.xyz")}),
                      "numbers lie on no regular step");
+  // Headerless UTM picks are no survey numbers: large values with decimals have no step
+  // either (a relative tolerance once let them pass as whole inlines).
+  std::ofstream(path("utm_picks.xyz")) << "500012.37 6000012.81 1500\n500037.12 6000012.81 1504\n";
+  expectOneErrorLine(runSurfwrap({"infill", "--points", path("utm_picks.xyz"), "--axis", "inline", "--out", path("utm.xyz")}),
+                     "numbers lie on no regular step; give --target VOLUME");
 }
 
 class RunRefusals : public ::testing::Test {
