@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <QString>
+#include <QStringList>
 
 #include "surfwrap/painter/cell_grid.h"
 
@@ -15,9 +16,20 @@ namespace surfwrap::gui {
 /// Default autosave interval: a crash or a killed process never costs more than this.
 constexpr int kDefaultAutosaveSeconds = 120;
 
-/// `autosave.swproj` in the user's application data folder
+/// The user's application data folder, where autosaves go
 /// (~/.local/share/SurfaceWrapping/surfwrap-gui/ on Linux; follows XDG_DATA_HOME).
+QString autosaveFolder();
+
+/// A path of its own for each window (review M6): `autosave-<pid>-<start time>.swproj` in
+/// autosaveFolder() (`-<n>` added for the n-th window of one process). While the window runs
+/// it holds the lock `<file>.lock` (QLockFile), so other windows know the file is live.
 QString defaultAutosavePath();
+
+/// Autosaves in `folder` (`autosave.swproj` of older versions and `autosave-*.swproj`)
+/// whose lock no live process holds, i.e. left by sessions that crashed or were killed:
+/// what a start offers back, newest first. A lock of a dead process counts as free
+/// (QLockFile checks the pid); so does a missing one.
+QStringList crashedAutosaves(const QString& folder);
 
 /// The painted cells as the project file lists them.
 std::vector<std::array<std::int32_t, 3>> paintedCellList(const painter::CellGrid& cells);

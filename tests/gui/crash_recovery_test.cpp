@@ -48,7 +48,21 @@ void isolate(QProcess& p, const fs::path& home) {
   p.setProcessEnvironment(env);
 }
 
-fs::path autosaveOf(const fs::path& home) { return home / "data" / "SurfaceWrapping" / "surfwrap-gui" / "autosave.swproj"; }
+fs::path autosaveFolderOf(const fs::path& home) { return home / "data" / "SurfaceWrapping" / "surfwrap-gui"; }
+
+// The one per-window autosave (`autosave-<pid>-<start>.swproj`) in `home`, if there is one.
+std::optional<fs::path> autosaveOf(const fs::path& home) {
+  std::optional<fs::path> found;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(autosaveFolderOf(home), ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind("autosave-", 0) == 0 && e.path().extension() == ".swproj") {
+      if (found) return std::nullopt;  // ambiguous: the caller wants exactly one
+      found = e.path();
+    }
+  }
+  return found;
+}
 
 std::set<Cell> cellSet(const painter::CellGrid& g) {
   std::set<Cell> out;
@@ -107,7 +121,7 @@ TEST(CrashRecovery, KilledMidPaintingTheNextStartRestoresThePaint) {
   while (std::chrono::steady_clock::now() < deadline) {
     // waitForFinished doubles as the poll interval and notices a child that died on its own.
     if (first.waitForFinished(200)) break;
-    autosaved = tryLoad(autosaveOf(home));
+    if (const auto f = autosaveOf(home)) autosaved = tryLoad(*f);
     if (autosaved && cellSet(autosaved->paintedCells) == painted) break;
   }
   ASSERT_EQ(first.state(), QProcess::Running)
@@ -115,12 +129,32 @@ TEST(CrashRecovery, KilledMidPaintingTheNextStartRestoresThePaint) {
   ASSERT_TRUE(autosaved.has_value()) << "no autosave appeared within 60 s";
   ASSERT_EQ(cellSet(autosaved->paintedCells), painted) << "the autosave does not hold the open painter's paint";
 
+  const auto onlyAutosave = autosaveOf(home);
+  ASSERT_TRUE(onlyAutosave.has_value()) << "one autosave file per window";
+  const fs::path autosaveFile = *onlyAutosave;
+  EXPECT_NE(autosaveFile.filename().string().find(std::to_string(first.processId())), std::string::npos)
+      << "the autosave is named after its window's process: " << autosaveFile;
+  EXPECT_TRUE(fs::exists(autosaveFile.string() + ".lock")) << "a running window holds its autosave's lock";
+
+  // 1b. While it runs, a second instance does not take its work (review M6): nothing to recover.
+  {
+    QProcess other;
+    isolate(other, home);
+    other.start(kGui, {"--recover", "--save-project", QString::fromStdString((home / "other.swproj").string())});
+    ASSERT_TRUE(other.waitForStarted(30000));
+    ASSERT_TRUE(other.waitForFinished(60000));
+    EXPECT_EQ(other.exitCode(), 5) << "a live window's autosave was offered to a second instance";
+    EXPECT_TRUE(QString(other.readAllStandardError()).contains("no autosaved work to recover"));
+    EXPECT_FALSE(fs::exists(home / "other.swproj"));
+    EXPECT_TRUE(fs::exists(autosaveFile)) << "the second instance touched the first's autosave";
+  }
+
   // 2. Kill it mid-painting: SIGKILL, the Mesh Painter still open, nothing cleaned up.
   first.kill();
   ASSERT_TRUE(first.waitForFinished(30000));
   EXPECT_EQ(first.exitStatus(), QProcess::CrashExit);
   EXPECT_TRUE(QString(first.readAllStandardOutput()).contains(QString("painted %1 cells (cell size 4)").arg(painted.size())));
-  ASSERT_TRUE(fs::exists(autosaveOf(home))) << "a killed process leaves its autosave for the next start";
+  ASSERT_TRUE(fs::exists(autosaveFile)) << "a killed process leaves its autosave for the next start";
 
   // 3. Start again; --recover accepts the offered work, --save-project records what came back.
   const fs::path recoveredPath = home / "recovered.swproj", shot = home / "recovered.png";
@@ -133,7 +167,7 @@ TEST(CrashRecovery, KilledMidPaintingTheNextStartRestoresThePaint) {
   const std::string out = second.readAllStandardOutput().toStdString(), err = second.readAllStandardError().toStdString();
   ASSERT_EQ(second.exitStatus(), QProcess::NormalExit) << err;
   ASSERT_EQ(second.exitCode(), 0) << err;
-  EXPECT_NE(out.find("recovered " + autosaveOf(home).string() + ": " + std::to_string(painted.size()) +
+  EXPECT_NE(out.find("recovered " + autosaveFile.string() + ": " + std::to_string(painted.size()) +
                      " painted cells (cell size 4), basis rebuilt"),
             std::string::npos)
       << out;
@@ -145,6 +179,8 @@ TEST(CrashRecovery, KilledMidPaintingTheNextStartRestoresThePaint) {
   EXPECT_EQ(cellSet(recovered.paintedCells), painted) << "the recovered paint differs from what was painted";
   EXPECT_FALSE(recovered.basis.empty()) << "the basis is rebuilt from the recovered paint";
   EXPECT_GT(fs::file_size(shot), 1000u);
+  EXPECT_TRUE(fs::exists(autosaveFile)) << "a batch --recover leaves the autosave for the next interactive start";
+  EXPECT_FALSE(fs::exists(autosaveFile.string() + ".lock")) << "the recovering start let its lock go";
   if (!::testing::Test::HasFailure()) fs::remove_all(home);  // keep the evidence of a failure
 }
 

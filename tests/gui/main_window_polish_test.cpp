@@ -9,6 +9,7 @@
 #include <QDoubleSpinBox>
 #include <QTreeWidget>
 #include <QFileInfo>
+#include <QFile>
 #include <QLabel>
 #include <QMessageBox>
 #include <QProgressBar>
@@ -129,11 +130,14 @@ TEST(MainWindowPolish, StatusBarNamesTheTargetAndTheLastAutosave) {
   EXPECT_TRUE(autosave->text().startsWith("Autosaved ")) << autosave->text().toStdString();
   EXPECT_TRUE(autosave->toolTip().contains(w.autosavePath()));
 
+  // A crashed session's copy (w itself is live: its own autosave is never offered).
+  ASSERT_TRUE(QFile::copy(w.autosavePath(), QString::fromStdString((dir / "autosave-crashed.swproj").string())));
   MainWindow again;
   again.setInteractive(false);
-  again.setAutosavePath(w.autosavePath());
+  again.setAutosavePath(QString::fromStdString((dir / "autosave-again.swproj").string()));
   again.show();
   ASSERT_TRUE(again.restoreAutosave()) << again.lastError().toStdString();
+  EXPECT_TRUE(again.autosavePath().endsWith("autosave-crashed.swproj")) << again.autosavePath().toStdString();
   EXPECT_EQ(again.statusBar()->findChild<QLabel*>("autosaveStatus")->text(), "Restored from autosave");
   EXPECT_TRUE(again.statusBar()->findChild<QLabel*>("volumeStatus")->text().contains("96 x 81 x 105"));
   fs::remove_all(dir);
