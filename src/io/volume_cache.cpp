@@ -175,10 +175,17 @@ VolumeCacheKey volumeCacheKey(const std::string& path, const std::string& reader
   if (::stat(path.c_str(), &st) != 0) throwErrno("cannot stat", path);
   std::error_code ec;
   const fs::path canonical = fs::canonical(path, ec);
-  const std::string where = ec ? fs::absolute(path).string() : canonical.string();
+  std::string where = canonical.string();
+  if (ec) {
+    const fs::path absolute = fs::absolute(path, ec);  // (no throw: the working folder may be gone)
+    where = ec ? path : absolute.string();
+  }
+  // ctime too: a file rewritten in place with its mtime restored (cp -p, rsync --inplace,
+  // tar) keeps path, inode, size and mtime, but nobody can set its ctime back.
   std::ostringstream key;
   key << readerTag << "\npath " << where << "\ndev " << st.st_dev << " ino " << st.st_ino << " size " << st.st_size
-      << " mtime " << st.st_mtim.tv_sec << "." << st.st_mtim.tv_nsec;
+      << " mtime " << st.st_mtim.tv_sec << "." << st.st_mtim.tv_nsec << " ctime " << st.st_ctim.tv_sec << "."
+      << st.st_ctim.tv_nsec;
   VolumeCacheKey k;
   k.text = key.str();
   k.pathPrefix = hex16(fnv1a(where)) + "-";

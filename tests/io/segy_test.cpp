@@ -1,5 +1,6 @@
 // SEG-Y reader tests on files written at test time by python3-segyio
 // (tests/data/make_segy.py documents the survey: values, numbering, CDP X/Y).
+#include <bit>
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
@@ -380,6 +381,29 @@ TEST_F(SegyTest, SecondLoadMapsTheCacheAndAChangedFileIsConvertedAgain) {
   const Volume fresh = read(path, o);
   checkSurvey(fresh, true);
   EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 1u) << "stale cache entries of the same file were not removed";
+}
+
+TEST_F(SegyTest, FileRewrittenInPlaceWithItsOldMtimeIsNotServedFromTheCache) {
+  // cp -p / rsync --inplace / tar keep path, inode, size and mtime: the ctime still differs.
+  const std::string path = make("ieee");
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache").string();
+  const Volume before = read(path, o);
+  const auto mtime = fs::last_write_time(path);
+  const float changed = 777.25f;  // big-endian IEEE into the first sample of the first trace
+  const std::uint32_t bits = std::bit_cast<std::uint32_t>(changed);
+  const char be[4] = {char(bits >> 24), char(bits >> 16), char(bits >> 8), char(bits)};
+  patchBytes(path, 3600 + 240, std::string(be, 4));
+  fs::last_write_time(path, mtime);
+  VolumeReadOptions direct = o;
+  direct.volumeCacheMinBytes = std::uint64_t(1) << 62;  // never cached: the file as it is now
+  const Volume truth = read(path, direct);
+  const Volume again = read(path, o);
+  bool differs = false;
+  for (std::int64_t v = 0; v < truth.voxelCount() && !differs; ++v) differs = truth.value(v) != before.value(v);
+  ASSERT_TRUE(differs) << "the patch changed no voxel";
+  for (std::int64_t v = 0; v < truth.voxelCount(); ++v) ASSERT_EQ(again.value(v), truth.value(v)) << "voxel " << v;
 }
 
 TEST_F(SegyTest, DamagedCacheIsDiscardedAndRebuilt) {
