@@ -154,6 +154,11 @@ QString claimCrashed(AutosaveLocks* L, const QString& autosavePath, const QSet<Q
     L->claim.reset();
     L->claimPath.clear();
   }
+  // Tidy up: the lock of a killed window that never autosaved has no file to offer.
+  for (const QFileInfo& f : QDir(folder).entryInfoList({"autosave-*.swproj.lock"}, QDir::Files)) {
+    const QString file = f.absoluteFilePath().chopped(5);
+    if (!QFileInfo::exists(file)) lockFor(file)->tryLock(0);  // a free or stale lock goes on unlock
+  }
   for (const QFileInfo& f : autosaveFiles(folder)) {
     const QString p = f.absoluteFilePath();
     if (skip.contains(p) || (L->own && L->ownPath == p)) continue;

@@ -168,6 +168,10 @@ TEST(AutosaveWindows, CrashedAutosavesAreOfferedNewestFirstAndADeadProcessLockIs
   fs::last_write_time(newer, now - std::chrono::minutes(5));
   leaveStaleLock(older);  // as a SIGKILLed process leaves it
   ASSERT_TRUE(fs::exists(older.string() + ".lock"));
+  // A killed window that never autosaved leaves only its lock: tidied up, nothing offered.
+  const fs::path neverSaved = dir / "autosave-9-never.swproj";
+  leaveStaleLock(neverSaved);
+  ASSERT_TRUE(fs::exists(neverSaved.string() + ".lock"));
   ASSERT_EQ(crashedAutosaves(q(dir)), (QStringList{q(newer), q(older)})) << "newest first, dead lock is stale";
 
   MainWindow w;
@@ -176,6 +180,7 @@ TEST(AutosaveWindows, CrashedAutosavesAreOfferedNewestFirstAndADeadProcessLockIs
   w.show();
   w.offerRecovery();  // non-interactive: "Yes" to the first question
   EXPECT_EQ(w.autosavePath(), q(newer)) << "the newest crashed session comes back first";
+  EXPECT_FALSE(fs::exists(neverSaved.string() + ".lock")) << "a dead window's orphaned lock was left behind";
   EXPECT_EQ(loadProject(w.autosavePath().toStdString()).volumePaths, std::vector<std::string>{"demo:peanut"});
   EXPECT_TRUE(w.isDirty());
   EXPECT_TRUE(w.statusBar()->currentMessage().contains("1 more autosave")) << w.statusBar()->currentMessage().toStdString();

@@ -140,6 +140,8 @@ TEST(MainWindowPolish, StatusBarNamesTheTargetAndTheLastAutosave) {
   EXPECT_TRUE(again.autosavePath().endsWith("autosave-crashed.swproj")) << again.autosavePath().toStdString();
   EXPECT_EQ(again.statusBar()->findChild<QLabel*>("autosaveStatus")->text(), "Restored from autosave");
   EXPECT_TRUE(again.statusBar()->findChild<QLabel*>("volumeStatus")->text().contains("96 x 81 x 105"));
+  again.setInteractive(false);
+  EXPECT_TRUE(again.close() && w.close());  // clean quits: their autosaves and locks go first
   fs::remove_all(dir);
 }
 
