@@ -419,12 +419,16 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
       if (const auto count = chosen->getMetadata<openvdb::Int64Metadata>(openvdb::GridBase::META_FILE_VOXEL_COUNT))
         checkSparse(statBox, double(count->value()));
       // A delay-loaded leaf keeps its node (masks, origin) and a file reference in place of
-      // its 512 values; without the leaf count (files before OpenVDB 6) the whole tree counts.
+      // its 512 values; without the leaf count (files before OpenVDB 6) or with delayed
+      // loading switched off ($OPENVDB_DISABLE_DELAYED_LOAD) the whole tree counts.
       std::uint64_t topologyBytes = treeBytes;
-      if (const auto leaves = walker.leafCounts().find(name); leaves != walker.leafCounts().end()) {
+      bool delayed = false;
+      if (const auto leaves = walker.leafCounts().find(name);
+          leaves != walker.leafCounts().end() && openvdb::io::Archive::isDelayedLoadingEnabled()) {
         const std::uint64_t valueBytes = chosen->isType<openvdb::DoubleGrid>() ? 8 : 4;
         const double values = double(leaves->second) * 512.0 * double(valueBytes);
-        if (values < double(treeBytes)) topologyBytes = treeBytes - std::uint64_t(values) + leaves->second * 96;
+        delayed = values < double(treeBytes);
+        if (delayed) topologyBytes = treeBytes - std::uint64_t(values) + leaves->second * 96;
       }
       const double denseBytes = boxVoxels(statBox) * sizeof(float);
       const std::string problem = cacheProblemFor(denseBytes);
@@ -439,7 +443,7 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
         msg << where(path) << "grid '" << name << "' (" << (double(statBox.max().x()) - statBox.min().x() + 1) << " x "
             << (double(statBox.max().y()) - statBox.min().y() + 1) << " x "
             << (double(statBox.max().z()) - statBox.min().z() + 1) << " voxels) needs " << formatByteCount(topologyBytes)
-            << " for OpenVDB's tree (leaf values stay on disk) plus "
+            << " for OpenVDB's tree" << (delayed ? " (leaf values stay on disk)" : "") << " plus "
             << (dense < 9e18 ? formatByteCount(std::uint64_t(dense)) : std::string("exabytes"))
             << (problem.empty() ? " per conversion pass" : " for the dense copy") << " but only "
             << formatByteCount(avail) << " of memory is available";

@@ -339,6 +339,14 @@ TEST_F(VdbTest, DenseCopyThroughTheCacheIsIdentical) {
   ASSERT_EQ(inMemory.dims(), (Dims{27, 16, 32}));
   EXPECT_EQ(inMemory.value(3, 2, 2), -1.0);  // the inactive hole (0, 4, 7) reads as background
   EXPECT_EQ(inMemory.value(11 + 3, 0, 0), 7.0);
+  // The delay-loaded read against the grid itself: active values, background elsewhere.
+  for (int k = 0; k < 32; ++k)
+    for (int j = 0; j < 16; ++j)
+      for (int i = 0; i < 27; ++i) {
+        const openvdb::Coord c(i - 3, j, k);
+        const float expect = grid->tree().isValueOn(c) ? grid->tree().getValue(c) : grid->background();
+        ASSERT_EQ(inMemory.value(i, j, k), expect) << i << " " << j << " " << k;
+      }
   for (const std::uint64_t slab : {std::uint64_t(1), std::uint64_t(27 * 16 * 4 * 3), std::uint64_t(1) << 30}) {
     SCOPED_TRACE(slab);
     VolumeReadOptions o;
@@ -415,11 +423,12 @@ TEST_F(VdbTest, DoubleGridAndOtherMapsPassTheStructureWalk) {
 
 // Issue 8 item 4: a VDB bigger than memory opens delay-loaded. A 512 x 512 x 320 box
 // (320 MiB dense) with 81920 constant-valued leaves (160 MiB of leaf values in memory,
-// a few MB on disk) converts into the cache with heap growth far below tree + dense:
-// only the topology and one 16 MiB slab are resident (peak sampled every 2 ms).
+// 19 MB on disk) converts into the cache with heap growth far below tree + dense: only
+// the topology and one 13 MiB slab are resident (peak sampled every 2 ms). With
+// OPENVDB_DISABLE_DELAYED_LOAD=1 (the old whole-tree read) the growth is ~200 MB.
 TEST_F(VdbTest, BigSparseGridOpensDelayLoadedWithBoundedHeap) {
   const auto valueAt = [](int lx, int ly, int lz) { return float(lx + 64 * ly + 4096 * lz); };
-  std::uint64_t treeBytes = 0;
+  std::uint64_t treeBytes = 0, delayedTreeBytes = 0;
   {
     auto grid = openvdb::FloatGrid::create(-1.0f);
     grid->setName("big");
@@ -446,12 +455,16 @@ TEST_F(VdbTest, BigSparseGridOpensDelayLoadedWithBoundedHeap) {
     f.open(true);
     const auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(f.readGrid("big"));
     EXPECT_TRUE(g->tree().cbeginLeaf()->buffer().isOutOfCore());
+    delayedTreeBytes = g->memUsage();
+    EXPECT_LT(delayedTreeBytes, treeBytes / 8);
   }
   ::malloc_trim(0);
 
   VolumeReadOptions o;
   o.volumeCacheDir = path("cache");
-  o.volumeCacheSlabBytes = 16ull << 20;  // the default threshold (128 MiB) sends 320 MiB to the cache
+  // 13 planes per pass: passes end inside leaves, which stay loaded for the next pass. The
+  // default threshold (128 MiB) sends the 320 MiB to the cache.
+  o.volumeCacheSlabBytes = 13ull << 20;
   const std::uint64_t before = iotest::rssAnonBytes();
   std::atomic<bool> done{false};
   std::atomic<std::uint64_t> peak{before};
@@ -475,8 +488,9 @@ TEST_F(VdbTest, BigSparseGridOpensDelayLoadedWithBoundedHeap) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::uint64_t growth = std::max(peak.load(), iotest::rssAnonBytes()) - before;
   const std::uint64_t denseBytes = 512ull * 512 * 320 * 4;
-  std::printf("[ measured ] big VDB: file %.1f MB, tree %.1f MB, dense %.1f MB, peak heap growth %.1f MB, %.2f s\n",
-              fileBytes / 1e6, treeBytes / 1e6, denseBytes / 1e6, growth / 1e6, seconds);
+  std::printf("[ measured ] big VDB: file %.1f MB, tree %.1f MB (%.1f MB delay-loaded), dense %.1f MB, "
+              "peak heap growth %.1f MB, %.2f s\n",
+              fileBytes / 1e6, treeBytes / 1e6, delayedTreeBytes / 1e6, denseBytes / 1e6, growth / 1e6, seconds);
   ASSERT_EQ(v.dims(), (Dims{512, 512, 320}));
   EXPECT_GT(treeBytes, 160ull << 20);
   EXPECT_LT(growth, 80ull << 20) << "tree " << treeBytes << " + dense " << denseBytes;
@@ -498,4 +512,52 @@ TEST_F(VdbTest, BigSparseGridOpensDelayLoadedWithBoundedHeap) {
   // The second load maps the cache.
   const Volume again = detail::readVdb(path("big.vdb"), o, nullptr);
   EXPECT_EQ(0, std::memcmp(again.bytes(), v.bytes(), 4096));
+}
+
+// Leaf values are read only when densified (delayed loading): corrupt leaf data must still
+// give a typed error or a volume, through memory and through the cache (OpenVDB's
+// LeafBuffer::doLoad left a half-loaded buffer that crashed the tree's destructor).
+TEST_F(VdbTest, CorruptLeafDataGivesTypedErrors) {
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  std::mt19937 values(3);
+  for (int z = 0; z < 24; ++z)
+    for (int y = 0; y < 24; ++y)
+      for (int x = 0; x < 24; ++x)
+        if ((x * 7 + y * 3 + z) % 5 != 0) grid->tree().setValue(openvdb::Coord(x, y, z), float(values() % 1000));
+  write(path("l.vdb"), {grid});
+  const std::string good = readAll(path("l.vdb"));
+  // The leaf buffers fill the second half of the file (27 leaves of ~2 KB after ~10 KB of
+  // topology). The topology below the root is not corrupted here: OpenVDB 10's
+  // bloscFromStream trusts the chunk sizes of internal-node values and overruns its buffer
+  // (robustness.md), with or without delayed loading.
+  const std::size_t leavesStart = good.size() / 2;
+  ASSERT_GT(good.size(), 40000u);
+  std::mt19937 rng(11);
+  int errors = 0, reads = 0;
+  const std::uint64_t before = iotest::rssAnonBytes();
+  for (int round = 0; round < 120; ++round) {
+    std::string b = good;
+    for (int n = 0, flips = 1 + int(rng() % 6); n < flips; ++n)
+      b[leavesStart + rng() % (b.size() - leavesStart)] = char(rng() & 0xff);
+    if (round % 8 == 0) b.resize(leavesStart + rng() % (b.size() - leavesStart));
+    writeAll(path("r.vdb"), b);
+    VolumeReadOptions o;
+    if (round % 2) {  // through the cache, 5 planes per pass
+      o.volumeCacheMinBytes = 0;
+      o.volumeCacheSlabBytes = 24 * 24 * 4 * 5;
+      o.volumeCacheDir = path("cache");
+    }
+    try {
+      const Volume v = detail::readVdb(path("r.vdb"), o, nullptr);
+      EXPECT_GT(v.voxelCount(), 0);
+      ++reads;
+    } catch (const Error&) {
+      ++errors;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "round " << round << ": untyped " << e.what();
+    }
+  }
+  EXPECT_GT(errors, 0);
+  EXPECT_EQ(errors + reads, 120);
+  EXPECT_LT(iotest::rssAnonBytes(), before + (256ull << 20));
 }
