@@ -519,17 +519,30 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
   src.lsb = lsb;
 
   if (toCache) {
-    VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
-    const std::uint64_t slabBudget =
-        std::max<std::uint64_t>(1, std::min<std::uint64_t>(options.volumeCacheSlabBytes, availableMemoryBytes() / 4));
-    Volume v;
-    switch (type) {
-      case VoxelType::Int16: v = convertToCache<std::int16_t>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
-      case VoxelType::Int8: v = convertToCache<std::int8_t>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
-      default: v = convertToCache<float>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+    try {
+      VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
+      const std::uint64_t slabBudget =
+          std::max<std::uint64_t>(1, std::min<std::uint64_t>(options.volumeCacheSlabBytes, availableMemoryBytes() / 4));
+      Volume v;
+      switch (type) {
+        case VoxelType::Int16: v = convertToCache<std::int16_t>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+        case VoxelType::Int8: v = convertToCache<std::int8_t>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+        default: v = convertToCache<float>(src, columnOf, gaps, writer, hdr, slabBudget, options.segyStagingBytes, path, progress); break;
+      }
+      reportProgress(progress, 1.0, "Reading SEG-Y traces");
+      return v;
+    } catch (const Error& e) {
+      if (!dynamic_cast<const IoError*>(&e) && !dynamic_cast<const ResourceError*>(&e)) throw;
+      // Writing the cache failed after the disk check passed (the disk filled up meanwhile,
+      // a write, fsync or rename error; the writer removed its temporary file): read into
+      // memory when the volume fits there, else say both.
+      const std::uint64_t avail = availableMemoryBytes();
+      if (voxelBytes > avail / 10 * 9)
+        throw ResourceError(where(path) + what + " needs " + formatByteCount(voxelBytes) + " but only " +
+                            formatByteCount(avail) + " of memory is available, and caching it on disk failed: " +
+                            e.what());
+      checkAllocation(voxelBytes, what);
     }
-    reportProgress(progress, 1.0, "Reading SEG-Y traces");
-    return v;
   }
 
   Volume vol(hdr.dims, type);

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -151,6 +152,38 @@ Volume parseCache(std::shared_ptr<const MappedFile> file, const std::string& key
 
 bool processAlive(long pid) { return pid > 0 && (::kill(pid_t(pid), 0) == 0 || errno == EPERM); }
 
+// Host name for temporary file names: a cache folder on a shared (NFS) home is used by
+// processes of several machines, and a pid only says something on its own machine.
+std::string hostTag() {
+  char h[256] = {};
+  if (::gethostname(h, sizeof h - 1) != 0 || !*h) return "host";
+  std::string s(h);
+  for (char& c : s)
+    if (c == '/' || c == '-' || c == '.') c = '_';
+  return s;
+}
+
+// Temporary files of conversions that cannot finish any more: their process (on this host)
+// is gone, or (any host) they were last written over a day ago. Name: .<entry>.tmp-<pid>-<host>-XXXXXX.
+void removeDeadTemporaries(const std::string& folder) {
+  std::error_code ec;
+  const std::string host = hostTag();
+  const auto now = fs::file_time_type::clock::now();
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const auto at = name.find(".tmp-");
+    if (!name.starts_with(".") || at == std::string::npos) continue;
+    char* rest = nullptr;
+    const long pid = std::strtol(name.c_str() + at + 5, &rest, 10);
+    const std::string tail = rest && *rest == '-' ? std::string(rest + 1) : std::string();
+    const bool ours = tail.size() > host.size() && tail.compare(0, host.size(), host) == 0 && tail[host.size()] == '-';
+    std::error_code tec;
+    const auto written = fs::last_write_time(it->path(), tec);
+    const bool old = !tec && now - written > std::chrono::hours(24);
+    if ((ours && !processAlive(pid)) || old) fs::remove(it->path(), tec);
+  }
+}
+
 }  // namespace
 
 std::string formatByteCount(std::uint64_t bytes) {
@@ -164,7 +197,7 @@ std::string formatByteCount(std::uint64_t bytes) {
 
 std::string volumeCacheFolder(const VolumeReadOptions& options) {
   if (!options.volumeCacheDir.empty()) return options.volumeCacheDir;
-  if (const char* d = std::getenv("SURFWRAP_CACHE_DIR"); d && *d) return d;
+  if (const char* d = std::getenv("SURFWRAP_CACHE_DIR"); d && *d) return std::string(d) == "off" ? "" : d;
   if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x == '/') return std::string(x) + "/surfwrap";
   if (const char* home = std::getenv("HOME"); home && *home) return std::string(home) + "/.cache/surfwrap";
   return "";
@@ -221,7 +254,7 @@ std::uint64_t freeDiskBytes(const std::string& folder) {
 
 std::string volumeCacheProblem(const std::string& folder, std::uint64_t bytes) {
   if (!hostLittleEndian()) return "the volume cache needs a little-endian host";
-  if (folder.empty()) return "no cache folder (set SURFWRAP_CACHE_DIR or HOME)";
+  if (folder.empty()) return "no cache folder (SURFWRAP_CACHE_DIR is off, or neither it nor HOME is set)";
   // Free space of the file system the folder is (or will be) on: its nearest existing
   // ancestor, so a cache that would not fit never creates the folder.
   std::error_code ec;
@@ -229,7 +262,9 @@ std::string volumeCacheProblem(const std::string& folder, std::uint64_t bytes) {
   while (!probe.empty() && !fs::exists(probe, ec) && probe != probe.parent_path()) probe = probe.parent_path();
   if (fs::exists(probe, ec) && !fs::is_directory(probe, ec))
     return "cannot create the cache folder " + folder + ": " + probe.string() + " is not a folder";
-  const std::uint64_t margin = std::max<std::uint64_t>(256ull << 20, bytes / 50);
+  // Leave room for everything else on that disk: 1 GiB or a tenth of the volume.
+  if (fs::is_directory(probe, ec) && probe == fs::absolute(folder, ec)) removeDeadTemporaries(folder);
+  const std::uint64_t margin = std::max<std::uint64_t>(1ull << 30, bytes / 10);
   const std::uint64_t free = freeDiskBytes(probe.string());
   if (free != UINT64_MAX && (free < margin || free - margin < bytes))
     return "the cache folder " + folder + " has " + formatByteCount(free) + " of disk space free, the cache needs " +
@@ -249,32 +284,42 @@ VolumeCacheWriter::VolumeCacheWriter(const std::string& folder, const VolumeCach
   const std::string meta2 = serialize(header_, key_.text, voxelOffset_);
   if (meta2.size() > UINT32_MAX) throw ResourceError("cache metadata too large for " + final_);
 
-  std::string tmpl = folder_ + "/." + key_.fileName + ".tmp-" + std::to_string(::getpid()) + "-XXXXXX";
+  removeDeadTemporaries(folder_);  // a killed conversion's reserved file must not fill the disk
+  std::string tmpl = folder_ + "/." + key_.fileName + ".tmp-" + std::to_string(::getpid()) + "-" + hostTag() + "-XXXXXX";
   fd_ = ::mkostemp(tmpl.data(), O_CLOEXEC);
   if (fd_ < 0) throwErrno("cannot create a cache file in", folder_);
   temp_ = tmpl;
-  const std::uint64_t total = voxelOffset_ + header_.voxelBytes();
-  // Reserve the space now: ENOSPC here, not in the middle of the conversion.
-  if (const int e = ::posix_fallocate(fd_, 0, off_t(total)); e != 0) {
-    errno = e;
-    if (e == ENOSPC)
-      throw ResourceError("no disk space for the volume cache " + final_ + ": it needs " + formatByteCount(total) +
-                          ", " + formatByteCount(freeDiskBytes(folder_)) + " free");
-    if (e != EOPNOTSUPP && e != EINVAL) throwErrno("cannot reserve space for", temp_);
-    if (::ftruncate(fd_, off_t(total)) != 0) throwErrno("cannot size", temp_);
-  }
-  std::string head(kMagic, sizeof kMagic);
-  const std::uint32_t version = kVersion, metaBytes = std::uint32_t(meta2.size());
-  head.append(reinterpret_cast<const char*>(&version), 4);
-  head.append(reinterpret_cast<const char*>(&metaBytes), 4);
-  head += meta2;
-  head.resize(std::size_t(voxelOffset_), '\0');
-  std::uint64_t done = 0;
-  while (done < head.size()) {
-    const ssize_t n = ::pwrite(fd_, head.data() + done, head.size() - done, off_t(done));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throwErrno("cannot write", temp_);
-    done += std::uint64_t(n);
+  // A constructor that throws runs no destructor: the reserved file is removed here.
+  try {
+    const std::uint64_t total = voxelOffset_ + header_.voxelBytes();
+    // Reserve the space now: ENOSPC here, not in the middle of the conversion.
+    if (const int e = ::posix_fallocate(fd_, 0, off_t(total)); e != 0) {
+      errno = e;
+      if (e == ENOSPC)
+        throw ResourceError("no disk space for the volume cache " + final_ + ": it needs " + formatByteCount(total) +
+                            ", " + formatByteCount(freeDiskBytes(folder_)) + " free");
+      if (e != EOPNOTSUPP && e != EINVAL) throwErrno("cannot reserve space for", temp_);
+      if (::ftruncate(fd_, off_t(total)) != 0) throwErrno("cannot size", temp_);
+    }
+    std::string head(kMagic, sizeof kMagic);
+    const std::uint32_t version = kVersion, metaBytes = std::uint32_t(meta2.size());
+    head.append(reinterpret_cast<const char*>(&version), 4);
+    head.append(reinterpret_cast<const char*>(&metaBytes), 4);
+    head += meta2;
+    head.resize(std::size_t(voxelOffset_), '\0');
+    std::uint64_t done = 0;
+    while (done < head.size()) {
+      const ssize_t n = ::pwrite(fd_, head.data() + done, head.size() - done, off_t(done));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) throwErrno("cannot write", temp_);
+      done += std::uint64_t(n);
+    }
+  } catch (...) {
+    ::close(fd_);
+    fd_ = -1;
+    ::unlink(temp_.c_str());
+    temp_.clear();
+    throw;
   }
 }
 
@@ -314,16 +359,14 @@ Volume VolumeCacheWriter::commit(const std::string& sourcePath) {
     ::close(dir);
   }
   // Stale entries of the same source (it changed, or other options): gone. Temporary files
-  // of conversions whose process no longer runs (killed mid-way): gone too.
+  // of conversions that cannot finish (killed mid-way): gone too.
   std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(folder_, ec)) {
-    const std::string name = entry.path().filename().string();
-    bool stale = false;
-    if (name.starts_with(key_.pathPrefix) && name.ends_with(kSuffix) && name != key_.fileName) stale = true;
-    if (const auto at = name.find(".tmp-"); name.starts_with(".") && at != std::string::npos)
-      stale = !processAlive(std::strtol(name.c_str() + at + 5, nullptr, 10));
-    if (stale) fs::remove(entry.path(), ec);
+  for (fs::directory_iterator it(folder_, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    std::error_code rec;
+    if (name.starts_with(key_.pathPrefix) && name.ends_with(kSuffix) && name != key_.fileName) fs::remove(it->path(), rec);
   }
+  removeDeadTemporaries(folder_);
   Volume v = openVolumeCache(folder_, key_, sourcePath);
   if (v.empty()) throw IoError("cannot map the volume cache just written: " + final_);
   return v;

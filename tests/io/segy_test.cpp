@@ -1,6 +1,9 @@
 // SEG-Y reader tests on files written at test time by python3-segyio
 // (tests/data/make_segy.py documents the survey: values, numbering, CDP X/Y).
+#include <sys/resource.h>
+
 #include <bit>
+#include <csignal>
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
@@ -434,6 +437,47 @@ TEST_F(SegyTest, UnwritableCacheFolderFallsBackToMemory) {
   // Not enough disk: the numbers are in the reason.
   const std::string full = detail::volumeCacheProblem((dir_ / "c2").string(), std::uint64_t(1) << 60);
   EXPECT_NE(full.find("GiB of disk space free, the cache needs"), std::string::npos) << full;
+}
+
+TEST_F(SegyTest, CacheWriteFailureFallsBackToMemoryAndTheCacheCanBeSwitchedOff) {
+  // The disk check passes, then writing fails (as when the disk fills up meanwhile): a file
+  // size limit makes reserving the cache file fail with EFBIG. The survey fits in memory,
+  // so it is read there instead of the load failing, and no file is left behind.
+  const std::string path = make("gap");
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache").string();
+  fs::create_directories(o.volumeCacheDir);
+  rlimit before{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &before), 0);
+  const auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = before;
+  small.rlim_cur = 2048;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  Volume v;
+  std::string error;
+  try {
+    v = read(path, o);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  ::setrlimit(RLIMIT_FSIZE, &before);
+  std::signal(SIGXFSZ, oldHandler);
+  ASSERT_EQ(error, "");
+  checkSurvey(v, true);
+  EXPECT_TRUE(cacheFiles(o.volumeCacheDir).empty());
+  for (const auto& e : fs::directory_iterator(o.volumeCacheDir)) ADD_FAILURE() << "left behind: " << e.path();
+
+  // SURFWRAP_CACHE_DIR=off: never cached, read into memory.
+  VolumeReadOptions env;
+  env.volumeCacheMinBytes = 0;
+  const char* was = std::getenv("SURFWRAP_CACHE_DIR");
+  const std::string saved = was ? was : "";
+  ::setenv("SURFWRAP_CACHE_DIR", "off", 1);
+  EXPECT_EQ(detail::volumeCacheFolder(env), "");
+  checkSurvey(read(path, env), true);
+  if (was) ::setenv("SURFWRAP_CACHE_DIR", saved.c_str(), 1);
+  else ::unsetenv("SURFWRAP_CACHE_DIR");
 }
 
 TEST_F(SegyTest, CancelledConversionLeavesNoFiles) {
