@@ -23,6 +23,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "modal_answer.h"
 #include "main_window.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/io/project_io.h"
@@ -322,9 +323,7 @@ TEST(MainWindowPolish, DecliningTheRestoreKeepsTheWorkAside) {
   again.show();
   ASSERT_TRUE(again.hasRecoverableWork());
   bool answered = false;
-  QTimer::singleShot(200, &again, [&] {
-    auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
-    if (!box) return;
+  guitest::answerNextMessageBox(&again, [&](QMessageBox* box) {
     EXPECT_TRUE(box->text().contains("salt-dome demo")) << box->text().toStdString();
     box->button(QMessageBox::No)->click();
     answered = true;
@@ -396,9 +395,7 @@ TEST(MainWindowPolish, AcceptingTheRestoreBringsThePaintBackAndSaysHowToContinue
   again.setAutosavePath(autosave);
   again.show();
   bool answered = false;
-  QTimer::singleShot(200, &again, [&] {
-    auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
-    if (!box) return;
+  guitest::answerNextMessageBox(&again, [&](QMessageBox* box) {
     EXPECT_TRUE(box->text().contains(QString("%1 painted cells").arg(painted))) << box->text().toStdString();
     box->button(QMessageBox::Yes)->click();
     answered = true;
