@@ -54,6 +54,12 @@ long Args::getInt(const std::string& flag, long fallback) const {
   return v ? parseInt(*v, flag) : fallback;
 }
 
+std::string formatNumber(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
 double parseDouble(const std::string& text, const std::string& what) {
   try {
     std::size_t used = 0;

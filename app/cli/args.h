@@ -30,6 +30,8 @@ private:
 };
 
 /// Parses a number or throws ValueError naming the flag.
+/// A number for messages and reports: printf "%.*g" with `digits` significant digits.
+std::string formatNumber(double v, int digits = 6);
 double parseDouble(const std::string& text, const std::string& what);
 long parseInt(const std::string& text, const std::string& what);
 

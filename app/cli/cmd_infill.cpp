@@ -6,7 +6,6 @@
 // the picks' inline/crossline numbers at their natural step.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <ostream>
 #include <set>
 
@@ -19,12 +18,6 @@
 
 namespace surfwrap::cli {
 namespace {
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 /// The natural step of survey numbers on one axis: 1 for whole numbers (SEG-Y headers hold
 /// integers), else the largest step s = 1/q (q = 2..16) that every number is a multiple
@@ -59,7 +52,7 @@ Volume gridFromPicks(const std::vector<glm::dvec3>& survey) {
   const double ni = std::round((*il.rbegin() - *il.begin()) / si) + 1.0;
   const double nj = std::round((*xl.rbegin() - *xl.begin()) / sj) + 1.0;
   if (ni * nj > 4.0e8)
-    throw ValueError("the picks span " + num(ni) + " x " + num(nj) +
+    throw ValueError("the picks span " + formatNumber(ni) + " x " + formatNumber(nj) +
                      " columns; that is no survey (check the numbers, or give --target VOLUME)");
   checkAllocation(std::uint64_t(ni * nj) * 5u, "the infill grid");
   Volume g(Dims{std::int64_t(ni), std::int64_t(nj), 1}, VoxelType::UInt8);
@@ -122,10 +115,10 @@ int cmdInfill(const Argv& argv, std::ostream& out, std::ostream& err) {
       << a.toSurvey(double(info.firstLine)) << ".." << a.toSurvey(double(info.lastLine)) << "), " << toString(options.interpolant)
       << " curves -> " << info.filled << " of " << z.size() << " columns defined";
   if (!targetPath)
-    out << " (grid " << grid.axes()[0].name << " " << num(grid.axes()[0].toSurvey(0)) << ".."
-        << num(grid.axes()[0].toSurvey(double(grid.nx() - 1))) << " step " << num(grid.axes()[0].step) << ", "
-        << grid.axes()[1].name << " " << num(grid.axes()[1].toSurvey(0)) << ".."
-        << num(grid.axes()[1].toSurvey(double(grid.ny() - 1))) << " step " << num(grid.axes()[1].step) << ")";
+    out << " (grid " << grid.axes()[0].name << " " << formatNumber(grid.axes()[0].toSurvey(0)) << ".."
+        << formatNumber(grid.axes()[0].toSurvey(double(grid.nx() - 1))) << " step " << formatNumber(grid.axes()[0].step) << ", "
+        << grid.axes()[1].name << " " << formatNumber(grid.axes()[1].toSurvey(0)) << ".."
+        << formatNumber(grid.axes()[1].toSurvey(double(grid.ny() - 1))) << " step " << formatNumber(grid.axes()[1].step) << ")";
   out << "\n";
   if (readInfo.undefined) out << "skipped " << readInfo.undefined << " picks with the undefined marker\n";
   for (const auto& st : info.steps)

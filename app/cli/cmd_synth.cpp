@@ -2,7 +2,6 @@
 // writes one of the synthetic test volumes (core/synth.h) and prints the target range(s)
 // that select its object as `range: LO:HI` / `range2: LO:HI`. --truth-horizon writes the
 // faulted horizon's true event (horizonK) as an XYZ or ZMAP+ Z-grid in world coordinates.
-#include <cstdio>
 #include <limits>
 #include <ostream>
 
@@ -15,12 +14,6 @@
 
 namespace surfwrap::cli {
 namespace {
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
 
 // Value flags and switches of `synth`; new options are added here.
 const std::set<std::string> kValueFlags{"--out", "--truth", "--size", "--seed", "--noise", "--truth-horizon"};
@@ -84,8 +77,8 @@ int cmdSynth(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
   out << "wrote: " << outPath << "\n";
   if (const auto horizon = args.get("--truth-horizon")) out << "truth horizon: " << *horizon << "\n";
   if (const auto truth = args.get("--truth")) out << "truth: " << *truth << "\n";
-  out << "range: " << num(s.range.lo) << ":" << num(s.range.hi) << "\n";
-  if (s.range2) out << "range2: " << num(s.range2->lo) << ":" << num(s.range2->hi) << "\n";
+  out << "range: " << formatNumber(s.range.lo, 10) << ":" << formatNumber(s.range.hi, 10) << "\n";
+  if (s.range2) out << "range2: " << formatNumber(s.range2->lo, 10) << ":" << formatNumber(s.range2->hi, 10) << "\n";
   if (!s.description.empty()) out << "description: " << s.description << "\n";
   return 0;
 }

@@ -1,19 +1,9 @@
 #include "run_checks.h"
 
 #include <cmath>
-#include <cstdio>
 #include <ostream>
 
 namespace surfwrap::cli {
-namespace {
-
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-}  // namespace
 
 void checkRangeSelectsVoxels(const Volume& volume, const Classifier& classifier, const std::string& volumePath) {
   // One pass that stops at the first target voxel (cheaper than classify() on a big volume).
@@ -27,10 +17,10 @@ void checkRangeSelectsVoxels(const Volume& volume, const Classifier& classifier,
   });
   if (any) return;
   const auto [lo, hi] = volume.valueRange();
-  std::string ranges = "--range " + num(classifier.first().lo) + ":" + num(classifier.first().hi);
-  if (classifier.second()) ranges += " and --range2 " + num(classifier.second()->lo) + ":" + num(classifier.second()->hi);
+  std::string ranges = "--range " + formatNumber(classifier.first().lo) + ":" + formatNumber(classifier.first().hi);
+  if (classifier.second()) ranges += " and --range2 " + formatNumber(classifier.second()->lo) + ":" + formatNumber(classifier.second()->hi);
   throw ValueError(ranges + " select" + (classifier.second() ? "" : "s") + " no voxel of " + volumePath +
-                   " (its values span " + num(lo) + ".." + num(hi) + ")");
+                   " (its values span " + formatNumber(lo) + ".." + formatNumber(hi) + ")");
 }
 
 long stepsFlag(const Args& args, DeformParams& params) {

@@ -41,7 +41,7 @@ std::uint64_t availableMemoryBytes() {
   return 8ull << 30;  // unknown platform: assume 8 GiB
 }
 
-static std::string formatBytes(std::uint64_t bytes) {
+std::string formatByteCount(std::uint64_t bytes) {
   std::ostringstream s;
   s.precision(3);
   if (bytes >= (1ull << 30)) s << double(bytes) / double(1ull << 30) << " GiB";
@@ -54,7 +54,7 @@ void checkAllocation(std::uint64_t bytes, const std::string& what) {
   const std::uint64_t avail = availableMemoryBytes();
   // Leave a margin for the rest of the application (meshes, caches, GUI).
   if (bytes > avail / 10 * 9)
-    throw ResourceError(what + " needs " + formatBytes(bytes) + " but only " + formatBytes(avail) +
+    throw ResourceError(what + " needs " + formatByteCount(bytes) + " but only " + formatByteCount(avail) +
                         " of memory is available");
 }
 

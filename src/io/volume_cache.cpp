@@ -186,15 +186,6 @@ void removeDeadTemporaries(const std::string& folder) {
 
 }  // namespace
 
-std::string formatByteCount(std::uint64_t bytes) {
-  std::ostringstream s;
-  s.precision(3);
-  if (bytes >= (1ull << 30)) s << double(bytes) / double(1ull << 30) << " GiB";
-  else if (bytes >= (1ull << 20)) s << double(bytes) / double(1ull << 20) << " MiB";
-  else s << bytes << " bytes";
-  return s.str();
-}
-
 std::string volumeCacheFolder(const VolumeReadOptions& options) {
   if (!options.volumeCacheDir.empty()) return options.volumeCacheDir;
   if (const char* d = std::getenv("SURFWRAP_CACHE_DIR"); d && *d) return std::string(d) == "off" ? "" : d;

@@ -65,8 +65,6 @@ std::string volumeCacheProblem(const std::string& folder, std::uint64_t bytes);
 /// Free bytes for unprivileged users on the file system of `folder` (statvfs f_bavail).
 std::uint64_t freeDiskBytes(const std::string& folder);
 
-/// "1.5 GiB", "12 MiB", "512 bytes" (messages).
-std::string formatByteCount(std::uint64_t bytes);
 
 /// Writes one cache file: a temporary file with the header and the full voxel size
 /// reserved on disk (posix_fallocate, so a full disk fails here, not half-way), voxels

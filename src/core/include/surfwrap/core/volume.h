@@ -49,6 +49,8 @@ struct AxisNumbering {
 /// Throws ResourceError when `bytes` cannot reasonably be allocated on this machine
 /// (more than the memory available). Readers call this before any big allocation.
 void checkAllocation(std::uint64_t bytes, const std::string& what);
+/// "1.5 GiB", "12 MiB", "512 bytes": sizes in messages.
+std::string formatByteCount(std::uint64_t bytes);
 /// Memory currently available to the process, in bytes (MemAvailable).
 std::uint64_t availableMemoryBytes();
 
