@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "temp_dirs.h"
 #include "main_window.h"
 #include "mesh_tools.h"
 #include "surfwrap/core/synth.h"
@@ -25,12 +26,7 @@ using namespace surfwrap::gui;
 namespace fs = std::filesystem;
 
 namespace {
-fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_guifiles_" + std::to_string(::getpid()) + "_" + std::string(name));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_guifiles_", name); }
 QTreeWidgetItem* findItem(QTreeWidget* list, const QString& text) {
   auto found = list->findItems(text, Qt::MatchExactly | Qt::MatchRecursive);
   return found.isEmpty() ? nullptr : found.first();

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "temp_dirs.h"
 #include "main_window.h"
 #include "surfwrap/io/project_io.h"
 
@@ -21,12 +22,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_gui_" + std::to_string(::getpid()) + "_" + std::string(name));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_gui_", name); }
 
 // Opens the demo in a shown window and runs wrapping to the end.
 struct DemoWindow {

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "temp_dirs.h"
 #include "project_params.h"
 #include "surfwrap/core/error.h"
 #include "surfwrap/io/project_io.h"
@@ -15,12 +16,7 @@ using namespace surfwrap;
 namespace fs = std::filesystem;
 
 namespace {
-fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_project_" + std::to_string(::getpid()) + "_" + std::string(name));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_project_", name); }
 std::string readAll(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "temp_dirs.h"
 #include "main_window.h"
 #include "read_options_dialog.h"
 #include "surfwrap/core/error.h"
@@ -24,12 +25,7 @@ using namespace surfwrap::gui;
 namespace fs = std::filesystem;
 
 namespace {
-fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_readopt_" + std::to_string(::getpid()) + "_" + std::string(name));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_readopt_", name); }
 
 void writeSeries(const fs::path& folder, int slices, const std::string& uid, const std::string& description) {
   fs::create_directories(folder);

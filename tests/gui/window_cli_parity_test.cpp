@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "temp_dirs.h"
 #include "main_window.h"
 #include "mesh_tools.h"
 #include "process_panel.h"
@@ -43,12 +44,7 @@ using namespace surfwrap::gui;
 namespace fs = std::filesystem;
 
 namespace {
-fs::path tempDir(const char* name) {
-  fs::path d = fs::temp_directory_path() / ("surfwrap_parity_" + std::to_string(::getpid()) + "_" + std::string(name));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_parity_", name); }
 
 bool runAndWait(MainWindow& w) {
   QSignalSpy done(&w, &MainWindow::runFinished);
