@@ -105,18 +105,24 @@ TEST(SegyBig, ConvertedOnceThenMappedWithoutAHeapCopy) {
   o.volumeCacheDir = tmp.file("cache");
   o.volumeCacheSlabBytes = 32ull << 20;  // 5 passes over the traces
 
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan keeps freed blocks in its quarantine, so the freed conversion slab still counts.
+  const std::uint64_t allowed = (24ull << 20) + o.volumeCacheSlabBytes;
+#else
+  const std::uint64_t allowed = 24ull << 20;
+#endif
   const std::uint64_t before = iotest::rssAnonBytes();
   {
     const Volume v = readVolume(path, o);
     const std::uint64_t afterLoad = iotest::rssAnonBytes();
-    EXPECT_LT(afterLoad, before + (24ull << 20))
+    EXPECT_LT(afterLoad, before + allowed)
         << "first load: the heap grew by " << (afterLoad - before) / 1e6 << " MB for " << voxelBytes / 1e6
         << " MB of voxels";
     spotCheck(v, s);
     const auto range = v.valueRange();  // touches every voxel: file-backed pages, not heap
     EXPECT_EQ(range.first, 0.0);
     EXPECT_EQ(range.second, double(BigSurvey::value(s.nx - 1, s.ny - 1, s.ns - 1)));
-    EXPECT_LT(iotest::rssAnonBytes(), before + (24ull << 20)) << "reading every voxel copied them";
+    EXPECT_LT(iotest::rssAnonBytes(), before + allowed) << "reading every voxel copied them";
   }
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(o.volumeCacheDir)) files.push_back(e.path());
