@@ -1,0 +1,10 @@
+#pragma once
+// Internal: bits of the per-vertex event flags of one deformation pass (deformer.cpp and
+// the intersection guard in deformer_guard.cpp).
+#include <cstdint>
+
+namespace surfwrap::detail {
+
+constexpr std::uint8_t kMoved = 1, kSnapped = 2, kStateChanged = 4, kReverted = 8, kReleased = 16;
+
+}  // namespace surfwrap::detail
