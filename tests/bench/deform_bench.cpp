@@ -149,8 +149,11 @@ RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
   return best;
 }
 
-// One benchmark iteration = 3 runs of ours, then VTK's best-of-3 T(1) and T(1 + kRunSteps),
+// One benchmark iteration = 3 runs of ours, then VTK's best-of-3 T(1) and T(1 + kVtkSteps),
 // so both sides see the same load; repeat with --benchmark_repetitions and take medians.
+// VTK's marginal iteration is a difference of two timings, so it is taken over 30 iterations
+// (over 10, a 20 ms hiccup in either timing moved it by 2 ns/vertex).
+constexpr int kVtkSteps = 30;
 void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   TorusCase& t = bigTorus();
   const double nv = double(t.basis.positions.size());
@@ -159,12 +162,12 @@ void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   for (auto _ : state) {
     ours = timeRuns(t, DeformParams{}, 3);
     vtk1 = vtkSincSeconds(t.basis, 1, 3);
-    vtkN = vtkSincSeconds(t.basis, 1 + kRunSteps, 3);
+    vtkN = vtkSincSeconds(t.basis, 1 + kVtkSteps, 3);
     state.SetIterationTime(ours.total);
   }
   // VTK: one Update() with one iteration (includes the filter's own set-up), and the
   // marginal cost of one more iteration, (T(1 + n) - T(1)) / n.
-  const double oursNs = ours.total * 1e9 / nv, vtkCall = vtk1 * 1e9 / nv, vtkIter = (vtkN - vtk1) / kRunSteps * 1e9 / nv;
+  const double oursNs = ours.total * 1e9 / nv, vtkCall = vtk1 * 1e9 / nv, vtkIter = (vtkN - vtk1) / kVtkSteps * 1e9 / nv;
   state.counters["vertices"] = nv;
   state.counters["ns_per_vertex"] = oursNs;
   state.counters["vtk_sinc_call_ns_per_vertex"] = vtkCall;
