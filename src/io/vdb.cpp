@@ -29,6 +29,10 @@
 // to mark such a buffer in core again so it is freed as the value array it is.
 class TestLeaf {
 public:
+  // Where an out-of-core buffer's values are in the file (nullptr once in core).
+  template <class Buffer> static const typename Buffer::FileInfo* fileInfo(const Buffer& buffer) {
+    return buffer.isOutOfCore() ? buffer.mFileInfo : nullptr;
+  }
   template <class Buffer> static void load(Buffer& buffer) {
     try {
       buffer.loadValues();  // from the mapped file, if still out of core
@@ -49,6 +53,110 @@ void initializeOpenVdb() {
   std::call_once(once, [] { openvdb::initialize(); });
 }
 
+// OpenVDB 10's bloscFromStream / unzipFromStream allocate the 64-bit byte count in front
+// of a leaf's values without checking it. A corrupt compressed size in the delayed-load
+// metadata misplaces the topology read's seeks, and with them the file position of every
+// later leaf: one such leaf asked new[] for 140 TB (VdbTest.RandomHeaderCorruptionsGive-
+// TypedErrors). So before a leaf is loaded, the header OpenVDB is about to trust is read
+// from where it will read it (Compression.h readCompressedValues: flag byte, inactive
+// values, selection mask, then the chunk) and a count no leaf can hold is refused. Plain
+// preads: no allocation per leaf (a tree has up to millions).
+class LeafChunkChecker {
+public:
+  explicit LeafChunkChecker(const std::string& path) : path_(path) {}
+  ~LeafChunkChecker() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  LeafChunkChecker(const LeafChunkChecker&) = delete;
+  LeafChunkChecker& operator=(const LeafChunkChecker&) = delete;
+
+  template <class Buffer> void check(const Buffer& buffer) {
+    const auto* info = ::TestLeaf::fileInfo(buffer);
+    if (info == nullptr || !info->mapping || !info->meta) return;  // in core: nothing to read
+    if (fd_ < 0) open(info->mapping->filename());
+    bufpos_ = info->bufpos;
+    using ValueT = typename Buffer::ValueType;
+    using namespace openvdb::io;
+    std::uint64_t mask[8];  // the leaf's value mask (512 bits)
+    readAt(info->maskpos, mask, sizeof mask, "value mask");
+    const std::uint32_t version = info->meta->fileVersion(), compression = info->meta->compression();
+    const bool maskFlag = version >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION;
+    std::int64_t pos = info->bufpos;
+    std::int8_t flag = NO_MASK_AND_ALL_VALS;
+    if (maskFlag) readAt(pos++, &flag, 1, "mask compression flag");
+    if (flag < NO_MASK_OR_INACTIVE_VALS || flag > NO_MASK_AND_ALL_VALS)
+      fail("have an unknown mask compression flag " + std::to_string(int(flag)));
+    if (flag == NO_MASK_AND_ONE_INACTIVE_VAL || flag == MASK_AND_ONE_INACTIVE_VAL) pos += sizeof(ValueT);
+    if (flag == MASK_AND_TWO_INACTIVE_VALS) pos += 2 * sizeof(ValueT);
+    if (flag == MASK_AND_NO_INACTIVE_VALS || flag == MASK_AND_ONE_INACTIVE_VAL || flag == MASK_AND_TWO_INACTIVE_VALS)
+      pos += sizeof mask;  // the selection mask
+    std::uint64_t count = Buffer::SIZE;  // only the active values with mask compression
+    if ((compression & COMPRESS_ACTIVE_MASK) && flag != NO_MASK_AND_ALL_VALS && maskFlag) {
+      count = 0;
+      for (const std::uint64_t w : mask) count += std::uint64_t(__builtin_popcountll(w));
+    }
+    const std::uint64_t expected = count * (info->meta->halfFloat() ? 2 : sizeof(ValueT));
+    const std::string values = std::to_string(count) + " values (" + std::to_string(expected) + " bytes)";
+    char last;
+    if (!(compression & (COMPRESS_BLOSC | COMPRESS_ZIP))) {
+      if (expected > 0) readAt(pos + std::int64_t(expected) - 1, &last, 1, "values");
+      return;
+    }
+    std::int64_t n = 0;
+    readAt(pos, &n, 8, "chunk size");
+    pos += 8;
+    if (n <= 0) {  // stored uncompressed: exactly the values (OpenVDB reads -n bytes into them)
+      if (n == INT64_MIN || std::uint64_t(-n) != expected)
+        fail("claim " + std::to_string(n == INT64_MIN ? UINT64_MAX : std::uint64_t(-n)) + " uncompressed bytes for " +
+             values);
+      if (expected > 0) readAt(pos + std::int64_t(expected) - 1, &last, 1, "values");
+      return;
+    }
+    // Blosc never grows data by more than its 16-byte header; OpenVDB stores a zip chunk
+    // only when it is smaller than the values.
+    const bool blosc = compression & COMPRESS_BLOSC;
+    const std::uint64_t most = expected + (blosc ? 16 : 0);
+    if (std::uint64_t(n) > most)
+      fail("claim a " + std::to_string(n) + "-byte compressed chunk for " + values + "; at most " +
+           std::to_string(most) + " bytes are possible");
+    readAt(pos + n - 1, &last, 1, "compressed chunk");
+    if (blosc) {
+      // The blosc header: blosc_decompress trusts its byte counts (nbytes at 4, cbytes at 12).
+      if (n < 16) fail("hold a " + std::to_string(n) + "-byte blosc chunk, shorter than its header");
+      std::uint8_t header[16];
+      readAt(pos, header, 16, "blosc header");
+      std::uint32_t nbytes, cbytes;
+      std::memcpy(&nbytes, header + 4, 4);
+      std::memcpy(&cbytes, header + 12, 4);
+      if (nbytes != expected || cbytes > std::uint64_t(n))
+        fail("hold a blosc chunk of " + std::to_string(cbytes) + " bytes unpacking to " + std::to_string(nbytes) +
+             " in " + std::to_string(n) + " bytes, for " + values);
+    }
+  }
+
+private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw FormatError(where(path_) + "corrupt file: the leaf values at byte " + std::to_string(bufpos_) + " " + what);
+  }
+  void open(const std::string& file) {
+    fd_ = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw IoError(where(path_) + "cannot open: " + std::strerror(errno));
+    const off_t end = ::lseek(fd_, 0, SEEK_END);
+    size_ = end > 0 ? std::int64_t(end) : 0;
+  }
+  void readAt(std::int64_t at, void* out, std::int64_t n, const char* what) const {
+    if (at < 0 || at > size_ || n > size_ - at)
+      fail(std::string("have their ") + what + " at byte " + std::to_string(at) + ", past the end of the " +
+           std::to_string(size_) + "-byte file");
+    if (::pread(fd_, out, std::size_t(n), off_t(at)) != ssize_t(n))
+      fail(std::string("have an unreadable ") + what + " at byte " + std::to_string(at));
+  }
+
+  std::string path_;
+  int fd_ = -1;
+  std::int64_t size_ = 0, bufpos_ = 0;
+};
+
 // Inactive voxels read as the background even where the tree stores another inactive
 // value: only active values (leaf voxels and tiles) are copied. Fills the dense planes
 // z = zLo..zHi of `box` (out holds nx*ny*(zHi-zLo+1) values, x fastest); the in-memory read
@@ -60,7 +168,7 @@ void initializeOpenVdb() {
 // the row of leaves straddling the slab's upper boundary), not the whole tree.
 template <class GridT>
 void densifySlab(GridT& grid, const openvdb::CoordBBox& box, int zLo, int zHi, float* out, Progress* progress,
-                 double p0, double p1) {
+                 double p0, double p1, LeafChunkChecker& leafCheck) {
   const openvdb::Coord dim = box.dim();
   const std::int64_t nx = dim.x(), ny = dim.y();
   const auto background = float(grid.background());
@@ -79,6 +187,7 @@ void densifySlab(GridT& grid, const openvdb::CoordBBox& box, int zLo, int zHi, f
     const openvdb::Coord o = leaf->origin();
     if (o.z() > zHi || o.z() + leafDim - 1 < zLo) continue;
     const auto& node = *leaf;
+    leafCheck.check(leaf->buffer());  // before OpenVDB allocates what its header says
     ::TestLeaf::load(leaf->buffer());
     for (auto v = node.cbeginValueOn(); v; ++v) {
       const openvdb::Coord c = v.getCoord();
@@ -160,6 +269,7 @@ public:
       pos_ = std::uint64_t(gridPos);
       if (version >= 222) u32();  // per-grid compression flags
       grid_ = name;
+      leafValueBytes_ = gridType == "Tree_float_5_4_3" ? 4 : gridType == "Tree_double_5_4_3" ? 8 : 0;
       metaMap(std::uint64_t(blockPos), "metadata of grid '" + name + "'");
       // The transform follows: its map type name (a corrupt length here made OpenVDB build
       // a gigabyte string for minutes).
@@ -285,6 +395,10 @@ private:
     const auto buffer = [&](std::uint64_t elementBytes, const char* part) {
       const std::uint32_t bytes = pod<std::uint32_t>("delayed-load buffer size");
       if (bytes == UINT32_MAX && elementBytes == 8) return;  // no compressed sizes stored
+      if (bytes == 0 && elementBytes == 8) {
+        compressedSizes(count, what, fileSize);
+        return;
+      }
       if (bytes == 0) {
         skip(std::uint64_t(count) * elementBytes, what + " " + part);
         return;
@@ -303,7 +417,32 @@ private:
     buffer(8, "compressed sizes");
   }
 
+  // The stored size of each leaf's values chunk (its 8-byte count and the blosc or zip
+  // bytes): OpenVDB seeks by them while reading the topology, so a wrong one misplaces
+  // every later leaf (and loading such a leaf trusted whatever count it found: a 140 TB
+  // new[]). A leaf holds at most 512 values, blosc adds at most 16 bytes; each leaf also
+  // costs its 64-byte value mask in the file.
+  void compressedSizes(std::uint32_t count, const std::string& what, std::uint64_t fileSize) {
+    const std::uint64_t most = leafValueBytes_ > 0 ? 8 + 512 * leafValueBytes_ + 16 : fileSize;
+    std::uint64_t total = std::uint64_t(count) * 64;
+    std::int64_t sizes[1024];
+    for (std::uint32_t i = 0; i < count;) {
+      const std::uint32_t n = std::min<std::uint32_t>(count - i, 1024);
+      read(sizes, std::uint64_t(n) * 8, "delayed-load compressed sizes");
+      for (std::uint32_t j = 0; j < n; ++j, ++i) {
+        if (sizes[j] < 0 || std::uint64_t(sizes[j]) > most)
+          fail(what + ": the compressed size of leaf " + std::to_string(i) + " is " + std::to_string(sizes[j]) +
+               " bytes, but a leaf's values take at most " + std::to_string(most) + " bytes");
+        total += std::uint64_t(sizes[j]);
+      }
+    }
+    if (total > fileSize)
+      fail(what + ": " + std::to_string(count) + " leaf nodes claim " + std::to_string(total) + " bytes of a " +
+           std::to_string(fileSize) + "-byte file");
+  }
+
   int fd_ = -1;
+  std::uint64_t leafValueBytes_ = 0;  // 4 or 8 for the float/double trees walked, else 0
   std::uint64_t size_ = 0, pos_ = 0;
   std::string prefix_;
   std::string grid_;  // the grid whose metadata is being walked ("" = file metadata)
@@ -499,11 +638,12 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
     hdr.axes[2] = AxisNumbering{double(box.min().z()), 1.0, "Z", ""};
     hdr.format = "OpenVDB";
 
+    LeafChunkChecker leafCheck(path);
     const auto fill = [&](int zLo, int zHi, float* out, double p0, double p1) {
       if (base->isType<openvdb::FloatGrid>())
-        densifySlab(*openvdb::gridPtrCast<openvdb::FloatGrid>(base), box, zLo, zHi, out, progress, p0, p1);
+        densifySlab(*openvdb::gridPtrCast<openvdb::FloatGrid>(base), box, zLo, zHi, out, progress, p0, p1, leafCheck);
       else
-        densifySlab(*openvdb::gridPtrCast<openvdb::DoubleGrid>(base), box, zLo, zHi, out, progress, p0, p1);
+        densifySlab(*openvdb::gridPtrCast<openvdb::DoubleGrid>(base), box, zLo, zHi, out, progress, p0, p1, leafCheck);
     };
     if (toCache) {
       // Slabs of whole z planes: memory = the topology plus one slab, however big the box.

@@ -397,6 +397,86 @@ TEST_F(VdbTest, RandomHeaderCorruptionsGiveTypedErrors) {
   EXPECT_LT(iotest::rssAnonBytes(), before + (256ull << 20));
 }
 
+// One round of the test above under ASan: a corrupt byte made a leaf's stored compressed
+// size 13.7 MB. OpenVDB seeks by these sizes while reading the topology, so the next leaf's
+// file position pointed into the wrong bytes, and loading it made bloscFromStream ask new[]
+// for 140 TB (std::bad_alloc in a normal build, an abort under ASan). Refused now with a
+// FormatError naming the field: a size no leaf can have by the structure walk, a plausible
+// wrong size (the misplaced leaf) and a corrupt chunk count in the leaf itself by the check
+// before each leaf is loaded.
+TEST_F(VdbTest, CorruptLeafSizesAreRefusedBeforeOpenVdbAllocates) {
+  write(path("a.vdb"), {makeGrid()});
+  const std::string good = readAll(path("a.vdb"));
+  // Delayed-load metadata: leaf count, mask buffer size (0 = raw), a mask byte per leaf,
+  // sizes buffer size (0 = raw), then each leaf's compressed size (int64).
+  const std::size_t meta = good.find("__delayedload") + std::strlen("__delayedload") + 4;
+  std::uint32_t leaves = 0, maskBytes = 1, sizeBytes = 1;
+  std::memcpy(&leaves, good.data() + meta, 4);
+  std::memcpy(&maskBytes, good.data() + meta + 4, 4);
+  ASSERT_EQ(leaves, 4u);
+  ASSERT_EQ(maskBytes, 0u);
+  std::memcpy(&sizeBytes, good.data() + meta + 8 + leaves, 4);
+  ASSERT_EQ(sizeBytes, 0u);
+  const std::size_t sizes = meta + 12 + leaves;
+  std::int64_t size0 = 0, size1 = 0;
+  std::memcpy(&size0, good.data() + sizes, 8);
+  std::memcpy(&size1, good.data() + sizes + 8, 8);
+  ASSERT_GT(size1, 24);
+  ASSERT_LT(size1, 8 + 512 * 4 + 16);
+  const auto readBad = [&](const std::string& b) {
+    writeAll(path("bad.vdb"), b);
+    return errorOf([&] { detail::readVdb(path("bad.vdb"), nullptr); });
+  };
+
+  // The round's corruption: byte 2 of leaf 1's size.
+  std::string b = good;
+  b[sizes + 8 + 2] = char(0xd1);
+  std::int64_t huge = 0;
+  std::memcpy(&huge, b.data() + sizes + 8, 8);
+  std::string m = readBad(b);
+  EXPECT_NE(m.find("the compressed size of leaf 1 is " + std::to_string(huge) + " bytes"), std::string::npos) << m;
+  EXPECT_NE(m.find("at most 2072 bytes"), std::string::npos) << m;
+
+  // A plausible but wrong size: leaf 2 is then read 16 bytes late.
+  b = good;
+  const std::int64_t wrong = size1 + 16;
+  std::memcpy(b.data() + sizes + 8, &wrong, 8);
+  m = readBad(b);
+  EXPECT_NE(m.find("corrupt file: the leaf values at byte"), std::string::npos) << m;
+
+  // Leaf 0's chunk in the file: its int64 byte count (the stored size less those 8 bytes),
+  // then a blosc header whose compressed size (at +12) is that count again.
+  const std::int64_t chunk0 = size0 - 8;
+  std::size_t chunk = good.find("UniformScaleTranslateMap");
+  for (;;) {
+    chunk = good.find(std::string(reinterpret_cast<const char*>(&chunk0), 8), chunk + 1);
+    ASSERT_NE(chunk, std::string::npos) << "leaf 0's chunk not found";
+    std::uint32_t cbytes = 0;
+    std::memcpy(&cbytes, good.data() + chunk + 8 + 12, 4);
+    if (chunk + 24 <= good.size() && good[chunk + 8] == 2 && std::int64_t(cbytes) == chunk0) break;
+  }
+  const auto patchCount = [&](std::int64_t v) {
+    std::string t = good;
+    std::memcpy(t.data() + chunk, &v, 8);
+    return readBad(t);
+  };
+  m = patchCount(std::int64_t(1) << 46);  // OpenVDB: new char[64 TB]
+  EXPECT_NE(m.find("claim a 70368744177664-byte compressed chunk"), std::string::npos) << m;
+  m = patchCount(-(std::int64_t(1) << 40));  // "uncompressed": OpenVDB reads 1 TB into a leaf
+  EXPECT_NE(m.find("claim 1099511627776 uncompressed bytes"), std::string::npos) << m;
+  m = patchCount(INT64_MIN);
+  EXPECT_NE(m.find("uncompressed bytes"), std::string::npos) << m;
+  // A blosc header claiming more compressed bytes than the chunk holds (blosc_decompress
+  // would read past OpenVDB's buffer).
+  b = good;
+  const std::uint32_t cbytes = std::uint32_t(chunk0 + 100);
+  std::memcpy(b.data() + chunk + 8 + 12, &cbytes, 4);
+  m = readBad(b);
+  EXPECT_NE(m.find("hold a blosc chunk of " + std::to_string(cbytes) + " bytes"), std::string::npos) << m;
+  // The unmodified file still reads.
+  EXPECT_EQ(detail::readVdb(path("a.vdb"), nullptr).dims(), (Dims{6, 5, 5}));
+}
+
 // A double grid (8-byte background in the topology the structure walk reads past) and
 // the other linear maps the walk knows pass it and read correctly.
 TEST_F(VdbTest, DoubleGridAndOtherMapsPassTheStructureWalk) {
