@@ -1,6 +1,12 @@
 // Prevent Intersections (thesis 3.6.3): the guard a deformation pass runs on its proposal.
 #include <algorithm>
 #include <atomic>
+#include <bit>
+#include <climits>
+#include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -13,6 +19,22 @@
 namespace surfwrap {
 
 using namespace detail;
+
+namespace {
+
+// 8 values (32 bytes) from src to dst, which may overlap nothing.
+template <class T> inline void copy8(T* dst, const T* src) {
+  static_assert(sizeof(T) == 4);
+#if defined(__SSE2__)
+  const __m128 a = _mm_loadu_ps(reinterpret_cast<const float*>(src)), b = _mm_loadu_ps(reinterpret_cast<const float*>(src) + 4);
+  _mm_storeu_ps(reinterpret_cast<float*>(dst), a);
+  _mm_storeu_ps(reinterpret_cast<float*>(dst) + 4, b);
+#else
+  std::memcpy(dst, src, 32);
+#endif
+}
+
+}  // namespace
 
 std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
                                          std::vector<VertexState>& afterStates,
@@ -29,23 +51,13 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   // more in page faults (tens of MB per step on 1M vertices) than the queries.
   if (!guardHash_) guardHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
   detail::SpatialHash& hash = *guardHash_;
-  hash.build(after, before, radius);
+  hash.build(after, radius, flags, kMoved);
   guardFlags_.assign(nv, 0);
   auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
     for (auto w : topo_.vertexNeighbours.row(v))
       if (w == u) return true;
     return false;
-  };
-  auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv, const glm::vec3& pu, const glm::vec3& bv,
-                      const glm::vec3& bu) {
-    if (u == v) return false;
-    const glm::vec3 d = pu - pv;
-    const float dn = glm::dot(d, d);
-    if (dn >= r2) return false;
-    const glm::vec3 d0 = bu - bv;
-    if (dn >= glm::dot(d0, d0)) return false;
-    return !adjacent(v, u);
   };
   // Vertices flagged (0 -> 1) are collected per task and sorted: the set is a pure function of
   // the positions, so the sorted list is the same for any thread count, and each round costs
@@ -59,33 +71,141 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     }
     std::sort(out.begin(), out.end());
   };
-  // Round 1: every vertex that moved checks the new positions around it, cell by cell: the
-  // points of a cell share one neighbourhood, read once from contiguous runs of the hash
-  // (which holds after[u] and before[u] side by side), instead of one scattered query per
-  // vertex. tooClose is symmetric, so a pair of two moved vertices is tested once, from the
-  // lower index, and flags both; a vertex that did not move is never the tested side, so
-  // pairs with one are tested from the moved side, which alone is flagged (as before).
+  // Round 1, cell by cell, each pair of points in neighbouring cells once (the test is
+  // symmetric: pu - pv = -(pv - pu) exactly): a pair where at least one vertex moved, closer
+  // than the radius, not sharing an edge and closer than before flags each of its moved
+  // vertices, as testing it from each moved side would. The candidates of a cell (its own
+  // points, then its 13 forward neighbours' runs) are first copied into one contiguous,
+  // per-coordinate buffer, so the distance tests run 4 pairs per SSE step with few loop exits;
+  // the few pairs within the radius then get the edge test and the previous positions.
+  const float* const X = hash.xs();
+  const float* const Y = hash.ys();
+  const float* const Z = hash.zs();
+  const std::int32_t* const T = hash.tags();
+  const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
+  const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
+  const std::size_t nbCount = topo_.vertexNeighbours.items.size();
+  const glm::vec3* const B = before.data();
+  struct Buffer {
+    std::vector<float> x, y, z;
+    std::vector<std::int32_t> tag;
+    void reserve(std::size_t n) {
+      if (tag.size() >= n) return;
+      for (auto* a : {&x, &y, &z}) a->resize(n);
+      tag.resize(n);
+    }
+  };
+  tbb::enumerable_thread_specific<Buffer> buffers;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
-    hash.forEachCell(r.begin(), r.end(), [&](std::uint32_t own0, std::uint32_t own1,
-                                              const detail::SpatialHash::SlotRange* ranges, int count) {
-      for (std::uint32_t i = own0; i < own1; ++i) {
-        const std::uint32_t v = hash.pointAt(i);
-        if (!(flags[v] & kMoved)) continue;
-        const glm::vec3 pv = hash.positionAt(i), bv = hash.extraAt(i);
+    Buffer& buf = buffers.local();
+    hash.forEachCellForward(r.begin(), r.end(), [&](std::uint32_t nOwn, const detail::SpatialHash::SlotRange* ranges, int count) {
+      std::uint32_t total = 0;
+      for (int k = 0; k < count; ++k) total += ranges[k].end - ranges[k].begin;
+      buf.reserve(total + 8);
+      float* const gx = buf.x.data();
+      float* const gy = buf.y.data();
+      float* const gz = buf.z.data();
+      std::int32_t* const tg = buf.tag.data();
+      // Gather, 8 slots per copy (the hash's arrays are readable past their end): a run of up
+      // to 8 points is one copy per array whatever its length.
+      std::uint32_t at = 0;
+      for (int k = 0; k < count; ++k) {
+        const std::uint32_t s0 = ranges[k].begin, len = ranges[k].end - s0;
+        std::uint32_t c = 0;
+        do {
+          copy8(gx + at + c, X + s0 + c);
+          copy8(gy + at + c, Y + s0 + c);
+          copy8(gz + at + c, Z + s0 + c);
+          copy8(tg + at + c, T + s0 + c);
+          c += 8;
+        } while (c < len);
+        at += len;
+      }
+      // Pairs with neither vertex moved cannot have come closer: skip from the last moved one.
+      std::uint32_t lastMoved = total;
+      while (lastMoved > 0 && tg[lastMoved - 1] >= 0) --lastMoved;
+      if (lastMoved == 0) return;
+      for (std::uint32_t i = 0; i < nOwn; ++i) {
+        const bool vMoved = tg[i] < 0;
+        const std::uint32_t v = std::uint32_t(tg[i]) & 0x7fffffffu;
+        const std::uint32_t end = vMoved ? total : lastMoved;
+        if (i + 1 >= end) continue;
         bool hit = false;
-        for (int k = 0; k < count; ++k)
-          for (std::uint32_t s = ranges[k].begin; s < ranges[k].end; ++s) {
-            const std::uint32_t u = hash.pointAt(s);
-            const bool uMoved = (flags[u] & kMoved) != 0;
-            if (u < v && uMoved) continue;  // tested from u
-            if (!tooClose(v, u, pv, hash.positionAt(s), bv, hash.extraAt(s))) continue;
-            hit = true;
-            std::uint8_t expected = 0;
-            if (uMoved && flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+        const std::uint32_t row0 = nbOff[v], rowLen = nbOff[v + 1] - row0;
+#if defined(__SSE2__)
+        // v's edges in two SSE registers (valence <= 8 and 8 readable items): the edge test
+        // of a candidate is then a few branch-free compares instead of a loop over the row.
+        const bool rowInRegs = rowLen <= 8 && std::size_t(row0) + 8 <= nbCount;
+        __m128i row[2] = {_mm_setzero_si128(), _mm_setzero_si128()}, rowValid[2] = {row[0], row[1]};
+        if (rowInRegs) {
+          const __m128i lanes = _mm_setr_epi32(0, 1, 2, 3), len = _mm_set1_epi32(std::int32_t(rowLen));
+          row[0] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nbItem + row0));
+          row[1] = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nbItem + row0 + 4));
+          rowValid[0] = _mm_cmpgt_epi32(len, lanes);
+          rowValid[1] = _mm_cmpgt_epi32(len, _mm_add_epi32(lanes, _mm_set1_epi32(4)));
+        }
+#endif
+        auto isEdge = [&](std::uint32_t u) {
+#if defined(__SSE2__)
+          if (rowInRegs) {
+            const __m128i uu = _mm_set1_epi32(std::int32_t(u));
+            const __m128i eq = _mm_or_si128(_mm_and_si128(_mm_cmpeq_epi32(row[0], uu), rowValid[0]),
+                                            _mm_and_si128(_mm_cmpeq_epi32(row[1], uu), rowValid[1]));
+            return _mm_movemask_epi8(eq) != 0;
           }
+#endif
+          for (std::uint32_t k = 0; k < rowLen; ++k)
+            if (nbItem[row0 + k] == u) return true;
+          return false;
+        };
+        // Buffer entry j (i < j < end, v or u moved) with squared distance dn, not >= r2: the
+        // rest of the test (the same comparisons as ever, so NaN behaves as before), then flags.
+        auto candidate = [&](std::uint32_t j, float dn) {
+          const std::uint32_t u = std::uint32_t(tg[j]) & 0x7fffffffu;
+          if (isEdge(u)) return;
+          const glm::vec3 d0 = B[u] - B[v];
+          if (dn >= glm::dot(d0, d0)) return;
+          hit = true;
+          std::uint8_t expected = 0;
+          if (tg[j] < 0 && flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+        };
+#if defined(__SSE2__)
+        // dn = (dx dx + dy dy) + dz dz, as glm::dot evaluates it.
+        const __m128 vx = _mm_set1_ps(gx[i]), vy = _mm_set1_ps(gy[i]), vz = _mm_set1_ps(gz[i]);
+        const __m128 rr = _mm_set1_ps(r2);
+        const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), first = _mm_set1_epi32(std::int32_t(i)),
+                      last = _mm_set1_epi32(std::int32_t(end)), anyV = _mm_set1_epi32(vMoved ? -1 : 0);
+        for (std::uint32_t c = (i + 1) & ~3u; c < end; c += 4) {
+          const __m128 dx = _mm_sub_ps(_mm_loadu_ps(gx + c), vx), dy = _mm_sub_ps(_mm_loadu_ps(gy + c), vy),
+                       dz = _mm_sub_ps(_mm_loadu_ps(gz + c), vz);
+          const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+          const __m128i j = _mm_add_epi32(_mm_set1_epi32(std::int32_t(c)), lane);
+          const __m128i tagU = _mm_loadu_si128(reinterpret_cast<const __m128i*>(tg + c));
+          const __m128i ok = _mm_and_si128(_mm_and_si128(_mm_cmpgt_epi32(j, first), _mm_cmpgt_epi32(last, j)),
+                                           _mm_or_si128(anyV, _mm_srai_epi32(tagU, 31)));
+          unsigned mask = unsigned(_mm_movemask_ps(_mm_and_ps(_mm_cmpnge_ps(dn, rr), _mm_castsi128_ps(ok))));
+          if (mask == 0) continue;
+          alignas(16) float dns[4];
+          _mm_store_ps(dns, dn);
+          do {
+            const unsigned k = unsigned(std::countr_zero(mask));
+            candidate(c + k, dns[k]);
+            mask &= mask - 1;
+          } while (mask);
+        }
+#else
+        const glm::vec3 pv(gx[i], gy[i], gz[i]);
+        for (std::uint32_t j = i + 1; j < end; ++j) {
+          if (!vMoved && tg[j] >= 0) continue;
+          const glm::vec3 d = glm::vec3(gx[j], gy[j], gz[j]) - pv;
+          const float dn = glm::dot(d, d);
+          if (dn >= r2) continue;
+          candidate(j, dn);
+        }
+#endif
         std::uint8_t expected = 0;
-        if (hit && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(v);
+        if (hit && vMoved && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(v);
       }
     });
   });

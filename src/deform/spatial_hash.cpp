@@ -1,5 +1,6 @@
 #include "spatial_hash.h"
 
+#include <atomic>
 #include <bit>
 
 #include <tbb/parallel_for.h>
@@ -7,12 +8,23 @@
 
 namespace surfwrap::detail {
 
-void SpatialHash::build(std::span<const glm::vec3> points, float cell) { build(points, {}, cell); }
+namespace {
 
-void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::vec3> extra, float cell) {
+// Part k of [0, n) split into `parts` contiguous pieces.
+std::size_t partBegin(std::size_t n, std::size_t parts, std::size_t k) { return n * k / parts; }
+
+template <class F> void parallelParts(std::size_t parts, F&& f) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, parts, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t k = r.begin(); k < r.end(); ++k) f(k);
+  });
+}
+
+}  // namespace
+
+void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span<const std::uint8_t> marks,
+                        std::uint8_t markBits) {
   inv_ = 1.0f / cell;
   const std::size_t n = points.size();
-  pointCell_.resize(n);
   pointBlock_.resize(n);
   pointLocal_.resize(n);
   // Bounding box of the points' blocks (min/max are exact, so any split gives the same box).
@@ -35,61 +47,78 @@ void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::
         a.hi = glm::max(a.hi, b.hi);
         return a;
       });
-  dense_.clear();
+  bool dense = false;
   if (n > 0) {
     const glm::i64vec3 dims = glm::i64vec3(box.hi) - glm::i64vec3(box.lo) + glm::i64vec3(1);
     const std::int64_t count = dims.x * dims.y * dims.z;
     if (count <= std::max<std::int64_t>(std::int64_t(4 * n), 1 << 16)) {
+      dense = true;
       denseLo_ = box.lo;
       denseDims_ = glm::ivec3(dims);
-      dense_.assign(std::size_t(count), -1);
+      dense_.resize(std::size_t(count));
+      parallelParts(16, [&](std::size_t k) {
+        std::fill(dense_.begin() + std::ptrdiff_t(partBegin(dense_.size(), 16, k)),
+                  dense_.begin() + std::ptrdiff_t(partBegin(dense_.size(), 16, k + 1)), -1);
+      });
     }
   }
+  if (!dense) dense_.clear();
+  pointKey_.resize(dense ? 0 : n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t v = r.begin(); v < r.end(); ++v) {
       const glm::ivec3 q = cellOf(points[v]);
       const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
-      if (!dense_.empty()) {
+      if (dense) {
         const glm::ivec3 d = bq - denseLo_;
-        pointBlock_[v] = std::uint64_t(d.x) + std::uint64_t(denseDims_.x) * (std::uint64_t(d.y) + std::uint64_t(denseDims_.y) * std::uint64_t(d.z));
+        const std::uint32_t at = std::uint32_t(d.x) + std::uint32_t(denseDims_.x) * (std::uint32_t(d.y) + std::uint32_t(denseDims_.y) * std::uint32_t(d.z));
+        pointBlock_[v] = at;
+        // The block's first point: an atomic minimum (within a range v rises, so after the
+        // first point of a block only loads).
+        std::atomic_ref<std::int32_t> first(dense_[at]);
+        std::int32_t cur = first.load(std::memory_order_relaxed);
+        while ((cur < 0 || cur > std::int32_t(v)) && !first.compare_exchange_weak(cur, std::int32_t(v), std::memory_order_relaxed)) {
+        }
       } else {
-        pointBlock_[v] = pack(bq);
+        pointKey_[v] = pack(bq);
       }
       pointLocal_[v] = std::uint8_t((q.x & 3) | ((q.y & 3) << 2) | ((q.z & 3) << 4));
     }
   });
-  auto sortByCell = [&](std::size_t blocks) {
-    // Counting sort by cell, stable in point index (so identical for any thread count).
-    cellStart_.assign(blocks * 64 + 1, 0);
-    for (std::size_t v = 0; v < n; ++v) ++cellStart_[pointCell_[v] + 1];
-    for (std::size_t c = 1; c < cellStart_.size(); ++c) cellStart_[c] += cellStart_[c - 1];
-    order_.resize(n);
-    sorted_.resize(n);
-    sortedExtra_.resize(extra.empty() ? 0 : n);
-    scatter_.assign(cellStart_.begin(), cellStart_.end() - 1);
-    for (std::size_t v = 0; v < n; ++v) {
-      const std::uint32_t at = scatter_[pointCell_[v]]++;
-      order_[at] = std::uint32_t(v);
-      sorted_[at] = points[v];
-      if (!extra.empty()) sortedExtra_[at] = extra[v];
-    }
-  };
-  if (!dense_.empty()) {
-    // Block numbers in order of first appearance, as the hash table path assigns them.
-    std::size_t blocks = 0;
-    blockCoord_.clear();
-    for (std::size_t v = 0; v < n; ++v) {
-      std::int32_t& b = dense_[std::size_t(pointBlock_[v])];
-      if (b < 0) {
-        b = std::int32_t(blocks++);
-        const glm::ivec3 q = cellOf(points[v]);
-        blockCoord_.push_back(glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2));
+  if (dense) {
+    // Blocks numbered in order of first appearance (as the hash table path does, serially):
+    // mesh vertex order is spatially coherent, so the cell pass then walks the mesh's own
+    // arrays (edges, flags) nearly in order. A block's number = how many first points come
+    // before its own: a parallel count-and-offset over the points.
+    const std::size_t parts = std::clamp<std::size_t>(n / 16384, 1, 64);
+    std::vector<std::uint32_t> partCount(parts + 1, 0);
+    isFirst_.resize(n);
+    parallelParts(parts, [&](std::size_t k) {
+      std::uint32_t c = 0;
+      for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v) {
+        const bool f = dense_[pointBlock_[v]] == std::int32_t(v);
+        isFirst_[v] = f;
+        c += f;
       }
-      pointCell_[v] = std::uint32_t(b) * 64u + pointLocal_[v];
-    }
-    sortByCell(blocks);
+      partCount[k + 1] = c;
+    });
+    for (std::size_t k = 0; k < parts; ++k) partCount[k + 1] += partCount[k];
+    blockCoord_.resize(partCount[parts]);
+    parallelParts(parts, [&](std::size_t k) {
+      std::uint32_t b = partCount[k];
+      for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v)
+        if (isFirst_[v]) {
+          dense_[pointBlock_[v]] = std::int32_t(b);
+          const glm::ivec3 q = cellOf(points[v]);
+          blockCoord_[b++] = glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2);
+        }
+    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t v = r.begin(); v < r.end(); ++v) pointBlock_[v] = std::uint32_t(dense_[pointBlock_[v]]);
+    });
+    sortIntoSlots(points, marks, markBits);
     return;
   }
+  // Widely spread points: a hash table of blocks, numbered in order of first appearance.
   // Blocks are at most n; a surface fills a block with several points, so n/4 slots
   // (load <= 0.5 for n/8 blocks) usually suffice; grow if not.
   std::size_t capacity = std::bit_ceil(std::max<std::size_t>(64, n / 2));
@@ -104,7 +133,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::
     std::uint64_t lastKey = kEmpty;
     std::int32_t lastBlock = -1;
     for (std::size_t v = 0; v < n && !full; ++v) {
-      const std::uint64_t key = pointBlock_[v];
+      const std::uint64_t key = pointKey_[v];
       if (key != lastKey) {
         std::size_t s = slotOf(key);
         while (keys_[s] != kEmpty && keys_[s] != key) s = (s + 1) & slotMask_;
@@ -121,13 +150,97 @@ void SpatialHash::build(std::span<const glm::vec3> points, std::span<const glm::
         lastKey = key;
         lastBlock = blockOfSlot_[s];
       }
-      pointCell_[v] = std::uint32_t(lastBlock) * 64u + pointLocal_[v];
+      pointBlock_[v] = std::uint32_t(lastBlock);
     }
     if (!full) {
-      sortByCell(blocks);
+      sortIntoSlots(points, marks, markBits);
       return;
     }
     capacity *= 4;
+  }
+}
+
+void SpatialHash::sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks,
+                                std::uint8_t markBits) {
+  const std::size_t n = points.size(), nb = blockCoord_.size();
+  const bool withMarks = !marks.empty();
+  // Level 1: counting sort by block, stable in point index: each part of the points counts
+  // its blocks, and part k's points of block b go after parts < k's. Stable, so the order is
+  // the same for any number of parts (and threads); the parts are only for parallelism.
+  const std::size_t parts = std::clamp<std::size_t>(std::min(n / 32768, nb == 0 ? 1 : 4 * n / nb), 1, 16);
+  chunkCount_.resize(parts * nb);
+  parallelParts(parts, [&](std::size_t k) {
+    std::uint32_t* count = chunkCount_.data() + k * nb;
+    std::fill(count, count + nb, 0u);
+    for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v) ++count[pointBlock_[v]];
+  });
+  blockStart_.resize(nb + 1);
+  blockStart_[0] = 0;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t b = r.begin(); b < r.end(); ++b) {
+      std::uint32_t t = 0;
+      for (std::size_t k = 0; k < parts; ++k) t += chunkCount_[k * nb + b];
+      blockStart_[b + 1] = t;
+    }
+  });
+  for (std::size_t b = 0; b < nb; ++b) blockStart_[b + 1] += blockStart_[b];
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t b = r.begin(); b < r.end(); ++b) {
+      std::uint32_t at = blockStart_[b];
+      for (std::size_t k = 0; k < parts; ++k) {
+        const std::uint32_t c = chunkCount_[k * nb + b];
+        chunkCount_[k * nb + b] = at;
+        at += c;
+      }
+    }
+  });
+  byBlock_.resize(n);
+  parallelParts(parts, [&](std::size_t k) {
+    std::uint32_t* cursor = chunkCount_.data() + k * nb;
+    for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v)
+      byBlock_[cursor[pointBlock_[v]]++] = std::uint32_t(v);
+  });
+  // Level 2, block by block: a 64-bucket counting sort by cell (stable), then the copies of
+  // the positions in slot order.
+  cellStart_.resize(nb * 64 + 1);
+  cellStart_[nb * 64] = std::uint32_t(n);
+  order_.resize(n);
+  for (auto* a : {&x_, &y_, &z_}) a->resize(n + kPad);
+  cellMask_.resize(nb);
+  tag_.resize(n + kPad);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 64), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t b = r.begin(); b < r.end(); ++b) {
+      const std::uint32_t s0 = blockStart_[b], s1 = blockStart_[b + 1];
+      std::uint32_t at[65] = {};
+      std::uint64_t mask = 0;
+      for (std::uint32_t s = s0; s < s1; ++s) {
+        const std::uint8_t l = pointLocal_[byBlock_[s]];
+        ++at[l + 1];
+        mask |= std::uint64_t(1) << l;
+      }
+      at[0] = s0;
+      for (int l = 0; l < 64; ++l) {
+        at[l + 1] += at[l];
+        cellStart_[b * 64 + std::size_t(l)] = at[l];
+      }
+      for (std::uint32_t s = s0; s < s1; ++s) {
+        const std::uint32_t v = byBlock_[s];
+        order_[at[pointLocal_[v]]++] = v;
+      }
+      cellMask_[b] = mask;
+      for (std::uint32_t s = s0; s < s1; ++s) {
+        const std::uint32_t v = order_[s];
+        const glm::vec3 p = points[v];
+        x_[s] = p.x;
+        y_[s] = p.y;
+        z_[s] = p.z;
+        tag_[s] = std::int32_t(withMarks && (marks[v] & markBits) ? v | 0x80000000u : v);
+      }
+    }
+  });
+  for (std::size_t s = n; s < n + kPad; ++s) {
+    x_[s] = y_[s] = z_[s] = 0.0f;
+    tag_[s] = 0;
   }
 }
 

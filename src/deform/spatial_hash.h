@@ -2,12 +2,14 @@
 // Uniform-grid spatial hash over points, for the proximity spheres of Prevent
 // Intersections (thesis 3.6.3). Internal to the deform layer.
 //
-// Cells are grouped in 4x4x4 blocks; a hash table maps a block to its 64 cells, so the 27
-// cells around a point live in one or a few blocks instead of 27 scattered slots. The points
-// are stored sorted by cell (CSR: a counting sort, stable in point index), each with a copy
-// of its position, so a query reads contiguous runs instead of chasing a linked list through
-// 1M random vertex slots (that pointer chase dominated Prevent Intersections).
+// Cells are grouped in 4x4x4 blocks; a dense grid (or, for widely spread points, a hash
+// table) maps a block to its 64 cells, so the 27 cells around a point live in one or a few
+// blocks instead of 27 scattered slots. The points are stored sorted by cell (CSR), each with
+// a copy of its position in separate x / y / z arrays, so a query reads contiguous runs
+// (4 candidates per SIMD load) instead of chasing a linked list through 1M random vertex
+// slots (that pointer chase dominated Prevent Intersections).
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <climits>
@@ -21,12 +23,13 @@ namespace surfwrap::detail {
 
 class SpatialHash {
 public:
-  /// Indexes all points with cubic cells of side `cell` (> 0). Serial insertion in index
-  /// order, so the structure (and every query) is the same for any thread count.
-  void build(std::span<const glm::vec3> points, float cell);
-  /// Same, also keeping a copy of extra[u] next to each point (e.g. its previous position),
-  /// so queries read it from the cell's contiguous run instead of a random vertex slot.
-  void build(std::span<const glm::vec3> points, std::span<const glm::vec3> extra, float cell);
+  /// Indexes all points with cubic cells of side `cell` (> 0). Slots are ordered by (block,
+  /// cell, point index), blocks numbered in order of first appearance (parallel counting
+  /// sorts, stable), so the structure (and every query) is the same for any thread count. Per
+  /// slot tag = u, with bit 31 set if marks[u] has a bit of `markBits` (points must be fewer
+  /// than 2^31): a pair pass reads index and mark from one word.
+  void build(std::span<const glm::vec3> points, float cell, std::span<const std::uint8_t> marks = {},
+             std::uint8_t markBits = 0);
 
   /// Remembers the blocks of the last query: consecutive queries of a mesh are spatially
   /// coherent, so the 8 block look-ups (random reads of the hash table, the main cost of a
@@ -45,7 +48,7 @@ public:
 
   /// Same candidates, also passing the indexed position of u (as given to build()).
   template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& fn) const {
-    forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], sorted_[s]); });
+    forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], glm::vec3(x_[s], y_[s], z_[s])); });
   }
 
   struct SlotRange {
@@ -53,41 +56,45 @@ public:
   };
   std::size_t blockCount() const { return blockCoord_.size(); }
   std::uint32_t pointAt(std::uint32_t slot) const { return order_[slot]; }
-  const glm::vec3& positionAt(std::uint32_t slot) const { return sorted_[slot]; }
-  const glm::vec3& extraAt(std::uint32_t slot) const { return sortedExtra_[slot]; }
+  /// Per-slot arrays (structure of arrays), each readable kPad slots past the last one.
+  static constexpr std::size_t kPad = 8;
+  const std::uint32_t* order() const { return order_.data(); }
+  const float* xs() const { return x_.data(); }
+  const float* ys() const { return y_.data(); }
+  const float* zs() const { return z_.data(); }
+  const std::int32_t* tags() const { return tag_.data(); }
 
-  /// Cell by cell instead of point by point (all points of a cell share their 27 neighbour
-  /// cells, and cells are visited in storage order, so the reads stay in cache): for every
-  /// non-empty cell of blocks [blockBegin, blockEnd), calls f(ownBegin, ownEnd, ranges, count)
-  /// with the cell's own slots and the slot ranges of the 3x3x3 cells around it (itself included).
-  template <class F> void forEachCell(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
+  /// Each pair of points in neighbouring cells once: for every non-empty cell of blocks
+  /// [blockBegin, blockEnd), calls f(ownCount, ranges, count) where ranges[0] begins with the
+  /// cell's own ownCount slots (followed by the next cell in x when it is in the same block)
+  /// and the others are the non-empty slot runs of its 13 "forward" neighbours (+x, the +y
+  /// row, the +z layer). A pair is met either inside one cell (both among the own slots) or
+  /// as (own slot, later slot of the ranges) from exactly one of its two cells. Branch-free
+  /// per cell: a table gives each cell's 10 row pieces (absent blocks read an empty block).
+  template <class F> void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
+    static const ForwardTable table;
+    static const std::uint32_t noBlock[65] = {};
     for (std::size_t b = blockBegin; b < blockEnd; ++b) {
       const glm::ivec3 bc = blockCoord_[b];
-      std::int32_t nb[3][3][3];
-      for (int z = 0; z < 3; ++z)
+      const std::uint32_t* base[19];  // blocks at offsets (x, y, z) in {-1,0,1}^2 x {0,1}
+      for (int z = 0; z < 2; ++z)
         for (int y = 0; y < 3; ++y)
-          for (int x = 0; x < 3; ++x) nb[z][y][x] = findBlock(bc + glm::ivec3(x - 1, y - 1, z - 1));
-      for (int l = 0; l < 64; ++l) {
-        const std::size_t own = b * 64 + std::size_t(l);
-        if (cellStart_[own] == cellStart_[own + 1]) continue;
-        const int lx = l & 3, ly = (l >> 2) & 3, lz = l >> 4;
-        SlotRange ranges[18];
-        int count = 0;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy) {
-            const int qy = ly + dy + 4, qz = lz + dz + 4;  // +4: local coordinates of the 3x3x3 blocks
-            for (int x = lx - 1 + 4; x <= lx + 1 + 4;) {
-              const int xEnd = std::min(lx + 1 + 4, ((x >> 2) << 2) + 3);
-              const std::int32_t blk = nb[qz >> 2][qy >> 2][x >> 2];
-              if (blk >= 0) {
-                const std::size_t base = std::size_t(blk) * 64 + std::size_t(((qy & 3) << 2) | ((qz & 3) << 4));
-                const std::uint32_t s0 = cellStart_[base + std::size_t(x & 3)], s1 = cellStart_[base + std::size_t(xEnd & 3) + 1];
-                if (s1 > s0) ranges[count++] = {s0, s1};
-              }
-              x = xEnd + 1;
-            }
+          for (int x = 0; x < 3; ++x) {
+            const std::int32_t blk = findBlock(bc + glm::ivec3(x - 1, y - 1, z));
+            base[(z * 3 + y) * 3 + x] = blk >= 0 ? cellStart_.data() + std::size_t(blk) * 64 : noBlock;
           }
-        f(cellStart_[own], cellStart_[own + 1], ranges, count);
+      base[18] = noBlock;
+      for (std::uint64_t m = cellMask_[b]; m != 0; m &= m - 1) {
+        const int l = std::countr_zero(m);
+        SlotRange ranges[ForwardTable::kPieces];
+        int count = 0;
+        for (const auto& piece : table.pieces[l]) {
+          const std::uint32_t* cs = base[piece.block];
+          const std::uint32_t s0 = cs[piece.first], s1 = cs[piece.last];
+          ranges[count] = {s0, s1};
+          count += s1 > s0;
+        }
+        f(cellStart_[b * 64 + std::size_t(l) + 1] - cellStart_[b * 64 + std::size_t(l)], ranges, count);
       }
     }
   }
@@ -157,6 +164,36 @@ private:
     }
   }
 
+  void sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks, std::uint8_t markBits);
+
+  // Per local cell of a block, its forward neighbourhood as 10 pieces of x rows, each within
+  // one block: cells [first, last) of the block at offset index `block` (18 = none).
+  struct ForwardTable {
+    static constexpr int kPieces = 10;
+    struct Piece {
+      std::uint8_t block = 18, first = 0, last = 0;
+    };
+    Piece pieces[64][kPieces];
+    ForwardTable() {
+      for (int l = 0; l < 64; ++l) {
+        const int lx = l & 3, ly = (l >> 2) & 3, lz = l >> 4;
+        int k = 0;
+        auto row = [&](int y, int z, int x0, int x1) {  // local coordinates, may leave the block
+          const int by = y < 0 ? 0 : y > 3 ? 2 : 1, bz = z > 3 ? 1 : 0, cy = y & 3, cz = z & 3;
+          for (int x = x0; x <= x1;) {
+            const int bx = x < 0 ? 0 : x > 3 ? 2 : 1, xEnd = std::min(x1, bx == 0 ? -1 : bx == 1 ? 3 : 7);
+            const int c0 = (x & 3) | (cy << 2) | (cz << 4), c1 = (xEnd & 3) | (cy << 2) | (cz << 4);
+            pieces[l][k++] = {std::uint8_t((bz * 3 + by) * 3 + bx), std::uint8_t(c0), std::uint8_t(c1 + 1)};
+            x = xEnd + 1;
+          }
+        };
+        row(ly, lz, lx, lx + 1);  // own cell first: piece 0 starts at the cell's own slots
+        row(ly + 1, lz, lx - 1, lx + 1);
+        for (int dy = -1; dy <= 1; ++dy) row(ly + dy, lz + 1, lx - 1, lx + 1);
+      }
+    }
+  };
+
   float inv_ = 1.0f;
   int shift_ = 63;
   std::size_t slotMask_ = 0;
@@ -166,15 +203,19 @@ private:
   glm::ivec3 denseLo_{0}, denseDims_{0};
   std::vector<std::uint64_t> keys_;         // block keys, open addressing
   std::vector<std::int32_t> blockOfSlot_;   // block index per slot
-  std::vector<std::uint32_t> cellStart_;    // 64 cells per block + 1: CSR offsets into order_
-  std::vector<std::uint32_t> order_;        // point indices sorted by cell, ascending within a cell
-  std::vector<glm::vec3> sorted_;           // their positions, same order
-  std::vector<glm::vec3> sortedExtra_;      // their extra values (build with extra), same order
+  std::vector<std::uint32_t> cellStart_;    // 64 cells per block + 1: CSR offsets into the slots
+  std::vector<std::uint32_t> order_;        // point index per slot: by block, cell, index
+  std::vector<float> x_, y_, z_;            // their positions, same order (+ kPad)
+  std::vector<std::uint64_t> cellMask_;     // per block: its non-empty cells
+  std::vector<std::int32_t> tag_;           // see build()
   std::vector<glm::ivec3> blockCoord_;      // block coordinates, per block number
-  std::vector<std::uint32_t> pointCell_;    // per point: block * 64 + local cell
-  std::vector<std::uint64_t> pointBlock_;   // hash key, or dense index
-  std::vector<std::uint8_t> pointLocal_;
-  std::vector<std::uint32_t> scatter_;      // scratch cursors of the counting sort
+  std::vector<std::uint32_t> pointBlock_;   // per point: dense index, then block number
+  std::vector<std::uint64_t> pointKey_;     // per point: hash key (hash table path)
+  std::vector<std::uint8_t> pointLocal_;    // per point: cell within its block
+  std::vector<std::uint8_t> isFirst_;       // per point: first of its block (dense path)
+  std::vector<std::uint32_t> chunkCount_;   // scratch of the counting sort: per chunk and block
+  std::vector<std::uint32_t> blockStart_;   // first slot per block (+ end)
+  std::vector<std::uint32_t> byBlock_;      // points sorted by block only
 };
 
 }  // namespace surfwrap::detail
