@@ -60,7 +60,7 @@ vtkSmartPointer<vtkDataArray> wrapVoxels(const Volume& v) {
   void* p = const_cast<std::byte*>(v.bytes());
   auto wrap = [&](auto arr, auto* typed) {
     arr->SetArray(typed, n, 1);  // 1 = VTK must not free it
-    return vtkSmartPointer<vtkDataArray>(arr);
+    return vtkSmartPointer<vtkDataArray>::Take(arr);  // New() gave one reference: adopt it (LSan)
   };
   switch (v.type()) {
     case VoxelType::UInt8: return wrap(vtkUnsignedCharArray::New(), static_cast<unsigned char*>(p));
