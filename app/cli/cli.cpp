@@ -25,7 +25,8 @@ namespace {
   "  --max-steps N                  step cap of the run (1000)\n"                                   \
   "  --convergence D                run stops when no vertex moves more than D voxels (1e-3)\n"     \
   "  --fold-guard                   the engine's guard against folding of a coarse basis\n"        \
-  "  --forcing-limit K  --tangential-relaxation T   tune the fold guard\n"
+  "  --forcing-limit K  --tangential-relaxation T  --tangential-substeps N\n"                     \
+  "                                 tune the fold guard's three parts (0.025, 1, 4)\n"
 
 #define SURFWRAP_READ_HELP                                                                            \
   "  --inline-byte N --crossline-byte N   SEG-Y trace header bytes of the numbers (189, 193)\n"    \
@@ -76,7 +77,7 @@ const std::vector<Command>& commands() {
       {"wrap", SURFWRAP_WRAP_SYNOPSIS,
        "usage: surfwrap " SURFWRAP_WRAP_SYNOPSIS "\n"
        "added: [--max-steps N] [--convergence D] [--fold-guard] [--forcing-limit K]\n"
-       "       [--tangential-relaxation T] [volume flags]\n"
+       "       [--tangential-relaxation T] [--tangential-substeps N] [volume flags]\n"
        "Surface Wrapping (thesis 3.6): deforms a basis mesh onto the target voxels.\n"
        "  --target VOLUME                the volume to segment\n"
        "  --range LO:HI [--range2 LO:HI] target value range(s), inclusive\n"

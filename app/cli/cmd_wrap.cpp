@@ -141,7 +141,8 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << toString(params.snapUp) << "\", \"snap_down\": \"" << toString(params.snapDown)
       << "\", \"snap_fwd\": " << params.snapFwd << ", \"snap_bwd\": " << params.snapBwd
       << ", \"max_steps\": " << params.maxSteps << ", \"forcing_limit\": " << params.forcingLimit
-      << ", \"tangential_relaxation\": " << params.tangentialRelaxation << "}\n}\n";
+      << ", \"tangential_relaxation\": " << params.tangentialRelaxation
+      << ", \"tangential_substeps\": " << params.tangentialSubsteps << "}\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
   }
   return 0;

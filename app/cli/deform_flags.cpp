@@ -1,10 +1,15 @@
 #include "deform_flags.h"
 
+#include <string>
+
+#include "surfwrap/core/error.h"
+
 namespace surfwrap::cli {
 
 std::set<std::string> withDeformValueFlags(std::set<std::string> flags) {
   flags.insert({"--elasticity", "--permeability", "--constraint", "--z-scale", "--snap-up", "--snap-down", "--snap-fwd",
-                "--snap-bwd", "--max-steps", "--convergence", "--forcing-limit", "--tangential-relaxation"});
+                "--snap-bwd", "--max-steps", "--convergence", "--forcing-limit", "--tangential-relaxation",
+                "--tangential-substeps"});
   return flags;
 }
 
@@ -27,10 +32,15 @@ void applyDeformFlags(const Args& args, DeformParams& p) {
   p.maxSteps = int(args.getInt("--max-steps", p.maxSteps));
   p.convergence = args.getDouble("--convergence", p.convergence);
   // Fold guard (docs/deformation.md, Decisions): off = the thesis model; --fold-guard sets the
-  // measured values, the two numeric flags override either part.
+  // measured values, the three numeric flags override its parts.
   if (args.has("--fold-guard")) p.enableFoldGuard();
   p.forcingLimit = args.getDouble("--forcing-limit", p.forcingLimit);
   p.tangentialRelaxation = args.getDouble("--tangential-relaxation", p.tangentialRelaxation);
+  if (args.has("--tangential-substeps")) {
+    const long n = args.getInt("--tangential-substeps", 0);
+    if (n < 0 || n > 64) throw ValueError("--tangential-substeps must be in 0..64 (got " + std::to_string(n) + ")");
+    p.tangentialSubsteps = int(n);
+  }
 }
 
 }  // namespace surfwrap::cli

@@ -59,7 +59,7 @@ DeformParams paramsFromWords(const ParamWords& words, DeformParams p) {
     else if (k == "prevent-intersections") p.preventIntersections = toBool(k, v);
     else if (k == "fold-guard") {
       if (toBool(k, v)) p.enableFoldGuard();
-      else p.forcingLimit = p.tangentialRelaxation = 0.0;
+      else p.disableFoldGuard();
     }
     else if (k == "snap-up" || k == "snap-down") {
       SnapMode m;

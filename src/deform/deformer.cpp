@@ -182,6 +182,34 @@ StepStats Deformer::tighten(int passes) {
   return total;
 }
 
+const glm::vec3* Deformer::relaxTangentially(int substeps) {
+  const std::size_t nv = positions_.size();
+  const glm::vec3* src = positions_.data();
+  if (substeps <= 0) return src;
+  relaxed_[0].resize(nv);
+  relaxed_[1].resize(nv);
+  for (int it = 0; it < substeps; ++it) {
+    glm::vec3* const dst = relaxed_[it % 2].data();
+    parallelVertices(nv, [&](std::size_t v) {
+      const glm::vec3 p = src[v];
+      dst[v] = p;
+      // Fixed vertices stay; open borders keep their border-only centring.
+      if (states_[v] == VertexState::Fixed || topo_.isBorder[v]) return;
+      const auto row = topo_.vertexNeighbours.row(v);
+      const glm::vec3 m = meanNormals_[v];
+      const float mlen = glm::length(m);
+      if (row.empty() || !(mlen > 0.0f)) return;
+      const glm::vec3 w = m / mlen;
+      glm::vec3 sum(0.0f);
+      for (auto u : row) sum += src[u];
+      const glm::vec3 lap = sum / float(row.size()) - p;
+      dst[v] = p + 0.5f * (lap - glm::dot(lap, w) * w);
+    });
+    src = dst;
+  }
+  return src;
+}
+
 StepStats Deformer::pass(const PassOptions& opt) {
   ensureNormals();
   const std::size_t nv = positions_.size();
@@ -199,6 +227,12 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const bool canFold = constraint != DeformationConstraint::TimeOnly && opt.projection;
   const float forcingLimit = canFold ? float(params_.forcingLimit) : 0.0f;
   const float tangential = canFold ? float(params_.tangentialRelaxation) : 0.0f;
+  // Fold guard, part 3: the step starts from M_i smoothed in-plane a few times (Jacobi, weight
+  // 1/2, along the normals of M_i). A contracting face moves its vertices toward its edges
+  // faster than one umbrella step per iteration spreads them out again, so at fine cells they
+  // pile up at a shrinking box edge and its flanks run past it (the cell-2 salt dome folded
+  // there from step 530). The motion of the step is still measured from M_i.
+  const glm::vec3* const R = relaxTangentially(canFold ? params_.tangentialSubsteps : 0);
 
   // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
   // members the compiler would reload every vector's data pointer after each of them.
@@ -213,14 +247,15 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
   const bool snapping = opt.snapping;
   parallelVertices(nv, [=, this](std::size_t v) {
-    const glm::vec3 p = P[v];
+    const glm::vec3 p0 = P[v];
     const VertexState st = S[v];
     if (st == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
-      NP[v] = p;
+      NP[v] = p0;
       NS[v] = st;
       F[v] = 0;
       return;
     }
+    const glm::vec3 p = R[v];  // = p0 unless the fold guard redistributed it
     const glm::vec3 m = M[v];
     const float mlen = glm::length(m);
     const glm::vec3 w = mlen > 0.0f ? m / mlen : glm::vec3(0.0f);
@@ -236,13 +271,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
       // outruns it, the crease forms a sub-cell shock and folds (a CFL-like condition). Fine or
       // compressed patches therefore move slower; uncompressed coarse cells keep eq. 3.2.
       float sumLen = 0.0f;
-      for (auto u : row) sumLen += glm::length(P[u] - p);
+      for (auto u : row) sumLen += glm::length(R[u] - p);
       const float bound = forcingLimit * sumLen / float(row.size());
       if (std::abs(projection) > bound) r = (projection < 0.0f ? -bound : bound) * w;
     }
     if (!row.empty() && c > 0.0f) {
       glm::vec3 sum(0.0f);
-      for (auto u : row) sum += P[u];
+      for (auto u : row) sum += R[u];
       const glm::vec3 pg = sum / float(row.size());  // eq. 3.3: mean of the neighbours
       const glm::vec3 lap = pg - p;
       if (tangential > 0.0f && !border && mlen > 0.0f) {
@@ -277,7 +312,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
       if (snapping && snap(q, w, r.z)) flags |= kSnapped;
       ns = VertexState::Fixed;
     }
-    if (!sameBits(q, p)) flags |= kMoved;
+    if (!sameBits(q, p0)) flags |= kMoved;
     if (ns != st) flags |= kStateChanged;
     NP[v] = q;
     NS[v] = ns;

@@ -40,6 +40,8 @@ void DeformParams::validate() const {
     throw ValueError("max steps must be in 0..1000000 (got " + std::to_string(maxSteps) + ")");
   requireRange(forcingLimit, 0.0, 100.0, "forcing limit");
   requireRange(tangentialRelaxation, 0.0, 1.0, "tangential relaxation");
+  if (tangentialSubsteps < 0 || tangentialSubsteps > 64)
+    throw ValueError("tangential sub-steps must be in 0..64 (got " + std::to_string(tangentialSubsteps) + ")");
   if (!std::isfinite(convergence) || convergence < 0.0)
     throw ValueError("convergence threshold must be >= 0 (got " + num(convergence) + ")");
 }

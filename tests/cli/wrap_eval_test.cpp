@@ -227,6 +227,8 @@ TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {
   expectError(with({"--permeability", "1.5"}), "permeability");
   expectError(with({"--constraint", "sideways"}), "constraint");
   expectError(with({"--snap-up", "ridge"}), "snap mode");
+  expectError(with({"--fold-guard", "--tangential-substeps", "65"}), "--tangential-substeps must be in 0..64 (got 65)");
+  expectError(with({"--tangential-substeps", "two"}), "--tangential-substeps expects a whole number");
   expectError(with({"--basis", path("x.ply")}), "exactly one of --paint");
   expectError({"wrap", "--target", path("sphere.nii.gz"), "--range", "255:128", "--paint", path("paint.nii.gz"), "--out",
                path("w.ply")},

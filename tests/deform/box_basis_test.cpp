@@ -88,6 +88,24 @@ TEST(BoxBasis, FoldGuardWrapsTheSaltDomeCleanlyAtCellFour) {
   EXPECT_LE(w.metrics.hausdorff95, 1.5);
 }
 
+// The case the fold guard's first two parts left open: at cell 2 the salt dome box's
+// contracting vertical edges collected the vertices of their flanks, which then ran past the
+// edge (921 intersecting triangles at the 1000-step cap). The tangential sub-steps spread
+// them over the shrinking faces. Measured: 0 intersecting, Dice 0.982, MSD 0.33 at the cap
+// (it converges at step 1373: Dice 0.985, MSD 0.27).
+TEST(BoxBasis, FoldGuardWrapsTheSaltDomeCleanlyAtCellTwo) {
+  const SynthVolume sv = makeSynthetic("salt-dome");
+  DeformParams twoParts = foldGuard();
+  twoParts.tangentialSubsteps = 0;  // the guard before its third part
+  const BoxWrap before = wrapVolumeBox(sv, 2, twoParts);
+  EXPECT_GT(before.intersecting, 100u);  // measured 921
+  const BoxWrap w = wrapVolumeBox(sv, 2, foldGuard());
+  EXPECT_EQ(w.intersecting, 0u);
+  EXPECT_GT(w.metrics.dice, 0.975);
+  EXPECT_LT(w.metrics.meanSurfaceDistance, 0.45);  // voxels (the labels here have unit spacing)
+  EXPECT_LE(w.metrics.hausdorff95, 1.5);
+}
+
 TEST(BoxBasis, FoldGuardWrapsTheMrPhantomCleanlyAtCellFour) {
   const SynthVolume sv = makeSynthetic("mr-phantom");
   const BoxWrap w = wrapVolumeBox(sv, 4, foldGuard());
@@ -153,6 +171,15 @@ TEST(BoxBasis, FoldGuardParametersAreValidated) {
   p = {};
   p.tangentialRelaxation = std::nan("");
   EXPECT_THROW(p.validate(), ValueError);
+  p = {};
+  p.tangentialSubsteps = -1;
+  EXPECT_THROW(p.validate(), ValueError);
+  p.tangentialSubsteps = 65;
+  EXPECT_THROW(p.validate(), ValueError);
+  p.tangentialSubsteps = 64;
+  EXPECT_NO_THROW(p.validate());
+  EXPECT_TRUE(p.foldGuard());
+  EXPECT_FALSE(p.disableFoldGuard().foldGuard());
 }
 
 }  // namespace

@@ -85,6 +85,9 @@ private:
   void computeFaceNormals(const std::vector<glm::vec3>& positions);
   glm::vec3 meanOfFaceNormals(std::size_t v) const;  // of faceNormals_
   StepStats pass(const PassOptions& opt);
+  /// Fold guard part 3: positions_ after `substeps` in-plane smoothing sub-steps (positions_
+  /// itself if 0); points into relaxed_, valid until the next call.
+  const glm::vec3* relaxTangentially(int substeps);
   std::size_t guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
                                  std::vector<VertexState>& afterStates, const std::vector<VertexState>& beforeStates,
                                  std::vector<std::uint8_t>& movedFlags);
@@ -122,6 +125,7 @@ private:
   std::vector<VertexState> nextStates_;
   std::vector<std::uint8_t> movedFlags_;
   std::vector<glm::vec3> nextMeanNormals_;
+  std::vector<glm::vec3> relaxed_[2];  // tangential sub-steps, ping-pong
   struct BlockAcc {  // statistics of one block of vertices, combined in block order
     double motion = 0.0, maxMotion = 0.0;
     std::size_t fixed = 0, moved = 0, snapped = 0, released = 0, reverted = 0, restated = 0;

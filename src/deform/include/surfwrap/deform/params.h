@@ -33,19 +33,30 @@ struct DeformParams {
   double forcingLimit = 0.0;
   /// Fold guard, part 2: tangential relaxation tau, the in-plane part of the centring term gets
   /// weight c + tau (1 - c) instead of c; the normal part keeps eqs. 3.2-3.4. 0 = the thesis model.
-  /// Both parts are ignored with TimeOnly (a height field cannot fold) and on open borders.
   double tangentialRelaxation = 0.0;
+  /// Fold guard, part 3: tangential redistribution, this many in-plane smoothing sub-steps
+  /// (weight 1/2, along the normal of M_i) before each step, so vertices spread over a
+  /// shrinking face fast enough instead of piling up at its contracting edges. 0 = the thesis model.
+  int tangentialSubsteps = 0;
+  /// All three parts are ignored with TimeOnly (a height field cannot fold) and on open borders.
 
   /// The fold guard values measured to wrap a whole-volume box basis cleanly (cells 2-4).
   static constexpr double kFoldGuardForcing = 0.025;
   static constexpr double kFoldGuardTangential = 1.0;
-  /// Turns the fold guard on (forcingLimit, tangentialRelaxation = the values above).
+  static constexpr int kFoldGuardSubsteps = 4;
+  /// Turns the fold guard on (its three parts = the values above).
   DeformParams& enableFoldGuard() {
     forcingLimit = kFoldGuardForcing;
     tangentialRelaxation = kFoldGuardTangential;
+    tangentialSubsteps = kFoldGuardSubsteps;
     return *this;
   }
-  bool foldGuard() const { return forcingLimit > 0.0 || tangentialRelaxation > 0.0; }
+  DeformParams& disableFoldGuard() {
+    forcingLimit = tangentialRelaxation = 0.0;
+    tangentialSubsteps = 0;
+    return *this;
+  }
+  bool foldGuard() const { return forcingLimit > 0.0 || tangentialRelaxation > 0.0 || tangentialSubsteps > 0; }
 
   /// Table C.2 defaults for Surface Draping (constraint TimeOnly).
   static DeformParams drapingDefaults();
