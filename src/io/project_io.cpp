@@ -130,7 +130,9 @@ std::string encodeWord(const std::string& s) {
   return out;
 }
 
-std::string decodeWord(const LineReader& r, std::string_view w, const char* what) {
+// Value parsers of the volopt words: ValueError with the same wording as the rest of the
+// project parser, which prefixes PATH:LINE (parseOption).
+std::string decodeWord(std::string_view w, const char* what) {
   auto nibble = [](char c) {
     return c >= '0' && c <= '9' ? c - '0' : c >= 'A' && c <= 'F' ? c - 'A' + 10 : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
   };
@@ -142,11 +144,29 @@ std::string decodeWord(const LineReader& r, std::string_view w, const char* what
     }
     const bool complete = i + 2 < w.size();
     const int hi = complete ? nibble(w[i + 1]) : -1, lo = complete ? nibble(w[i + 2]) : -1;
-    if (hi < 0 || lo < 0) r.fail(std::string("bad escape in ") + what + " '" + std::string(w) + "'");
+    if (hi < 0 || lo < 0) throw ValueError(std::string("bad escape in ") + what + " '" + std::string(w) + "'");
     out += char(hi * 16 + lo);
     i += 2;
   }
   return out;
+}
+
+std::int64_t intWord(std::string_view w, const char* what, std::int64_t lo, std::int64_t hi) {
+  std::int64_t v = 0;
+  auto [p, ec] = std::from_chars(w.data(), w.data() + w.size(), v);
+  if (ec != std::errc() || p != w.data() + w.size()) throw ValueError(std::string("bad ") + what + " '" + std::string(w) + "'");
+  if (v < lo || v > hi)
+    throw ValueError(std::string(what) + " " + std::to_string(v) + " out of range " + std::to_string(lo) + ".." +
+                     std::to_string(hi));
+  return v;
+}
+
+double doubleWord(std::string_view w, const char* what) {
+  double v = 0.0;
+  auto [p, ec] = std::from_chars(w.data(), w.data() + w.size(), v);
+  if (ec != std::errc() || p != w.data() + w.size() || !std::isfinite(v))
+    throw ValueError(std::string("bad ") + what + " '" + std::string(w) + "'");
+  return v;
 }
 
 // The stored fields only (see ProjectFile::volumeOptions).
@@ -162,46 +182,66 @@ const VolumeReadOptions& optionsOf(const ProjectFile& p, std::size_t i) {
 }
 
 void writeOptions(std::ostream& os, const VolumeReadOptions& o, const std::string& path) {
-  const VolumeReadOptions d;
-  for (int byte : {o.inlineByte, o.crosslineByte})
-    if (byte < 1 || byte > kLastHeaderByte)
-      throw ValueError("SEG-Y header byte " + std::to_string(byte) + " of '" + path + "' is outside 1.." +
-                       std::to_string(kLastHeaderByte));
-  if (!(o.segyMinLiveFraction >= 0.0 && o.segyMinLiveFraction <= 1.0))
-    throw ValueError("SEG-Y minimum live fraction of '" + path + "' must lie in 0..1");
-  if (o.inlineByte != d.inlineByte) os << "volopt segy-inline-byte " << o.inlineByte << '\n';
-  if (o.crosslineByte != d.crosslineByte) os << "volopt segy-crossline-byte " << o.crosslineByte << '\n';
-  if (o.segyDepth != d.segyDepth) os << "volopt segy-depth " << (o.segyDepth ? 1 : 0) << '\n';
-  if (o.segyMinLiveFraction != d.segyMinLiveFraction) os << "volopt segy-min-live " << num(o.segyMinLiveFraction) << '\n';
-  if (!o.dicomSeriesUid.empty()) os << "volopt dicom-series " << encodeWord(o.dicomSeriesUid) << '\n';
-  if (!o.vdbGridName.empty()) os << "volopt vdb-grid " << encodeWord(o.vdbGridName) << '\n';
+  std::vector<std::pair<std::string, std::string>> words;
+  try {
+    words = readOptionWords(o);
+  } catch (const ValueError& e) {
+    throw ValueError(std::string(e.what()) + " (volume '" + path + "')");
+  }
+  for (const auto& [key, value] : words) os << "volopt " << key << ' ' << value << '\n';
 }
 
 void parseOption(const LineReader& r, const std::vector<std::string_view>& w, VolumeReadOptions& o) {
   if (w.size() != 3) r.fail("volopt needs KEY VALUE");
-  const std::string_view key = w[1], value = w[2];
-  if (key == "segy-inline-byte") {
-    o.inlineByte = int(toInt(r, value, "SEG-Y inline byte", 1, kLastHeaderByte));
-  } else if (key == "segy-crossline-byte") {
-    o.crosslineByte = int(toInt(r, value, "SEG-Y crossline byte", 1, kLastHeaderByte));
-  } else if (key == "segy-depth") {
-    o.segyDepth = toInt(r, value, "SEG-Y depth flag", 0, 1) == 1;
-  } else if (key == "segy-min-live") {
-    o.segyMinLiveFraction = toDouble(r, value, "SEG-Y minimum live fraction");
-    if (o.segyMinLiveFraction < 0.0 || o.segyMinLiveFraction > 1.0)
-      r.fail("SEG-Y minimum live fraction " + num(o.segyMinLiveFraction) + " out of range 0..1");
-  } else if (key == "dicom-series") {
-    o.dicomSeriesUid = decodeWord(r, value, "DICOM series UID");
-    if (o.dicomSeriesUid.empty()) r.fail("empty DICOM series UID");
-  } else if (key == "vdb-grid") {
-    o.vdbGridName = decodeWord(r, value, "VDB grid name");
-    if (o.vdbGridName.empty()) r.fail("empty VDB grid name");
-  } else {
-    r.fail("unknown volume reading option '" + std::string(key) + "'");
+  try {
+    applyReadOptionWord(o, w[1], w[2]);
+  } catch (const ValueError& e) {
+    r.fail(e.what());
   }
 }
 
 }  // namespace
+
+std::vector<std::pair<std::string, std::string>> readOptionWords(const VolumeReadOptions& o) {
+  const VolumeReadOptions d;
+  for (int byte : {o.inlineByte, o.crosslineByte})
+    if (byte < 1 || byte > kLastHeaderByte)
+      throw ValueError("SEG-Y header byte " + std::to_string(byte) + " is outside 1.." + std::to_string(kLastHeaderByte));
+  if (!(o.segyMinLiveFraction >= 0.0 && o.segyMinLiveFraction <= 1.0))
+    throw ValueError("SEG-Y minimum live fraction must lie in 0..1");
+  std::vector<std::pair<std::string, std::string>> w;
+  if (o.inlineByte != d.inlineByte) w.emplace_back("segy-inline-byte", std::to_string(o.inlineByte));
+  if (o.crosslineByte != d.crosslineByte) w.emplace_back("segy-crossline-byte", std::to_string(o.crosslineByte));
+  if (o.segyDepth != d.segyDepth) w.emplace_back("segy-depth", o.segyDepth ? "1" : "0");
+  if (o.segyMinLiveFraction != d.segyMinLiveFraction) w.emplace_back("segy-min-live", num(o.segyMinLiveFraction));
+  if (!o.dicomSeriesUid.empty()) w.emplace_back("dicom-series", encodeWord(o.dicomSeriesUid));
+  if (!o.vdbGridName.empty()) w.emplace_back("vdb-grid", encodeWord(o.vdbGridName));
+  return w;
+}
+
+void applyReadOptionWord(VolumeReadOptions& o, std::string_view key, std::string_view value) {
+  if (key == "segy-inline-byte") {
+    o.inlineByte = int(intWord(value, "SEG-Y inline byte", 1, kLastHeaderByte));
+  } else if (key == "segy-crossline-byte") {
+    o.crosslineByte = int(intWord(value, "SEG-Y crossline byte", 1, kLastHeaderByte));
+  } else if (key == "segy-depth") {
+    o.segyDepth = intWord(value, "SEG-Y depth flag", 0, 1) == 1;
+  } else if (key == "segy-min-live") {
+    const double f = doubleWord(value, "SEG-Y minimum live fraction");
+    if (f < 0.0 || f > 1.0) throw ValueError("SEG-Y minimum live fraction " + num(f) + " out of range 0..1");
+    o.segyMinLiveFraction = f;
+  } else if (key == "dicom-series") {
+    std::string uid = decodeWord(value, "DICOM series UID");
+    if (uid.empty()) throw ValueError("empty DICOM series UID");
+    o.dicomSeriesUid = std::move(uid);
+  } else if (key == "vdb-grid") {
+    std::string name = decodeWord(value, "VDB grid name");
+    if (name.empty()) throw ValueError("empty VDB grid name");
+    o.vdbGridName = std::move(name);
+  } else {
+    throw ValueError("unknown volume reading option '" + std::string(key) + "'");
+  }
+}
 
 bool ProjectFile::operator==(const ProjectFile& o) const {
   auto rangeEq = [](const TargetRange& a, const TargetRange& b) { return a.lo == b.lo && a.hi == b.hi; };

@@ -67,6 +67,16 @@ void saveProject(const std::string& path, const ProjectFile& project, const Save
 /// range or before any volume). The result has one volumeOptions entry per volume.
 ProjectFile loadProject(const std::string& path);
 
+/// The stored reading options of one volume (see ProjectFile::volumeOptions) as the KEY
+/// VALUE words of its "volopt" lines, only those not at their defaults, in file order;
+/// names are one word (%XX escapes). Shared by projects and the GUI's Open Recent list, so
+/// both remember a volume the same way. Throws ValueError for options out of range.
+std::vector<std::pair<std::string, std::string>> readOptionWords(const VolumeReadOptions& options);
+
+/// Applies one KEY VALUE word of readOptionWords to `options`; throws ValueError naming
+/// the problem for an unknown key or a bad value (`options` is then unchanged).
+void applyReadOptionWord(VolumeReadOptions& options, std::string_view key, std::string_view value);
+
 /// The text saveProject writes, and its parser (used by the fuzz target and tests).
 std::string serializeProject(const ProjectFile& project);
 ProjectFile parseProject(std::string_view text, const std::string& nameForErrors = "project");

@@ -2,9 +2,11 @@
 // Volume readers and label-map writers. The format is chosen by extension (a folder is a
 // DICOM series). Readers validate headers before allocating and throw FormatError /
 // IoError / ResourceError / UnsupportedError with one clear message.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "surfwrap/core/progress.h"
 #include "surfwrap/core/volume.h"
@@ -43,6 +45,23 @@ struct VolumeReadOptions {
 
 /// .nii .nii.gz .nrrd .nhdr .mha .mhd .sgy .segy .vdb, or a DICOM folder.
 Volume readVolume(const std::string& path, const VolumeReadOptions& options = {}, Progress* progress = nullptr);
+
+/// One grid of an OpenVDB file, from its metadata only (no tree is read).
+struct VdbGridInfo {
+  std::string name;
+  std::string valueType;  ///< OpenVDB's type name: "float", "double", "int32", "vec3s", ...
+  /// A float or double grid: one readVolume can read (VolumeReadOptions::vdbGridName).
+  bool readable = false;
+  /// Active voxels and their index bounding box from the grid statistics OpenVDB writes
+  /// by default; activeVoxels = -1 and an empty box when the file has none.
+  std::int64_t activeVoxels = -1;
+  std::array<int, 3> bboxMin{0, 0, 0}, bboxMax{-1, -1, -1};
+};
+
+/// The grids of the .vdb file `path`, in file order. The structure is checked first (the
+/// same walk readVolume does), so a corrupt file gives FormatError and a missing one
+/// IoError; nothing but metadata is read.
+std::vector<VdbGridInfo> listVdbGrids(const std::string& path);
 
 /// Writes a volume by extension (.nii, .nii.gz, .nrrd, .mha). For label maps pass the
 /// source volume as `reference` so the header (affine, qform/sform codes) is reused and
