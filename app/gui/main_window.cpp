@@ -630,7 +630,17 @@ void MainWindow::saveSettings() {
 
 QString MainWindow::dialogFolder() const { return QSettings().value("files/lastFolder").toString(); }
 
-void MainWindow::addRecent(const QString& path) {
+namespace {
+// "files/recentOptions" entries: the readOptionWords of one volume joined by spaces, a tab,
+// then its path (the words hold no whitespace, so the first tab ends them).
+constexpr const char* kRecentOptionsKey = "files/recentOptions";
+QString recentOptionsPath(const QString& entry) {
+  const auto tab = entry.indexOf('\t');
+  return tab < 0 ? QString() : entry.mid(tab + 1);
+}
+}  // namespace
+
+void MainWindow::addRecent(const QString& path, const VolumeReadOptions& options) {
   QSettings s;
   QStringList list = s.value("files/recent").toStringList();
   list.removeAll(path);
@@ -638,7 +648,43 @@ void MainWindow::addRecent(const QString& path) {
   while (list.size() > 8) list.removeLast();
   s.setValue("files/recent", list);
   s.setValue("files/lastFolder", QFileInfo(path).absolutePath());
+  // This path's options replace what was remembered for it; entries whose path left the
+  // list go with it.
+  QStringList opts;
+  try {
+    QStringList words;
+    for (const auto& [k, v] : readOptionWords(options)) words << qs(k) << qs(v);
+    if (!words.isEmpty()) opts << words.join(' ') + '\t' + path;
+  } catch (const Error&) {
+    // Options no reader accepts were never used to open anything: remember none.
+  }
+  for (const QString& e : s.value(kRecentOptionsKey).toStringList()) {
+    const QString p = recentOptionsPath(e);
+    if (p != path && list.contains(p)) opts << e;
+  }
+  if (opts.isEmpty()) s.remove(kRecentOptionsKey);
+  else s.setValue(kRecentOptionsKey, opts);
   rebuildRecentMenu();
+}
+
+VolumeReadOptions MainWindow::recentReadOptions(const QString& path) {
+  VolumeReadOptions o;
+  for (const QString& e : QSettings().value(kRecentOptionsKey).toStringList()) {
+    if (recentOptionsPath(e) != path) continue;
+    const QStringList words = e.left(e.indexOf('\t')).split(' ', Qt::SkipEmptyParts);
+    try {
+      if (words.size() % 2 != 0) throw ValueError("odd number of words");
+      for (qsizetype i = 0; i + 1 < words.size(); i += 2)
+        applyReadOptionWord(o, words[i].toStdString(), words[i + 1].toStdString());
+    } catch (const Error& err) {
+      // Hand-edited or from a newer version: the defaults (a SEG-Y that needs other bytes
+      // is then refused with a pointer to Open SEG-Y with Options).
+      statusBar()->showMessage(QString("Ignoring the remembered reading options of %1: %2").arg(path, err.what()), 10000);
+      return VolumeReadOptions{};
+    }
+    break;
+  }
+  return o;
 }
 
 void MainWindow::rebuildRecentMenu() {
@@ -648,12 +694,14 @@ void MainWindow::rebuildRecentMenu() {
   for (const QString& p : list) {
     auto* a = recentMenu_->addAction(QFileInfo(p).fileName());
     a->setToolTip(p);
-    connect(a, &QAction::triggered, this, [this, p] { openAny(p); });
+    connect(a, &QAction::triggered, this, [this, p] { openRecent(p); });
   }
   recentMenu_->setEnabled(!list.isEmpty());
 }
 
-void MainWindow::openAny(const QString& path) {
+void MainWindow::openRecent(const QString& path) { openAny(path, recentReadOptions(path)); }
+
+void MainWindow::openAny(const QString& path, const VolumeReadOptions& options) {
   if (path.endsWith(".swproj", Qt::CaseInsensitive)) {
     if (maybeSave()) openProject(path);
   } else if (isMeshPath(path)) {
@@ -661,7 +709,7 @@ void MainWindow::openAny(const QString& path) {
   } else if (path.endsWith(".xyz", Qt::CaseInsensitive) || path.endsWith(".zmap", Qt::CaseInsensitive)) {
     importZGrid(path);
   } else {
-    openVolume(path);
+    openVolume(path, options);
   }
 }
 
@@ -751,6 +799,32 @@ QString MainWindow::chooseDicomSeries(const QString& path) {
   return chosen >= 0 && chosen < int(series.size()) ? series[std::size_t(chosen)].uid : QString();
 }
 
+bool MainWindow::chooseVdbGrid(const QString& path, VolumeReadOptions& options) {
+  if (!options.vdbGridName.empty() || fileExtension(path.toStdString()) != ".vdb") return true;
+  std::vector<VdbGridInfo> floats;
+  for (auto& g : listVdbGrids(path.toStdString()))
+    if (g.readable) floats.push_back(std::move(g));
+  if (floats.size() < 2) return true;  // one float grid (or none: the reader says so)
+  QStringList labels;
+  for (const auto& g : floats)
+    labels << (g.activeVoxels >= 0 ? QString("%1 (%2, %3 active voxels)").arg(qs(g.name), qs(g.valueType)).arg(g.activeVoxels)
+                                   : QString("%1 (%2)").arg(qs(g.name), qs(g.valueType)));
+  int chosen = 0;  // not interactive and no chooser: the reader's default, the first float grid
+  if (gridChooser_) {
+    chosen = gridChooser_(labels);
+  } else if (interactive_) {
+    bool ok = false;
+    const QString item = QInputDialog::getItem(this, "Open OpenVDB File",
+                                               QString("%1 holds %2 float grids. Open which one?").arg(path).arg(floats.size()),
+                                               labels, 0, false, &ok);
+    chosen = ok ? int(labels.indexOf(item)) : -1;
+  }
+  if (chosen < 0 || chosen >= int(floats.size())) return false;
+  // Recorded by name, so projects, autosaves and Open Recent reopen this grid.
+  options.vdbGridName = floats[std::size_t(chosen)].name;
+  return true;
+}
+
 bool MainWindow::openSegyWithOptions(const QString& path) {
   VolumeReadOptions o;
   if (interactive_) {
@@ -767,12 +841,18 @@ bool MainWindow::openVolume(const QString& path, const VolumeReadOptions& option
     return false;
   }
   try {
+    // A .vdb with several float grids: ask which one first (nothing changes on cancel).
+    VolumeReadOptions o = options;
+    if (!chooseVdbGrid(path, o)) {
+      reportError(QString("Cannot open %1: it holds several float grids and none was chosen").arg(path));
+      return false;
+    }
     QApplication::setOverrideCursor(Qt::WaitCursor);
-    Volume v = readVolume(path.toStdString(), options);
+    Volume v = readVolume(path.toStdString(), o);
     QApplication::restoreOverrideCursor();
     addVolume(std::move(v), path, QFileInfo(path).fileName());
-    volumes_.back()->readOptions = options;  // projects and autosaves reopen it the same way
-    addRecent(path);
+    volumes_.back()->readOptions = o;  // projects, autosaves and Open Recent reopen it the same way
+    addRecent(path, o);
     markDirty();
     // The next steps, so a first-time user is not left with the start-up hint.
     const auto& d = targetVolume()->dims();
@@ -870,6 +950,10 @@ void MainWindow::setTarget(int index) {
 
 const Volume* MainWindow::targetVolume() const {
   return target_ >= 0 ? &volumes_[std::size_t(target_)]->volume : nullptr;
+}
+
+const VolumeReadOptions* MainWindow::targetReadOptions() const {
+  return target_ >= 0 ? &volumes_[std::size_t(target_)]->readOptions : nullptr;
 }
 
 void MainWindow::applyVolumeDisplay(VolumeEntry& v) {

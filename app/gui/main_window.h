@@ -72,6 +72,14 @@ public:
   /// The UID the user picks among the series of DICOM folder `path` (empty: cancelled, or
   /// the folder does not hold several series).
   QString chooseDicomSeries(const QString& path);
+  /// Picks one of an OpenVDB file's float/double grids when it holds several (labels
+  /// "NAME (TYPE, N active voxels)", from listVdbGrids); returns its index or -1 to cancel.
+  /// Default: a list dialog when interactive, else the first float grid (the reader's
+  /// default).
+  void setGridChooser(std::function<int(const QStringList& grids)> chooser) { gridChooser_ = std::move(chooser); }
+  /// File > Open Recent, as the menu does it: reopens `path` with the reading options
+  /// remembered for it (SEG-Y bytes, DICOM series, VDB grid; none remembered = defaults).
+  void openRecent(const QString& path);
   bool importMesh(const QString& path);
   bool importZGrid(const QString& path);
   /// Edit > Remove from Data List (Delete): removes the selected imported mesh or Z-grid;
@@ -107,6 +115,9 @@ public:
   /// View id of the mesh imported from `path` (0 if none).
   int importedMeshViewId(const QString& path) const;
   const Volume* targetVolume() const;
+  /// How the target volume was read (nullptr if there is none).
+  const VolumeReadOptions* targetReadOptions() const;
+  int volumeCount() const { return int(volumes_.size()); }
   const QString& lastError() const { return lastError_; }
   bool isDirty() const { return dirty_; }
   QTreeWidget* dataList() const { return dataList_; }
@@ -210,9 +221,16 @@ private:
   void setupAutosave();
   void removeAutosave();
   void updateTitle();
-  void addRecent(const QString& path);
+  /// Puts `path` first in File > Open Recent; a volume's reading options are remembered
+  /// with it ("files/recentOptions": "KEY VALUE ..." words of readOptionWords, a tab, the path).
+  void addRecent(const QString& path, const VolumeReadOptions& options = {});
   void rebuildRecentMenu();
-  void openAny(const QString& path);
+  /// The options remembered for `path` (defaults if none, or if they no longer parse).
+  VolumeReadOptions recentReadOptions(const QString& path);
+  void openAny(const QString& path, const VolumeReadOptions& options = {});
+  /// For a .vdb holding several float grids whose grid is not chosen yet: asks which one
+  /// and sets options.vdbGridName. False if the user cancelled. Throws the listing's errors.
+  bool chooseVdbGrid(const QString& path, VolumeReadOptions& options);
   bool maybeSave();
   ProjectFile currentProject() const;
   QString dialogFolder() const;
@@ -244,6 +262,7 @@ private:
   QPushButton* colorButton_ = nullptr;
   QCheckBox* wireframeCheck_ = nullptr;
   std::function<int(const QStringList&)> seriesChooser_;
+  std::function<int(const QStringList&)> gridChooser_;
   /// Reads with `options`; a DICOM folder whose series is not (or no longer) known asks
   /// which one and records the choice in `options`.
   Volume readVolumeAsking(const std::string& path, VolumeReadOptions& options);

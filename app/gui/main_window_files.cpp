@@ -15,6 +15,7 @@
 #include "mesh_tools.h"
 #include "project_params.h"
 #include "surfwrap/core/classification.h"
+#include "surfwrap/core/error.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/io/mesh_io.h"
 #include "surfwrap/io/volume_io.h"
@@ -136,7 +137,9 @@ bool MainWindow::saveProjectTo(const QString& path) {
 
 Volume MainWindow::readVolumeAsking(const std::string& path, VolumeReadOptions& options) {
   // The project's reading options say which series; a project without one (older files),
-  // or whose series has gone from the folder, asks again.
+  // or whose series has gone from the folder, asks again. Likewise which grid of a .vdb
+  // holding several float grids (older projects name none).
+  if (!chooseVdbGrid(qs(path), options)) throw CancelledError();
   try {
     return readVolume(path, options);
   } catch (const Error&) {
