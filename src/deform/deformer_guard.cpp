@@ -22,6 +22,8 @@ using namespace detail;
 
 namespace {
 
+constexpr float kCellPerRadius = 1.5f;
+
 // 8 values (32 bytes) from src to dst, which may overlap nothing.
 template <class T> inline void copy8(T* dst, const T* src) {
   static_assert(sizeof(T) == 4);
@@ -51,7 +53,11 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   // more in page faults (tens of MB per step on 1M vertices) than the queries.
   if (!guardHash_) guardHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
   detail::SpatialHash& hash = *guardHash_;
-  hash.build(after, radius, flags, kMoved);
+  // Cells of 1.5 radii: pairs within the radius are still in neighbouring cells (the tests
+  // are exact for any cell >= the radius), and each cell's fixed cost (its neighbourhood, the
+  // gather) is shared by ~2.2x the points; 1.5 took the fewest instructions (-12% vs 1.0;
+  // 1.25, 1.35 and 1.75 in between) with the same flagged set.
+  hash.build(after, kCellPerRadius * radius, flags, kMoved);
   guardFlags_.assign(nv, 0);
   auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
@@ -99,9 +105,8 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
     Buffer& buf = buffers.local();
-    hash.forEachCellForward(r.begin(), r.end(), [&](std::uint32_t nOwn, const detail::SpatialHash::SlotRange* ranges, int count) {
-      std::uint32_t total = 0;
-      for (int k = 0; k < count; ++k) total += ranges[k].end - ranges[k].begin;
+    hash.forEachCellForward(r.begin(), r.end(), [&](std::uint32_t nOwn, const detail::SpatialHash::SlotRange* ranges, int count,
+                                                     std::uint32_t total) {
       buf.reserve(total + 8);
       float* const gx = buf.x.data();
       float* const gy = buf.y.data();

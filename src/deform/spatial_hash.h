@@ -65,11 +65,12 @@ public:
   const std::int32_t* tags() const { return tag_.data(); }
 
   /// Each pair of points in neighbouring cells once: for every non-empty cell of blocks
-  /// [blockBegin, blockEnd), calls f(ownCount, ranges, count) where ranges[0] begins with the
+  /// [blockBegin, blockEnd), calls f(ownCount, ranges, count, total) where ranges[0] begins with the
   /// cell's own ownCount slots (followed by the next cell in x when it is in the same block)
   /// and the others are the non-empty slot runs of its 13 "forward" neighbours (+x, the +y
   /// row, the +z layer). A pair is met either inside one cell (both among the own slots) or
-  /// as (own slot, later slot of the ranges) from exactly one of its two cells. Branch-free
+  /// as (own slot, later slot of the ranges) from exactly one of its two cells; total = the
+  /// ranges' slots. Branch-free
   /// per cell: a table gives each cell's 10 row pieces (absent blocks read an empty block).
   template <class F> void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
     static const ForwardTable table;
@@ -88,13 +89,15 @@ public:
         const int l = std::countr_zero(m);
         SlotRange ranges[ForwardTable::kPieces];
         int count = 0;
+        std::uint32_t total = 0;
         for (const auto& piece : table.pieces[l]) {
           const std::uint32_t* cs = base[piece.block];
           const std::uint32_t s0 = cs[piece.first], s1 = cs[piece.last];
           ranges[count] = {s0, s1};
           count += s1 > s0;
+          total += s1 - s0;
         }
-        f(cellStart_[b * 64 + std::size_t(l) + 1] - cellStart_[b * 64 + std::size_t(l)], ranges, count);
+        f(cellStart_[b * 64 + std::size_t(l) + 1] - cellStart_[b * 64 + std::size_t(l)], ranges, count, total);
       }
     }
   }
