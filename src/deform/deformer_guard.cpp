@@ -7,6 +7,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#endif
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -35,6 +38,110 @@ template <class T> inline void copy8(T* dst, const T* src) {
   std::memcpy(dst, src, 32);
 #endif
 }
+
+// A cell's candidates, gathered contiguously per coordinate (see round 1 below).
+struct Buffer {
+  std::vector<float> x, y, z;
+  std::vector<std::int32_t> tag;
+  void reserve(std::size_t n) {
+    if (tag.size() >= n) return;
+    for (auto* a : {&x, &y, &z}) a->resize(n);
+    tag.resize(n);
+  }
+};
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define SURFWRAP_GUARD_AVX2 1
+// What round 1's pair test of one cell reads and writes.
+struct CellPass {
+  const float *X, *Y, *Z;
+  const std::int32_t* T;
+  const std::uint32_t *nbOff, *nbItem;
+  std::size_t nbCount;
+  const glm::vec3* B;
+  float r2;
+  std::uint8_t* guardFlags;
+};
+
+// Round 1 for one cell with 8-wide AVX2 (chosen at run time): the same operations in the same
+// order as the SSE path below, lane for lane (no FMA), so the same flags on any machine.
+// Written without lambdas: they would not inherit the target.
+__attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& buf, std::vector<std::uint32_t>& mine,
+                                                   std::uint32_t nOwn, const SpatialHash::SlotRange* ranges, int count,
+                                                   std::uint32_t total) {
+  buf.reserve(total + 8);
+  float* const gx = buf.x.data();
+  float* const gy = buf.y.data();
+  float* const gz = buf.z.data();
+  std::int32_t* const tg = buf.tag.data();
+  std::uint32_t at = 0;
+  for (int k = 0; k < count; ++k) {
+    const std::uint32_t s0 = ranges[k].begin, len = ranges[k].end - s0;
+    std::uint32_t c = 0;
+    do {
+      _mm256_storeu_ps(gx + at + c, _mm256_loadu_ps(cp.X + s0 + c));
+      _mm256_storeu_ps(gy + at + c, _mm256_loadu_ps(cp.Y + s0 + c));
+      _mm256_storeu_ps(gz + at + c, _mm256_loadu_ps(cp.Z + s0 + c));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(tg + at + c), _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cp.T + s0 + c)));
+      c += 8;
+    } while (c < len);
+    at += len;
+  }
+  std::uint32_t lastMoved = total;
+  while (lastMoved > 0 && tg[lastMoved - 1] >= 0) --lastMoved;
+  if (lastMoved == 0) return;
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256 rr = _mm256_set1_ps(cp.r2);
+  for (std::uint32_t i = 0; i < nOwn; ++i) {
+    const bool vMoved = tg[i] < 0;
+    const std::uint32_t v = std::uint32_t(tg[i]) & 0x7fffffffu;
+    const std::uint32_t end = vMoved ? total : lastMoved;
+    if (i + 1 >= end) continue;
+    const std::uint32_t row0 = cp.nbOff[v], rowLen = cp.nbOff[v + 1] - row0;
+    const bool rowInRegs = rowLen <= 8 && std::size_t(row0) + 8 <= cp.nbCount;
+    const __m256i row = rowInRegs ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cp.nbItem + row0)) : _mm256_setzero_si256();
+    const __m256i rowValid = _mm256_cmpgt_epi32(_mm256_set1_epi32(std::int32_t(rowLen)), lanes);
+    const __m256 vx = _mm256_set1_ps(gx[i]), vy = _mm256_set1_ps(gy[i]), vz = _mm256_set1_ps(gz[i]);
+    const __m256i first = _mm256_set1_epi32(std::int32_t(i)), last = _mm256_set1_epi32(std::int32_t(end)),
+                  anyV = _mm256_set1_epi32(vMoved ? -1 : 0);
+    bool hit = false;
+    for (std::uint32_t c = (i + 1) & ~7u; c < end; c += 8) {
+      const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(gx + c), vx), dy = _mm256_sub_ps(_mm256_loadu_ps(gy + c), vy),
+                   dz = _mm256_sub_ps(_mm256_loadu_ps(gz + c), vz);
+      const __m256 dn = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
+      const __m256i j = _mm256_add_epi32(_mm256_set1_epi32(std::int32_t(c)), lanes);
+      const __m256i tagU = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tg + c));
+      const __m256i ok = _mm256_and_si256(_mm256_and_si256(_mm256_cmpgt_epi32(j, first), _mm256_cmpgt_epi32(last, j)),
+                                          _mm256_or_si256(anyV, _mm256_srai_epi32(tagU, 31)));
+      unsigned mask = unsigned(_mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(dn, rr, _CMP_NGE_UQ), _mm256_castsi256_ps(ok))));
+      if (mask == 0) continue;
+      alignas(32) float dns[8];
+      _mm256_store_ps(dns, dn);
+      do {
+        const unsigned k = unsigned(std::countr_zero(mask));
+        mask &= mask - 1;
+        const std::uint32_t u = std::uint32_t(tg[c + k]) & 0x7fffffffu;
+        bool edge = false;
+        if (rowInRegs) {
+          edge = _mm256_movemask_epi8(_mm256_and_si256(_mm256_cmpeq_epi32(row, _mm256_set1_epi32(std::int32_t(u))), rowValid)) != 0;
+        } else {
+          for (std::uint32_t e = 0; e < rowLen && !edge; ++e) edge = cp.nbItem[row0 + e] == u;
+        }
+        if (edge) continue;
+        const glm::vec3 d0 = cp.B[u] - cp.B[v];
+        if (dns[k] >= glm::dot(d0, d0)) continue;
+        hit = true;
+        std::uint8_t expected = 0;
+        if (tg[c + k] < 0 && std::atomic_ref<std::uint8_t>(cp.guardFlags[u]).compare_exchange_strong(expected, 1, std::memory_order_relaxed))
+          mine.push_back(u);
+      } while (mask);
+    }
+    std::uint8_t expected = 0;
+    if (hit && vMoved && std::atomic_ref<std::uint8_t>(cp.guardFlags[v]).compare_exchange_strong(expected, 1, std::memory_order_relaxed))
+      mine.push_back(v);
+  }
+}
+#endif
 
 }  // namespace
 
@@ -92,21 +199,22 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
   const std::size_t nbCount = topo_.vertexNeighbours.items.size();
   const glm::vec3* const B = before.data();
-  struct Buffer {
-    std::vector<float> x, y, z;
-    std::vector<std::int32_t> tag;
-    void reserve(std::size_t n) {
-      if (tag.size() >= n) return;
-      for (auto* a : {&x, &y, &z}) a->resize(n);
-      tag.resize(n);
-    }
-  };
   tbb::enumerable_thread_specific<Buffer> buffers;
+#if defined(SURFWRAP_GUARD_AVX2)
+  static const bool useAvx2 = __builtin_cpu_supports("avx2");
+  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, nbCount, B, r2, guardFlags_.data()};
+#endif
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
     Buffer& buf = buffers.local();
     hash.forEachCellForward(r.begin(), r.end(), [&](std::uint32_t nOwn, const detail::SpatialHash::SlotRange* ranges, int count,
                                                      std::uint32_t total) {
+#if defined(SURFWRAP_GUARD_AVX2)
+      if (useAvx2) {
+        cellPairsAvx2(cellPass, buf, mine, nOwn, ranges, count, total);
+        return;
+      }
+#endif
       buf.reserve(total + 8);
       float* const gx = buf.x.data();
       float* const gy = buf.y.data();
