@@ -145,8 +145,14 @@ private:
   }
 
   static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
+  // int(std::floor(x)) for |x| < 2^31 (as before; beyond, both are undefined): without
+  // SSE4.1 std::floor is a ~15-instruction sequence, and the build takes 6 per point.
+  static int floorToInt(float x) {
+    const int i = int(x);  // truncates toward zero
+    return i - int(float(i) > x);
+  }
   glm::ivec3 cellOf(const glm::vec3& p) const {
-    return glm::ivec3(int(std::floor(p.x * inv_)), int(std::floor(p.y * inv_)), int(std::floor(p.z * inv_)));
+    return glm::ivec3(floorToInt(p.x * inv_), floorToInt(p.y * inv_), floorToInt(p.z * inv_));
   }
   static std::uint64_t pack(const glm::ivec3& c) {
     constexpr std::uint64_t mask = (1u << 21) - 1, bias = 1u << 20;
