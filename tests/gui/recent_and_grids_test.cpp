@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "main_window.h"
+#include "surfwrap/core/error.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/io/dicom_write.h"
 #include "surfwrap/io/project_io.h"
@@ -356,4 +357,43 @@ TEST(VdbGridChooser, CancelOpensNothingAndKeepsTheWork) {
   EXPECT_NE(w.lastError().indexOf("junk.vdb"), -1) << w.lastError().toStdString();
   EXPECT_EQ(w.volumeCount(), 1);
   EXPECT_EQ(w.targetVolume(), before);
+}
+
+// The shared words (projects' volopt lines, Open Recent): only non-defaults, round trip,
+// ValueError for anything a project would refuse.
+TEST(ReadOptionWords, RoundTripAndRefuseBadWords) {
+  EXPECT_TRUE(readOptionWords(VolumeReadOptions{}).empty());
+  VolumeReadOptions o;
+  o.inlineByte = 9;
+  o.crosslineByte = 21;
+  o.segyDepth = true;
+  o.segyMinLiveFraction = 0.25;
+  o.dicomSeriesUid = "1.2.3";
+  o.vdbGridName = "den sity%";
+  o.volumeCacheMinBytes = 1;  // machine settings are not words
+  const auto words = readOptionWords(o);
+  ASSERT_EQ(words.size(), 6u);
+  EXPECT_EQ(words[0], (std::pair<std::string, std::string>{"segy-inline-byte", "9"}));
+  EXPECT_EQ(words[5], (std::pair<std::string, std::string>{"vdb-grid", "den%20sity%25"}));
+  VolumeReadOptions back;
+  for (const auto& [k, v] : words) applyReadOptionWord(back, k, v);
+  EXPECT_EQ(back.inlineByte, 9);
+  EXPECT_EQ(back.crosslineByte, 21);
+  EXPECT_TRUE(back.segyDepth);
+  EXPECT_EQ(back.segyMinLiveFraction, 0.25);
+  EXPECT_EQ(back.dicomSeriesUid, "1.2.3");
+  EXPECT_EQ(back.vdbGridName, "den sity%");
+  EXPECT_EQ(back.volumeCacheMinBytes, VolumeReadOptions{}.volumeCacheMinBytes);
+
+  VolumeReadOptions keep = back;
+  EXPECT_THROW(applyReadOptionWord(keep, "segy-inline-byte", "238"), ValueError);
+  EXPECT_THROW(applyReadOptionWord(keep, "segy-min-live", "2"), ValueError);
+  EXPECT_THROW(applyReadOptionWord(keep, "vdb-grid", "a%2"), ValueError);
+  EXPECT_THROW(applyReadOptionWord(keep, "colour", "red"), ValueError);
+  EXPECT_EQ(keep.inlineByte, 9);  // unchanged by the refused words
+  EXPECT_EQ(keep.segyMinLiveFraction, 0.25);
+  EXPECT_EQ(keep.vdbGridName, "den sity%");
+  VolumeReadOptions bad;
+  bad.inlineByte = 0;
+  EXPECT_THROW(readOptionWords(bad), ValueError);
 }
