@@ -78,11 +78,20 @@ struct Slab {
   std::set<std::pair<std::uint32_t, std::uint32_t>> edges;
   // A box 2 voxels thin: shrinking, its two large faces meet within a few steps. Jittered
   // (fixed seed) so pairs sit at all distances and cells.
-  Slab() {
+  // farCopy: a second slab 1e5 voxels away, outside the volume (fixed there by the solid
+  // boundary), so the points' bounding box is too large for the dense block grid and the hash
+  // takes its hash table path.
+  explicit Slab(bool farCopy = false) {
     volume = Volume(Dims{48, 48, 16}, VoxelType::UInt8);
     for (std::int64_t i = 0; i < volume.dims().count(); ++i) volume.setValue(i, 30.0);
     labels = classify(volume, Classifier(TargetRange{128, 255}));
     mesh = test::boxMesh(glm::vec3(6.0f, 6.0f, 6.0f), glm::ivec3(34, 30, 2), 1.0f);
+    if (farCopy) {
+      const auto n = std::uint32_t(mesh.positions.size());
+      const std::size_t nt = mesh.triangles.size();
+      for (std::uint32_t v = 0; v < n; ++v) mesh.positions.push_back(mesh.positions[v] + glm::vec3(1e5f, 0.0f, 0.0f));
+      for (std::size_t t = 0; t < nt; ++t) mesh.triangles.push_back(mesh.triangles[t] + glm::uvec3(n));
+    }
     std::mt19937 rng(17);
     std::uniform_real_distribution<float> jitter(-0.2f, 0.2f);
     for (auto& p : mesh.positions) p += glm::vec3(jitter(rng), jitter(rng), jitter(rng));
@@ -136,6 +145,11 @@ TEST(GuardTest, RevertedSetEqualsBruteForceReference) {
 TEST(GuardTest, RevertedSetEqualsReferenceWithFixedVertices) {
   const Slab s;
   EXPECT_GT(checkAgainstReference(s, 4, 0.3), 20u);
+}
+
+TEST(GuardTest, RevertedSetEqualsReferenceWithWidelySpreadPoints) {
+  const Slab s(true);
+  EXPECT_GT(checkAgainstReference(s, 4, 0.0), 100u);
 }
 
 TEST(GuardTest, SameBitsForAnyThreadCount) {
