@@ -6,7 +6,7 @@
 // table) maps a block to its 64 cells, so the 27 cells around a point live in one or a few
 // blocks instead of 27 scattered slots. The points are stored sorted by cell (CSR), each with
 // a copy of its position in separate x / y / z arrays, so a query reads contiguous runs
-// (4 candidates per SIMD load) instead of chasing a linked list through 1M random vertex
+// (4 or 8 candidates per SIMD load) instead of chasing a linked list through 1M random vertex
 // slots (that pointer chase dominated Prevent Intersections).
 #include <algorithm>
 #include <bit>
@@ -56,7 +56,8 @@ public:
   };
   std::size_t blockCount() const { return blockCoord_.size(); }
   std::uint32_t pointAt(std::uint32_t slot) const { return order_[slot]; }
-  /// Per-slot arrays (structure of arrays), each readable kPad slots past the last one.
+  /// Per-slot arrays (structure of arrays); xs, ys, zs and tags are readable kPad slots past
+  /// the last one (for whole SIMD loads), order is not.
   static constexpr std::size_t kPad = 8;
   const std::uint32_t* order() const { return order_.data(); }
   const float* xs() const { return x_.data(); }
@@ -65,13 +66,13 @@ public:
   const std::int32_t* tags() const { return tag_.data(); }
 
   /// Each pair of points in neighbouring cells once: for every non-empty cell of blocks
-  /// [blockBegin, blockEnd), calls f(ownCount, ranges, count, total) where ranges[0] begins with the
-  /// cell's own ownCount slots (followed by the next cell in x when it is in the same block)
-  /// and the others are the non-empty slot runs of its 13 "forward" neighbours (+x, the +y
-  /// row, the +z layer). A pair is met either inside one cell (both among the own slots) or
-  /// as (own slot, later slot of the ranges) from exactly one of its two cells; total = the
-  /// ranges' slots. Branch-free
-  /// per cell: a table gives each cell's 10 row pieces (absent blocks read an empty block).
+  /// [blockBegin, blockEnd), calls f(ownCount, ranges, count, total) where ranges[0] begins
+  /// with the cell's own ownCount slots (followed by the next cell in x when it is in the same
+  /// block) and the others are the non-empty slot runs of its 13 "forward" neighbours (+x, the
+  /// +y row, the +z layer); total = the ranges' slots. A pair is met either inside one cell
+  /// (both among the own slots) or as (own slot, later slot of the ranges) from exactly one of
+  /// its two cells. Branch-free per cell: a table gives each cell's 10 row pieces (absent
+  /// blocks read an empty block).
   template <class F> void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
     static const ForwardTable table;
     static const std::uint32_t noBlock[65] = {};
