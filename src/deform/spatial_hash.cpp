@@ -112,10 +112,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
           blockCoord_[b++] = glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2);
         }
     });
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t v = r.begin(); v < r.end(); ++v) pointBlock_[v] = std::uint32_t(dense_[pointBlock_[v]]);
-    });
-    sortIntoSlots(points, marks, markBits);
+    sortIntoSlots(points, marks, markBits, true);
     return;
   }
   // Widely spread points: a hash table of blocks, numbered in order of first appearance.
@@ -153,7 +150,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
       pointBlock_[v] = std::uint32_t(lastBlock);
     }
     if (!full) {
-      sortIntoSlots(points, marks, markBits);
+      sortIntoSlots(points, marks, markBits, false);
       return;
     }
     capacity *= 4;
@@ -161,7 +158,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
 }
 
 void SpatialHash::sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks,
-                                std::uint8_t markBits) {
+                                std::uint8_t markBits, bool fromDense) {
   const std::size_t n = points.size(), nb = blockCoord_.size();
   const bool withMarks = !marks.empty();
   // Level 1: counting sort by block, stable in point index: each part of the points counts
@@ -172,7 +169,10 @@ void SpatialHash::sortIntoSlots(std::span<const glm::vec3> points, std::span<con
   parallelParts(parts, [&](std::size_t k) {
     std::uint32_t* count = chunkCount_.data() + k * nb;
     std::fill(count, count + nb, 0u);
-    for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v) ++count[pointBlock_[v]];
+    const std::size_t v0 = partBegin(n, parts, k), v1 = partBegin(n, parts, k + 1);
+    if (fromDense)  // dense grid index -> block number, in the same pass
+      for (std::size_t v = v0; v < v1; ++v) pointBlock_[v] = std::uint32_t(dense_[pointBlock_[v]]);
+    for (std::size_t v = v0; v < v1; ++v) ++count[pointBlock_[v]];
   });
   blockStart_.resize(nb + 1);
   blockStart_[0] = 0;

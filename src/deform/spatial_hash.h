@@ -174,7 +174,9 @@ private:
     }
   }
 
-  void sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks, std::uint8_t markBits);
+  // fromDense: pointBlock_ holds dense grid indices (mapped to block numbers on the way).
+  void sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks, std::uint8_t markBits,
+                     bool fromDense);
 
   // Per local cell of a block, its forward neighbourhood as 10 pieces of x rows, each within
   // one block: cells [first, last) of the block at offset index `block` (18 = none).
