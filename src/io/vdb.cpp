@@ -96,7 +96,7 @@ public:
       for (const std::uint64_t w : mask) count += std::uint64_t(__builtin_popcountll(w));
     }
     const std::uint64_t expected = count * (info->meta->halfFloat() ? 2 : sizeof(ValueT));
-    const std::string values = std::to_string(count) + " values (" + std::to_string(expected) + " bytes)";
+    const auto values = [&] { return std::to_string(count) + " values (" + std::to_string(expected) + " bytes)"; };
     char last;
     if (!(compression & (COMPRESS_BLOSC | COMPRESS_ZIP))) {
       if (expected > 0) readAt(pos + std::int64_t(expected) - 1, &last, 1, "values");
@@ -108,7 +108,7 @@ public:
     if (n <= 0) {  // stored uncompressed: exactly the values (OpenVDB reads -n bytes into them)
       if (n == INT64_MIN || std::uint64_t(-n) != expected)
         fail("claim " + std::to_string(n == INT64_MIN ? UINT64_MAX : std::uint64_t(-n)) + " uncompressed bytes for " +
-             values);
+             values());
       if (expected > 0) readAt(pos + std::int64_t(expected) - 1, &last, 1, "values");
       return;
     }
@@ -117,7 +117,7 @@ public:
     const bool blosc = compression & COMPRESS_BLOSC;
     const std::uint64_t most = expected + (blosc ? 16 : 0);
     if (std::uint64_t(n) > most)
-      fail("claim a " + std::to_string(n) + "-byte compressed chunk for " + values + "; at most " +
+      fail("claim a " + std::to_string(n) + "-byte compressed chunk for " + values() + "; at most " +
            std::to_string(most) + " bytes are possible");
     readAt(pos + n - 1, &last, 1, "compressed chunk");
     if (blosc) {
@@ -130,7 +130,7 @@ public:
       std::memcpy(&cbytes, header + 12, 4);
       if (nbytes != expected || cbytes > std::uint64_t(n))
         fail("hold a blosc chunk of " + std::to_string(cbytes) + " bytes unpacking to " + std::to_string(nbytes) +
-             " in " + std::to_string(n) + " bytes, for " + values);
+             " in " + std::to_string(n) + " bytes, for " + values());
     }
   }
 

@@ -573,7 +573,14 @@ TEST_F(VdbTest, BigSparseGridOpensDelayLoadedWithBoundedHeap) {
               fileBytes / 1e6, treeBytes / 1e6, delayedTreeBytes / 1e6, denseBytes / 1e6, growth / 1e6, seconds);
   ASSERT_EQ(v.dims(), (Dims{512, 512, 320}));
   EXPECT_GT(treeBytes, 160ull << 20);
-  EXPECT_LT(growth, 80ull << 20) << "tree " << treeBytes << " + dense " << denseBytes;
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan keeps freed blocks in its quarantine (256 MB): the values of every leaf already
+  // converted and released (81920 x 2 KB) may still count. Still far below tree + dense.
+  const std::uint64_t allowed = (80ull << 20) + 81920ull * 512 * 4;
+#else
+  const std::uint64_t allowed = 80ull << 20;
+#endif
+  EXPECT_LT(growth, allowed) << "tree " << treeBytes << " + dense " << denseBytes;
   EXPECT_EQ(std::distance(fs::directory_iterator(o.volumeCacheDir), fs::directory_iterator()), 1);
 
   // Every voxel: the leaf's value, the one varied voxel, background between leaves.
