@@ -2,7 +2,8 @@
 # The WHOLE test suite under AddressSanitizer + UBSan (issue 8 item 5): configures the
 # debug-asan preset with the GUI (build-asan/), builds everything, runs every label. The
 # GUI suite runs under xvfb-run like scripts/test.sh. Exit status: non-zero if any test
-# failed. About 40 min here on two shared cores from scratch; see docs/robustness.md.
+# failed. Tests take about 20 min on this 2-core machine (13 Dec: io/cli/drape 13 min,
+# gui 4 min, core/painter/deform 1-2 min), plus the build; see docs/robustness.md.
 #
 #   scripts/asan-all.sh            # configure, build, run all
 #   scripts/asan-all.sh -n         # no build (reuse build-asan as it is)
