@@ -6,7 +6,7 @@ PKGS=(build-essential cmake ninja-build pkg-config ccache
       libvtk9-dev libopenvdb-dev libboost-iostreams-dev libglm-dev libtbb-dev zlib1g-dev
       libsegyio-dev python3-segyio libgdcm-dev
       libgtest-dev libgmock-dev libbenchmark-dev
-      xvfb xauth mricron-data)
+      xvfb xauth mricron-data locales)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

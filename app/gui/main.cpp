@@ -6,6 +6,8 @@
 // the paint (tests/gui/crash_recovery_test.cpp).
 #include <cstdio>
 
+#include <clocale>
+
 #include <QApplication>
 #include <QCommandLineParser>
 #include <QSignalSpy>
@@ -61,6 +63,12 @@ std::optional<Stroke> parseStroke(const QString& spec) {
 
 int main(int argc, char** argv) {
   QApplication app(argc, argv);
+  // QCoreApplication sets the C library's locale from the environment (setlocale(LC_ALL, "")).
+  // Every number the libraries write or parse (projects, reports, Z-grids, headers) goes through
+  // the C library, so in a decimal-comma locale a project would be written as "elasticity 0,5"
+  // and refused on reopening. Numbers stay in the C locale; the rest (text, collation) follows
+  // the user's.
+  std::setlocale(LC_NUMERIC, "C");
   QApplication::setOrganizationName("SurfaceWrapping");
   QApplication::setApplicationName("surfwrap-gui");
   QApplication::setApplicationVersion("0.1.0");

@@ -1,5 +1,7 @@
 // GoogleTest main for the GUI suite: widgets need one QApplication for the whole run.
 // Tests run under xvfb-run (QT_QPA_PLATFORM defaults to xcb there).
+#include <clocale>
+
 #include <QApplication>
 #include <QDir>
 #include <QSettings>
@@ -12,6 +14,7 @@ int main(int argc, char** argv) {
   const QByteArray dataHome = (QDir::tempPath() + "/surfwrap-gui-tests-" + QString::number(::getpid()) + "/data").toUtf8();
   qputenv("XDG_DATA_HOME", dataHome);
   QApplication app(argc, argv);
+  std::setlocale(LC_NUMERIC, "C");  // as app/gui/main.cpp: numbers in the C locale
   // Remembered settings (window geometry, parameters, recent files) must neither leak
   // into nor come from the user's real configuration.
   QApplication::setOrganizationName("SurfaceWrappingTests");
