@@ -42,9 +42,18 @@ Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, De
   if (volume_.empty() || labels_.empty()) throw ValueError("the target volume is empty");
   if (!(labels_.dims() == volume_.dims()) || labels_.type() != VoxelType::UInt8)
     throw ValueError("the target labels must be a uint8 volume on the target's grid");
-  for (const auto& p : mesh_.positions)
+  // Index space: a vertex a million voxels outside the volume is a unit or coordinate mistake
+  // (and would overflow the cell indices of Prevent Intersections' hash).
+  const glm::vec3 far(float(volume_.nx()) + 1e6f, float(volume_.ny()) + 1e6f, float(volume_.nz()) + 1e6f);
+  for (std::size_t v = 0; v < mesh_.positions.size(); ++v) {
+    const glm::vec3 p = mesh_.positions[v];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
       throw ValueError("the basis mesh has a vertex with a non-finite coordinate");
+    if (p.x < -1e6f || p.y < -1e6f || p.z < -1e6f || p.x > far.x || p.y > far.y || p.z > far.z)
+      throw ValueError("basis mesh vertex " + std::to_string(v) + " lies at (" + std::to_string(p.x) + ", " +
+                       std::to_string(p.y) + ", " + std::to_string(p.z) +
+                       ") voxels, more than a million voxels outside the volume (wrong coordinates or units?)");
+  }
   topo_ = MeshTopology::build(mesh_);  // validates the triangles
   guardRadius_ = 1.1 * meanEdgeLength(mesh_, topo_);
   positions_ = mesh_.positions;
@@ -233,6 +242,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // pile up at a shrinking box edge and its flanks run past it (the cell-2 salt dome folded
   // there from step 530). The motion of the step is still measured from M_i.
   const glm::vec3* const R = relaxTangentially(canFold ? params_.tangentialSubsteps : 0);
+  const bool relaxed = R != positions_.data();
 
   // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
   // members the compiler would reload every vector's data pointer after each of them.
@@ -290,6 +300,8 @@ StepStats Deformer::pass(const PassOptions& opt) {
         r += c * lap;
       }
     }
+    // The in-plane redistribution is part of this step's motion: constrained and capped with it.
+    if (relaxed) r += p - p0;
     switch (constraint) {
       case DeformationConstraint::None: r.z *= zScale; break;
       case DeformationConstraint::NoTime: r.z = 0.0f; break;
@@ -297,7 +309,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     }
     const float rlen = glm::length(r);
     if (rlen > 1.0f) r /= rlen;  // eq. 3.5: at most one voxel per iteration
-    glm::vec3 q = p + r;
+    glm::vec3 q = p0 + r;
     if (!solid) q = glm::clamp(q, glm::vec3(0.0f), hi);
     // Voxel test at the new position: nearest voxel, either target range.
     const float fi = std::floor(q.x + 0.5f), fj = std::floor(q.y + 0.5f), fk = std::floor(q.z + 0.5f);

@@ -8,10 +8,12 @@
 
 #include <tbb/global_control.h>
 
+#include "surfwrap/core/classification.h"
 #include "surfwrap/core/error.h"
 #include "surfwrap/core/label_metrics.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/core/voxelize.h"
+#include "surfwrap/deform/deformer.h"
 #include "surfwrap/deform/wrap_session.h"
 #include "surfwrap/painter/basis_mesh.h"
 
@@ -144,6 +146,59 @@ TEST(BoxBasis, FoldGuardIsDeterministicAndCacheExact) {
   ASSERT_EQ(fresh.steps, 38u);
   EXPECT_TRUE(sameBits(two.at37, fresh.at37));  // cached state == fresh recomputation
   EXPECT_EQ(two.states37, fresh.states37);
+}
+
+// The tangential sub-steps are part of the step's motion: NoTime keeps every k, and no vertex
+// moves more than one voxel per step (eq. 3.5), the bound Prevent Intersections relies on.
+TEST(BoxBasis, FoldGuardSubstepsObeyTheConstraintAndTheOneVoxelCap) {
+  DeformParams p = foldGuard();
+  p.tangentialSubsteps = 64;  // the most redistribution there can be
+  p.constraint = DeformationConstraint::NoTime;
+  p.maxSteps = 60;
+  WrapSession s(volumeBoxBasis(sphere().volume, 2), sphere().volume, Classifier(sphere().range), p);
+  s.run();
+  ASSERT_GT(s.stepCount(), 50u);
+  std::vector<glm::vec3> first, prev, cur;
+  s.positionsAt(0, first);
+  prev = first;
+  double maxStep = 0.0, maxInPlane = 0.0;
+  for (std::size_t k = 1; k < s.stepCount(); ++k) {
+    s.positionsAt(k, cur);
+    for (std::size_t v = 0; v < cur.size(); ++v) {
+      ASSERT_EQ(cur[v].z, first[v].z) << "vertex " << v << " step " << k;
+      maxStep = std::max(maxStep, double(glm::length(cur[v] - prev[v])));
+      maxInPlane = std::max(maxInPlane, double(std::hypot(cur[v].x - prev[v].x, cur[v].y - prev[v].y)));
+    }
+    prev = cur;
+  }
+  EXPECT_LE(maxStep, 1.0 + 1e-5);
+  EXPECT_GT(maxInPlane, 0.05);  // it did move (in i and j)
+
+  // ZScale scales the redistribution's k part as well: with a tiny scale nothing moves in k.
+  p.constraint = DeformationConstraint::None;
+  p.zScale = 1e-30;
+  p.maxSteps = 20;
+  WrapSession z(volumeBoxBasis(sphere().volume, 2), sphere().volume, Classifier(sphere().range), p);
+  z.run();
+  z.positionsAt(z.stepCount() - 1, cur);
+  for (std::size_t v = 0; v < cur.size(); ++v) ASSERT_NEAR(cur[v].z, first[v].z, 1e-6) << "vertex " << v;
+}
+
+// A basis in the wrong units (e.g. world millimetres of a far-away origin read as voxels):
+// one clear error instead of an overflow in the guard's hash.
+TEST(BoxBasis, BasisFarOutsideTheVolumeIsRefused) {
+  TriMesh m = volumeBoxBasis(sphere().volume, 4);
+  m.positions[3].y = 1e12f;
+  Volume labels = classify(sphere().volume, Classifier(sphere().range));
+  try {
+    Deformer d(m, sphere().volume, labels, foldGuard());
+    FAIL() << "accepted a vertex at y = 1e12";
+  } catch (const ValueError& e) {
+    EXPECT_NE(std::string(e.what()).find("basis mesh vertex 3 lies at"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside the volume"), std::string::npos) << e.what();
+  }
+  m.positions[3].y = -5e5f;  // far, but within a million voxels: accepted
+  EXPECT_NO_THROW(Deformer(m, sphere().volume, labels, {}));
 }
 
 // Draping (TimeOnly) keeps the thesis model bit for bit: a height field cannot fold.
