@@ -776,14 +776,16 @@ bool MainWindow::loadDemo(const QString& name, int size, int paintCell) {
   }
 }
 
-QString MainWindow::chooseDicomSeries(const QString& path) {
+QString MainWindow::chooseDicomSeries(const QString& path, const QString& gone) {
   std::vector<DicomSeriesChoice> series;
   try {
     series = dicomSeriesChoices(path);
   } catch (const Error&) {
     return {};  // not a readable DICOM folder: the reader's own error is reported
   }
-  if (series.size() < 2) return {};
+  // A remembered series that has gone is asked about even when one is left: a different
+  // series than the project or Recent entry named is opened only when the user says so.
+  if (series.size() < (gone.isEmpty() ? 2u : 1u)) return {};
   QStringList labels;
   for (const auto& c : series) labels << c.label;
   int chosen = -1;
@@ -791,38 +793,92 @@ QString MainWindow::chooseDicomSeries(const QString& path) {
     chosen = seriesChooser_(labels);
   } else if (interactive_) {
     bool ok = false;
-    const QString item = QInputDialog::getItem(this, "Open DICOM Folder",
-                                               QString("%1 holds %2 series. Open which one?").arg(path).arg(series.size()),
-                                               labels, 0, false, &ok);
+    const QString question =
+        gone.isEmpty() ? QString("%1 holds %2 series. Open which one?").arg(path).arg(series.size())
+                       : QString("%1: the series %2 remembered for this folder is no longer in it; open which one?").arg(path, gone);
+    const QString item = QInputDialog::getItem(this, "Open DICOM Folder", question, labels, 0, false, &ok);
     if (ok) chosen = int(labels.indexOf(item));
   }
   return chosen >= 0 && chosen < int(series.size()) ? series[std::size_t(chosen)].uid : QString();
 }
 
-bool MainWindow::chooseVdbGrid(const QString& path, VolumeReadOptions& options) {
-  if (!options.vdbGridName.empty() || fileExtension(path.toStdString()) != ".vdb") return true;
+namespace {
+std::vector<VdbGridInfo> readableGrids(const QString& path) {
   std::vector<VdbGridInfo> floats;
   for (auto& g : listVdbGrids(path.toStdString()))
     if (g.readable) floats.push_back(std::move(g));
-  if (floats.size() < 2) return true;  // one float grid (or none: the reader says so)
+  return floats;
+}
+
+QStringList gridLabels(const std::vector<VdbGridInfo>& floats) {
   QStringList labels;
   for (const auto& g : floats)
     labels << (g.activeVoxels >= 0 ? QString("%1 (%2, %3 active voxels)").arg(qs(g.name), qs(g.valueType)).arg(g.activeVoxels)
                                    : QString("%1 (%2)").arg(qs(g.name), qs(g.valueType)));
-  int chosen = 0;  // not interactive and no chooser: the reader's default, the first float grid
-  if (gridChooser_) {
-    chosen = gridChooser_(labels);
-  } else if (interactive_) {
-    bool ok = false;
-    const QString item = QInputDialog::getItem(this, "Open OpenVDB File",
-                                               QString("%1 holds %2 float grids. Open which one?").arg(path).arg(floats.size()),
-                                               labels, 0, false, &ok);
-    chosen = ok ? int(labels.indexOf(item)) : -1;
-  }
+  return labels;
+}
+}  // namespace
+
+int MainWindow::askVdbGrid(const QStringList& labels, const QString& question, int fallback) {
+  if (gridChooser_) return gridChooser_(labels);
+  if (!interactive_) return fallback;
+  bool ok = false;
+  const QString item = QInputDialog::getItem(this, "Open OpenVDB File", question, labels, 0, false, &ok);
+  return ok ? int(labels.indexOf(item)) : -1;
+}
+
+bool MainWindow::chooseVdbGrid(const QString& path, VolumeReadOptions& options) {
+  // A remembered name is read as it is (no listing on every reopen); if it has gone from
+  // the file the read fails and reaskIfGone asks again.
+  if (!options.vdbGridName.empty() || fileExtension(path.toStdString()) != ".vdb") return true;
+  const std::vector<VdbGridInfo> floats = readableGrids(path);
+  if (floats.size() < 2) return true;  // one float grid (or none: the reader says so)
+  // Not interactive and no chooser: the reader's default, the first float grid.
+  const int chosen = askVdbGrid(gridLabels(floats), QString("%1 holds %2 float grids. Open which one?").arg(path).arg(floats.size()), 0);
   if (chosen < 0 || chosen >= int(floats.size())) return false;
   // Recorded by name, so projects, autosaves and Open Recent reopen this grid.
   options.vdbGridName = floats[std::size_t(chosen)].name;
   return true;
+}
+
+MainWindow::Reask MainWindow::reaskIfGone(const QString& path, VolumeReadOptions& options, QString& notice) {
+  if (!options.vdbGridName.empty() && fileExtension(path.toStdString()) == ".vdb") {
+    std::vector<VdbGridInfo> floats;
+    try {
+      floats = readableGrids(path);
+    } catch (const Error&) {
+      return Reask::NotGone;  // unreadable now: the reader's error stands
+    }
+    const bool present = std::any_of(floats.begin(), floats.end(), [&](const VdbGridInfo& g) { return g.name == options.vdbGridName; });
+    // Not interactive and no chooser: the reader's single error, which lists the grids the
+    // file holds (silently opening another grid would change the user's data).
+    if (present || floats.empty() || (!gridChooser_ && !interactive_)) return Reask::NotGone;
+    notice = QString("the grid '%1' remembered for this file is no longer in it").arg(qs(options.vdbGridName));
+    const QString question = QString("%1: %2; open which one?").arg(path, notice);
+    statusBar()->showMessage(question, 10000);
+    const int chosen = askVdbGrid(gridLabels(floats), question, -1);
+    if (chosen < 0 || chosen >= int(floats.size())) return Reask::Cancelled;
+    options.vdbGridName = floats[std::size_t(chosen)].name;
+    return Reask::Chosen;
+  }
+  if (!options.dicomSeriesUid.empty() && QFileInfo(path).isDir()) {
+    std::vector<DicomSeriesChoice> series;
+    try {
+      series = dicomSeriesChoices(path);
+    } catch (const Error&) {
+      return Reask::NotGone;
+    }
+    const QString uid = qs(options.dicomSeriesUid);
+    const bool present = std::any_of(series.begin(), series.end(), [&](const DicomSeriesChoice& c) { return c.uid == uid; });
+    if (present || series.empty() || (!seriesChooser_ && !interactive_)) return Reask::NotGone;
+    notice = QString("the series %1 remembered for this folder is no longer in it").arg(uid);
+    statusBar()->showMessage(QString("%1: %2; open which one?").arg(path, notice), 10000);
+    const QString chosen = chooseDicomSeries(path, uid);
+    if (chosen.isEmpty()) return Reask::Cancelled;
+    options.dicomSeriesUid = chosen.toStdString();
+    return Reask::Chosen;
+  }
+  return Reask::NotGone;
 }
 
 bool MainWindow::openSegyWithOptions(const QString& path) {
@@ -863,6 +919,18 @@ bool MainWindow::openVolume(const QString& path, const VolumeReadOptions& option
   } catch (const Error& e) {
     QApplication::restoreOverrideCursor();
     const QString what = QString::fromUtf8(e.what());
+    // A remembered grid or series (Open Recent) that has gone: ask again (review s3, 4).
+    VolumeReadOptions again = options;
+    QString notice;
+    switch (reaskIfGone(path, again, notice)) {
+      case Reask::Chosen:
+        return openVolume(path, again);  // success records the answer in readOptions and Recent
+      case Reask::Cancelled:
+        reportError(QString("Cannot open %1: %2 and none was chosen").arg(path, notice));
+        return false;
+      case Reask::NotGone:
+        break;
+    }
     // A DICOM folder with several series: ask which one instead of failing (audit 8).
     if (options.dicomSeriesUid.empty() && QFileInfo(path).isDir()) {
       std::size_t seriesCount = 0;

@@ -70,12 +70,13 @@ public:
   /// interactive, else cancel.
   void setSeriesChooser(std::function<int(const QStringList& series)> chooser) { seriesChooser_ = std::move(chooser); }
   /// The UID the user picks among the series of DICOM folder `path` (empty: cancelled, or
-  /// the folder does not hold several series).
-  QString chooseDicomSeries(const QString& path);
+  /// the folder does not hold several series). With `gone` (a remembered UID the folder no
+  /// longer holds) the question says so and is asked even for a single series.
+  QString chooseDicomSeries(const QString& path, const QString& gone = {});
   /// Picks one of an OpenVDB file's float/double grids when it holds several (labels
   /// "NAME (TYPE, N active voxels)", from listVdbGrids); returns its index or -1 to cancel.
   /// Default: a list dialog when interactive, else the first float grid (the reader's
-  /// default).
+  /// default). Also asked (with no default) when a remembered grid has gone from the file.
   void setGridChooser(std::function<int(const QStringList& grids)> chooser) { gridChooser_ = std::move(chooser); }
   /// File > Open Recent, as the menu does it: reopens `path` with the reading options
   /// remembered for it (SEG-Y bytes, DICOM series, VDB grid; none remembered = defaults).
@@ -231,12 +232,21 @@ private:
   /// For a .vdb holding several float grids whose grid is not chosen yet: asks which one
   /// and sets options.vdbGridName. False if the user cancelled. Throws the listing's errors.
   bool chooseVdbGrid(const QString& path, VolumeReadOptions& options);
+  /// The grid index the user picks among `labels` with `question` (-1: cancelled);
+  /// `fallback` when not interactive and no chooser is set.
+  int askVdbGrid(const QStringList& labels, const QString& question, int fallback);
+  /// After a failed read: was it a remembered grid or series (Open Recent, a project's
+  /// volopt) that the file or folder no longer holds? If so, says so and asks again with the
+  /// current list; Chosen puts the answer in `options`, `notice` gets what has gone.
+  enum class Reask { NotGone, Chosen, Cancelled };
+  Reask reaskIfGone(const QString& path, VolumeReadOptions& options, QString& notice);
   bool maybeSave();
   ProjectFile currentProject() const;
   QString dialogFolder() const;
 
   bool interactive_ = true;
   bool dirty_ = false;
+  bool reasked_ = false;  // openProject: a gone grid/series was chosen again (unsaved change)
   bool autosaveDirty_ = false;  // changed since the last autosave
   QString autosavePath_;
   QTimer* autosaveTimer_ = nullptr;

@@ -138,12 +138,27 @@ bool MainWindow::saveProjectTo(const QString& path) {
 Volume MainWindow::readVolumeAsking(const std::string& path, VolumeReadOptions& options) {
   // The project's reading options say which series; a project without one (older files),
   // or whose series has gone from the folder, asks again. Likewise which grid of a .vdb
-  // holding several float grids (older projects name none).
+  // holding several float grids (older projects name none, or the named one has gone).
   if (!chooseVdbGrid(qs(path), options)) throw CancelledError();
   try {
     return readVolume(path, options);
   } catch (const Error&) {
-    if (!QFileInfo(qs(path)).isDir()) throw;
+    VolumeReadOptions again = options;
+    QString notice;
+    switch (reaskIfGone(qs(path), again, notice)) {
+      case Reask::Chosen: {
+        Volume v = readVolume(path, again);
+        options = again;  // the volume's readOptions: the next save keeps the new answer
+        reasked_ = true;
+        return v;
+      }
+      case Reask::Cancelled:
+        throw CancelledError();
+      case Reask::NotGone:
+        break;
+    }
+    // No series named (older projects): ask when the folder holds several.
+    if (!options.dicomSeriesUid.empty() || !QFileInfo(qs(path)).isDir()) throw;
     const QString uid = chooseDicomSeries(qs(path));
     if (uid.isEmpty()) throw;
     VolumeReadOptions o = options;
@@ -169,6 +184,7 @@ bool MainWindow::openProject(const QString& path) {
     VolumeReadOptions options;
   };
   std::vector<ReadVolume> vols;
+  reasked_ = false;
   try {
     p = loadProject(path.toStdString());
     const bool wrap = p.process == "wrapping";
@@ -227,6 +243,9 @@ bool MainWindow::openProject(const QString& path) {
   addRecent(path);
   dirty_ = false;
   updateTitle();
+  // The project file still names the grid or series that has gone: the new answer is an
+  // unsaved change, so closing asks to save it.
+  if (reasked_) markDirty();
   if (p.step >= 0 && !p.basis.empty()) {
     // Cached steps are not stored: re-run, then replay Tighten Mesh and show the saved step.
     pendingStep_ = p.step;

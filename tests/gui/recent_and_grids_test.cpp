@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 // OpenVDB before Qt: Qt's `foreach` keyword macro breaks OpenVDB's headers.
 #include <openvdb/io/File.h>
@@ -13,6 +15,7 @@
 #include <QMenu>
 #include <QRegularExpression>
 #include <QSettings>
+#include <QStatusBar>
 
 #include <gtest/gtest.h>
 
@@ -109,6 +112,22 @@ void writeGrids(const std::string& path, bool twoFloats = true) {
   }
   openvdb::io::File f(path);
   f.write(grids);
+  f.close();
+}
+
+// Float grids named `grids[i].first` with `grids[i].second` active voxels along x (so the
+// volume read from each has that nx): the same file rewritten with other grids.
+void writeFloatGrids(const std::string& path, const std::vector<std::pair<std::string, int>>& grids) {
+  openvdb::initialize();
+  openvdb::GridPtrVec out;
+  for (const auto& [name, n] : grids) {
+    auto g = openvdb::FloatGrid::create(0.0f);
+    g->setName(name);
+    for (int x = 0; x < n; ++x) g->tree().setValue(openvdb::Coord(x, 0, 0), 1.0f + float(x));
+    out.push_back(g);
+  }
+  openvdb::io::File f(path);
+  f.write(out);
   f.close();
 }
 
@@ -357,6 +376,232 @@ TEST(VdbGridChooser, CancelOpensNothingAndKeepsTheWork) {
   EXPECT_NE(w.lastError().indexOf("junk.vdb"), -1) << w.lastError().toStdString();
   EXPECT_EQ(w.volumeCount(), 1);
   EXPECT_EQ(w.targetVolume(), before);
+}
+
+// Review s3, finding 4: a grid remembered by Open Recent or a project that the file no
+// longer holds asks again with the current grids (saying why); the answer replaces it.
+TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
+  FreshRecent fresh;
+  const fs::path dir = tempDir("vdbgone");
+  const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
+  const QString project = QString::fromStdString((dir / "p.swproj").string());
+  writeFloatGrids(vdb.toStdString(), {{"density", 3}, {"temperature", 2}});
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    w.setGridChooser([](const QStringList&) { return 1; });
+    ASSERT_TRUE(w.openVolume(vdb)) << w.lastError().toStdString();
+    ASSERT_EQ(w.targetReadOptions()->vdbGridName, "temperature");
+    ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  }
+  // The file is rewritten: "temperature" has gone, "pressure" is new.
+  writeFloatGrids(vdb.toStdString(), {{"density", 3}, {"pressure", 4}});
+  QStringList offered;
+  QString shown;
+  int asked = 0;
+  const auto pickPressure = [&](MainWindow& w) {
+    w.setGridChooser([&, pw = &w](const QStringList& grids) {
+      ++asked;
+      offered = grids;
+      shown = pw->statusBar()->currentMessage();
+      return int(grids.indexOf(QRegularExpression("pressure .*")));
+    });
+  };
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    pickPressure(w);
+    QAction* a = recentAction(w, vdb);
+    ASSERT_NE(a, nullptr);
+    a->trigger();
+    ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
+    EXPECT_EQ(asked, 1);
+    EXPECT_EQ(offered, (QStringList{"density (float, 3 active voxels)", "pressure (float, 4 active voxels)"}));
+    EXPECT_NE(shown.indexOf("the grid 'temperature' remembered for this file is no longer in it; open which one?"), -1)
+        << shown.toStdString();
+    EXPECT_EQ(w.targetVolume()->nx(), 4);  // pressure
+    EXPECT_EQ(w.targetReadOptions()->vdbGridName, "pressure");
+    EXPECT_EQ(QSettings().value("files/recentOptions").toStringList().filter("vdb-grid pressure\t").size(), 1);
+  }
+  {
+    // The Recent entry now names "pressure": no question the next time.
+    MainWindow w;
+    w.setInteractive(false);
+    pickPressure(w);
+    recentAction(w, vdb)->trigger();
+    ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
+    EXPECT_EQ(asked, 1);
+    EXPECT_EQ(w.targetVolume()->nx(), 4);
+  }
+  {
+    // Not interactive and no chooser: the reader's one error, naming the grids there are.
+    MainWindow w;
+    w.setInteractive(false);
+    EXPECT_FALSE(w.openProject(project));
+    EXPECT_NE(w.lastError().indexOf("no grid named 'temperature'"), -1) << w.lastError().toStdString();
+    EXPECT_NE(w.lastError().indexOf("pressure"), -1) << w.lastError().toStdString();
+    EXPECT_EQ(w.volumeCount(), 0);
+  }
+  // The project (volopt vdb-grid temperature) asks too; the answer is an unsaved change
+  // that the next save keeps.
+  MainWindow w;
+  w.setInteractive(false);
+  pickPressure(w);
+  ASSERT_TRUE(w.openProject(project)) << w.lastError().toStdString();
+  EXPECT_EQ(asked, 2);
+  EXPECT_NE(shown.indexOf("'temperature' remembered"), -1) << shown.toStdString();
+  EXPECT_EQ(w.targetVolume()->nx(), 4);
+  EXPECT_EQ(w.targetReadOptions()->vdbGridName, "pressure");
+  EXPECT_TRUE(w.isDirty());
+  ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).vdbGridName, "pressure");
+  MainWindow again;
+  again.setInteractive(false);
+  pickPressure(again);
+  ASSERT_TRUE(again.openProject(project)) << again.lastError().toStdString();
+  EXPECT_EQ(asked, 2);
+  EXPECT_FALSE(again.isDirty());
+}
+
+TEST(VdbGridChooser, CancellingTheQuestionForAGoneGridKeepsTheWork) {
+  FreshRecent fresh;
+  const fs::path dir = tempDir("vdbgonecancel");
+  const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
+  const QString project = QString::fromStdString((dir / "p.swproj").string());
+  writeFloatGrids(vdb.toStdString(), {{"density", 3}, {"temperature", 2}});
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    w.setGridChooser([](const QStringList&) { return 1; });
+    ASSERT_TRUE(w.openVolume(vdb)) << w.lastError().toStdString();
+    ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  }
+  // Even a single grid left is asked about, not opened in place of the remembered one.
+  writeFloatGrids(vdb.toStdString(), {{"pressure", 4}});
+  const QStringList recentBefore = QSettings().value("files/recentOptions").toStringList();
+  ASSERT_EQ(recentBefore.filter("vdb-grid temperature\t").size(), 1);
+  MainWindow w;
+  w.setInteractive(false);
+  ASSERT_TRUE(w.loadDemo("sphere"));
+  const Volume* before = w.targetVolume();
+  const std::size_t cells = w.paintedCellCount();
+  const std::size_t basisVertices = w.basisMesh()->positions.size();
+  QStringList offered;
+  w.setGridChooser([&](const QStringList& grids) { return offered = grids, -1; });
+  QAction* a = recentAction(w, vdb);
+  ASSERT_NE(a, nullptr);
+  a->trigger();
+  EXPECT_EQ(offered, QStringList{"pressure (float, 4 active voxels)"});
+  EXPECT_NE(w.lastError().indexOf("the grid 'temperature' remembered for this file is no longer in it and none was chosen"), -1)
+      << w.lastError().toStdString();
+  EXPECT_FALSE(w.openProject(project));
+  EXPECT_NE(w.lastError().indexOf("cancelled"), -1) << w.lastError().toStdString();
+  EXPECT_EQ(w.volumeCount(), 1);
+  EXPECT_EQ(w.targetVolume(), before);
+  EXPECT_EQ(w.targetVolume()->nx(), 64);
+  EXPECT_EQ(w.paintedCellCount(), cells);
+  ASSERT_NE(w.basisMesh(), nullptr);
+  EXPECT_EQ(w.basisMesh()->positions.size(), basisVertices);
+  EXPECT_FALSE(w.isDirty());
+  EXPECT_EQ(QSettings().value("files/recentOptions").toStringList(), recentBefore);  // still "temperature"
+  EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).vdbGridName, "temperature");
+}
+
+// The same for a DICOM folder re-exported with new series UIDs.
+TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
+  FreshRecent fresh;
+  const fs::path dir = tempDir("dicomgone");
+  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  const QString folder = QString::fromStdString((dir / "study").string());
+  const QString project = QString::fromStdString((dir / "p.swproj").string());
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    w.setSeriesChooser([](const QStringList& s) { return int(s.indexOf(QRegularExpression(".*T2 axial.*"))); });
+    ASSERT_TRUE(w.openVolume(folder)) << w.lastError().toStdString();
+    ASSERT_EQ(w.targetReadOptions()->dicomSeriesUid, "1.2.3.222");
+    ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  }
+  // T2 re-exported: a new UID and one slice more.
+  fs::remove_all(dir / "study" / "sub");
+  writeSeries(dir / "study" / "sub2", 5, "1.2.3.333", "T2 axial again");
+  QStringList offered;
+  QString shown;
+  int asked = 0;
+  const auto pickNewT2 = [&](MainWindow& w, bool cancel = false) {
+    w.setSeriesChooser([&, cancel, pw = &w](const QStringList& s) {
+      ++asked;
+      offered = s;
+      shown = pw->statusBar()->currentMessage();
+      return cancel ? -1 : int(s.indexOf(QRegularExpression(".*T2 axial again.*")));
+    });
+  };
+  {
+    MainWindow w;
+    w.setInteractive(false);
+    pickNewT2(w);
+    QAction* a = recentAction(w, folder);
+    ASSERT_NE(a, nullptr);
+    a->trigger();
+    ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
+    EXPECT_EQ(asked, 1);
+    ASSERT_EQ(offered.size(), 2);
+    EXPECT_TRUE(offered[0].contains("1.2.3.111 'T1 axial'")) << offered[0].toStdString();
+    EXPECT_NE(shown.indexOf("the series 1.2.3.222 remembered for this folder is no longer in it; open which one?"), -1)
+        << shown.toStdString();
+    EXPECT_EQ(w.targetVolume()->nz(), 5);
+    EXPECT_EQ(w.targetReadOptions()->dicomSeriesUid, "1.2.3.333");
+    EXPECT_EQ(QSettings().value("files/recentOptions").toStringList().filter("dicom-series 1.2.3.333\t").size(), 1);
+  }
+  {
+    // Not interactive and no chooser: the reader's error, naming the series there are.
+    MainWindow w;
+    w.setInteractive(false);
+    EXPECT_FALSE(w.openProject(project));
+    EXPECT_NE(w.lastError().indexOf("no series 1.2.3.222"), -1) << w.lastError().toStdString();
+    EXPECT_EQ(w.volumeCount(), 0);
+  }
+  {
+    // Cancel: the work stays, and so does what the project remembers.
+    MainWindow w;
+    w.setInteractive(false);
+    ASSERT_TRUE(w.loadDemo("sphere"));
+    const Volume* before = w.targetVolume();
+    const std::size_t cells = w.paintedCellCount();
+    pickNewT2(w, true);
+    EXPECT_FALSE(w.openProject(project));
+    EXPECT_EQ(asked, 2);
+    EXPECT_NE(w.lastError().indexOf("cancelled"), -1) << w.lastError().toStdString();
+    EXPECT_EQ(w.volumeCount(), 1);
+    EXPECT_EQ(w.targetVolume(), before);
+    EXPECT_EQ(w.paintedCellCount(), cells);
+    EXPECT_FALSE(w.isDirty());
+    EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).dicomSeriesUid, "1.2.3.222");
+  }
+  // The project asks again; the next save keeps the new series.
+  MainWindow w;
+  w.setInteractive(false);
+  pickNewT2(w);
+  ASSERT_TRUE(w.openProject(project)) << w.lastError().toStdString();
+  EXPECT_EQ(asked, 3);
+  EXPECT_NE(shown.indexOf("1.2.3.222 remembered"), -1) << shown.toStdString();
+  EXPECT_EQ(w.targetVolume()->nz(), 5);
+  EXPECT_TRUE(w.isDirty());
+  ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
+  EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).dicomSeriesUid, "1.2.3.333");
+  // Cancelling the Recent question opens nothing and keeps the Recent entry as it was.
+  fs::remove_all(dir / "study" / "sub2");
+  writeSeries(dir / "study" / "sub3", 2, "1.2.3.444", "T2 axial third");
+  const QStringList recentBefore = QSettings().value("files/recentOptions").toStringList();
+  const int volumes = w.volumeCount();
+  pickNewT2(w, true);
+  recentAction(w, folder)->trigger();
+  EXPECT_EQ(asked, 4);
+  EXPECT_NE(w.lastError().indexOf("the series 1.2.3.333 remembered for this folder is no longer in it and none was chosen"), -1)
+      << w.lastError().toStdString();
+  EXPECT_EQ(w.volumeCount(), volumes);
+  EXPECT_EQ(QSettings().value("files/recentOptions").toStringList(), recentBefore);
 }
 
 // The shared words (projects' volopt lines, Open Recent): only non-defaults, round trip,
