@@ -143,7 +143,12 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
 }
 #endif
 
+// See forceGuardSse2ForTesting (spatial_hash.h).
+std::atomic<bool> forceSse2{false};
+
 }  // namespace
+
+void detail::forceGuardSse2ForTesting(bool force) { forceSse2.store(force, std::memory_order_relaxed); }
 
 std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
                                          std::vector<VertexState>& afterStates,
@@ -201,7 +206,8 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   const glm::vec3* const B = before.data();
   tbb::enumerable_thread_specific<Buffer> buffers;
 #if defined(SURFWRAP_GUARD_AVX2)
-  static const bool useAvx2 = __builtin_cpu_supports("avx2");
+  static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
+  const bool useAvx2 = cpuHasAvx2 && !forceSse2.load(std::memory_order_relaxed);
   const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, nbCount, B, r2, guardFlags_.data()};
 #endif
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {

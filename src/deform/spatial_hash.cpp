@@ -2,9 +2,12 @@
 
 #include <atomic>
 #include <bit>
+#include <string>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+
+#include "surfwrap/core/error.h"
 
 namespace surfwrap::detail {
 
@@ -23,8 +26,11 @@ template <class F> void parallelParts(std::size_t parts, F&& f) {
 
 void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span<const std::uint8_t> marks,
                         std::uint8_t markBits) {
-  inv_ = 1.0f / cell;
   const std::size_t n = points.size();
+  // Point indices live in 31 bits (the tags' bit 31 is the mark) and slots in uint32.
+  if (n >= (std::size_t(1) << 31))
+    throw ValueError("Prevent Intersections: " + std::to_string(n) + " vertices; at most 2147483647 are supported");
+  inv_ = 1.0f / cell;
   pointBlock_.resize(n);
   pointLocal_.resize(n);
   // Bounding box of the points' blocks (min/max are exact, so any split gives the same box).
@@ -49,13 +55,18 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
       });
   bool dense = false;
   if (n > 0) {
+    // Each dim is at most 2^21 (cells are clamped, see floorToInt), so the product (up to 2^63)
+    // is taken in double, where it cannot overflow. The dense path keeps its entries below
+    // 2^31, so the uint32 index `at` below and the int32 entries (first point, then block
+    // number) never overflow (review s3, findings 2 and 6).
     const glm::i64vec3 dims = glm::i64vec3(box.hi) - glm::i64vec3(box.lo) + glm::i64vec3(1);
-    const std::int64_t count = dims.x * dims.y * dims.z;
-    if (count <= std::max<std::int64_t>(std::int64_t(4 * n), 1 << 16)) {
+    const double count = double(dims.x) * double(dims.y) * double(dims.z);
+    const double limit = std::min(std::max(4.0 * double(n), 65536.0), 2147483647.0);
+    if (count <= limit) {
       dense = true;
       denseLo_ = box.lo;
       denseDims_ = glm::ivec3(dims);
-      dense_.resize(std::size_t(count));
+      dense_.resize(std::size_t(dims.x * dims.y * dims.z));
       parallelParts(16, [&](std::size_t k) {
         std::fill(dense_.begin() + std::ptrdiff_t(partBegin(dense_.size(), 16, k)),
                   dense_.begin() + std::ptrdiff_t(partBegin(dense_.size(), 16, k + 1)), -1);

@@ -18,16 +18,24 @@
 #include <vector>
 
 #include <glm/glm.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace surfwrap::detail {
+
+/// Tests only: makes Prevent Intersections' round 1 take its SSE2 path even where AVX2 is
+/// available (both must give the same bits), so the path non-AVX2 machines run is tested.
+/// Set it between steps, not during one. Defined in deformer_guard.cpp.
+void forceGuardSse2ForTesting(bool force);
 
 class SpatialHash {
 public:
   /// Indexes all points with cubic cells of side `cell` (> 0). Slots are ordered by (block,
   /// cell, point index), blocks numbered in order of first appearance (parallel counting
   /// sorts, stable), so the structure (and every query) is the same for any thread count. Per
-  /// slot tag = u, with bit 31 set if marks[u] has a bit of `markBits` (points must be fewer
-  /// than 2^31): a pair pass reads index and mark from one word.
+  /// slot tag = u, with bit 31 set if marks[u] has a bit of `markBits`: a pair pass reads index
+  /// and mark from one word. Throws ValueError for 2^31 points or more.
   void build(std::span<const glm::vec3> points, float cell, std::span<const std::uint8_t> marks = {},
              std::uint8_t markBits = 0);
 
@@ -146,9 +154,22 @@ private:
   }
 
   static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
-  // int(std::floor(x)) for |x| < 2^31 (as before; beyond, both are undefined): without
-  // SSE4.1 std::floor is a ~15-instruction sequence, and the build takes 6 per point.
+  // Cell indices are clamped to [-2^22, 2^22 - 1] (review s3, finding 2): blocks then fit
+  // pack()'s 21 bits per axis exactly (no two blocks share a key), and no index arithmetic
+  // (c +- 1, the run loops, block offsets, the dense size) can overflow. Clamping is monotone
+  // and moves no two points farther apart, so points within one cell of each other stay in
+  // neighbouring cells: far points all land in the boundary cells, which costs time but misses
+  // no pair. For normal inputs (|p| / cell < 4M cells) nothing changes.
+  static constexpr float kCellLo = -4194304.0f, kCellHi = 4194303.0f;
+  // int(std::floor(x)) after the clamp (NaN -> kCellLo): without SSE4.1 std::floor is a
+  // ~15-instruction sequence, and the build takes 6 per point.
   static int floorToInt(float x) {
+#if defined(__SSE2__)
+    // maxss returns its second operand when one is NaN; GCC turns std::min/max into branches.
+    x = _mm_cvtss_f32(_mm_min_ss(_mm_max_ss(_mm_set_ss(x), _mm_set_ss(kCellLo)), _mm_set_ss(kCellHi)));
+#else
+    x = std::min(kCellHi, std::max(kCellLo, x));  // max(lo, NaN) = lo
+#endif
     const int i = int(x);  // truncates toward zero
     return i - int(float(i) > x);
   }

@@ -4,14 +4,22 @@
 // vertices sent back, bit for bit, for any thread count.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 #include <set>
+#include <span>
+#include <tuple>
 #include <utility>
 
 #include <tbb/global_control.h>
 
+#include "../../src/deform/spatial_hash.h"
 #include "surfwrap/core/classification.h"
+#include "surfwrap/core/error.h"
 #include "surfwrap/deform/deformer.h"
 #include "test_meshes.h"
 
@@ -168,5 +176,249 @@ TEST(GuardTest, SameBitsForAnyThreadCount) {
   ASSERT_EQ(one.size(), two.size());
   std::size_t diff = 0;
   for (std::size_t v = 0; v < one.size(); ++v) diff += !sameBits(one[v], two[v]) + !sameBits(one[v], four[v]);
+  EXPECT_EQ(diff, 0u);
+}
+
+// ---- The spatial hash on its own: enough points that its build runs in several parts ----
+//
+// The build splits the points into parts (first-point numbering: n / 16384 parts, counting
+// sort: up to n / 32768), which the guard tests above (a few thousand vertices) never reach.
+// Here the structure is checked against a serial reference of its documented order, and the
+// pairs its forward pass meets against a plain cell-list search.
+
+namespace {
+
+using detail::SpatialHash;
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr std::size_t kManyPoints = 100000;  // still 6 numbering and 3 sorting parts
+#else
+constexpr std::size_t kManyPoints = 240000;  // 14 numbering and 7 sorting parts
+#endif
+
+// Random points on three spheres (surface-like density, ~10 neighbours within one cell), in
+// random order, so that blocks' first points fall in different parts.
+std::vector<glm::vec3> pointsOnSpheres(std::size_t n, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  const glm::vec3 centres[3] = {{50.0f, 60.0f, 70.0f}, {150.0f, 60.0f, 80.0f}, {100.0f, 160.0f, 120.0f}};
+  std::vector<glm::vec3> p(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    glm::vec3 d(g(rng), g(rng), g(rng));
+    d /= std::max(glm::length(d), 1e-6f);
+    p[v] = centres[v % 3] + 42.0f * d;
+  }
+  return p;
+}
+
+std::uint64_t pairKey(std::uint32_t a, std::uint32_t b) {
+  return (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
+}
+
+bool within(const glm::vec3& a, const glm::vec3& b, float cell) {
+  const glm::vec3 d = a - b;
+  return glm::dot(d, d) < cell * cell;
+}
+
+// Every pair closer than `cell`, by a serial cell list keyed by 64-bit cells computed in double
+// (independent of the hash's clamping and its float cell arithmetic: any grid of cells >= the
+// distance finds all pairs when it looks at the 27 neighbours).
+std::vector<std::uint64_t> referencePairs(const std::vector<glm::vec3>& p, float cell) {
+  auto key = [&](const glm::dvec3& c) {
+    return std::tuple<std::int64_t, std::int64_t, std::int64_t>(std::int64_t(c.x), std::int64_t(c.y), std::int64_t(c.z));
+  };
+  std::map<std::tuple<std::int64_t, std::int64_t, std::int64_t>, std::vector<std::uint32_t>> cells;
+  std::vector<glm::dvec3> cellOf(p.size());
+  for (std::uint32_t v = 0; v < p.size(); ++v) {
+    // Clamped (monotone, so no pair is lost) to where doubles are exact integers and int64 holds them.
+    cellOf[v] = glm::clamp(glm::floor(glm::dvec3(p[v]) / double(cell)), glm::dvec3(-1e15), glm::dvec3(1e15));
+    cells[key(cellOf[v])].push_back(v);
+  }
+  std::vector<std::uint64_t> out;
+  for (std::uint32_t v = 0; v < p.size(); ++v)
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = cells.find(key(cellOf[v] + glm::dvec3(dx, dy, dz)));
+          if (it == cells.end()) continue;
+          for (auto u : it->second)
+            if (u > v && within(p[u], p[v], cell)) out.push_back(pairKey(u, v));
+        }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The pairs closer than `cell` that forEachCellForward meets (own slot i against every later
+// slot of the cell's ranges), with repeats kept: each pair must come exactly once.
+std::vector<std::uint64_t> forwardPairs(const SpatialHash& h, const std::vector<glm::vec3>& p, float cell) {
+  std::vector<std::uint64_t> out;
+  std::vector<std::uint32_t> slots;
+  h.forEachCellForward(0, h.blockCount(), [&](std::uint32_t nOwn, const SpatialHash::SlotRange* ranges, int count, std::uint32_t total) {
+    slots.clear();
+    for (int k = 0; k < count; ++k)
+      for (std::uint32_t s = ranges[k].begin; s < ranges[k].end; ++s) slots.push_back(s);
+    EXPECT_EQ(slots.size(), total);
+    for (std::uint32_t i = 0; i < nOwn; ++i)
+      for (std::size_t j = i + 1; j < slots.size(); ++j) {
+        const std::uint32_t v = h.pointAt(slots[i]), u = h.pointAt(slots[j]);
+        if (within(p[u], p[v], cell)) out.push_back(pairKey(u, v));
+      }
+  });
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The documented slot order, serially: by block (numbered in order of first appearance), cell
+// within the block (x + 4y + 16z), point index. Cells as the hash computes them for in-range
+// points (floor of p * (1 / cell) in float).
+std::vector<std::uint32_t> referenceOrder(const std::vector<glm::vec3>& p, float cell) {
+  const float inv = 1.0f / cell;
+  std::map<std::tuple<int, int, int>, std::uint32_t> blockNumber;
+  std::vector<std::tuple<std::uint32_t, int, std::uint32_t>> keyed(p.size());
+  for (std::uint32_t v = 0; v < p.size(); ++v) {
+    const glm::ivec3 c(int(std::floor(p[v].x * inv)), int(std::floor(p[v].y * inv)), int(std::floor(p[v].z * inv)));
+    const auto ins = blockNumber.emplace(std::tuple<int, int, int>(c.x >> 2, c.y >> 2, c.z >> 2), std::uint32_t(blockNumber.size()));
+    keyed[v] = {ins.first->second, (c.x & 3) | ((c.y & 3) << 2) | ((c.z & 3) << 4), v};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::uint32_t> order(p.size());
+  for (std::size_t s = 0; s < p.size(); ++s) order[s] = std::get<2>(keyed[s]);
+  return order;
+}
+
+// Builds the hash over p (with every third point marked) and checks the structure, the
+// forward pairs and a subset of forEachNearWithPosition against the references; also that a
+// single-thread build gives the same arrays.
+void checkHash(const std::vector<glm::vec3>& p, float cell, bool inRange) {
+  std::vector<std::uint8_t> marks(p.size());
+  for (std::size_t v = 0; v < p.size(); ++v) marks[v] = v % 3 == 0 ? 4 : 1;
+  SpatialHash h;
+  h.build(p, cell, marks, 4);
+  const std::size_t n = p.size();
+  if (inRange) {
+    const auto expected = referenceOrder(p, cell);
+    std::size_t wrong = 0;
+    for (std::size_t s = 0; s < n; ++s) wrong += h.order()[s] != expected[s];
+    EXPECT_EQ(wrong, 0u) << "slot order";
+  }
+  std::size_t wrongCopy = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    const std::uint32_t v = h.order()[s];
+    wrongCopy += !sameBits(glm::vec3(h.xs()[s], h.ys()[s], h.zs()[s]), p[v]);
+    wrongCopy += h.tags()[s] != std::int32_t(v % 3 == 0 ? v | 0x80000000u : v);
+  }
+  EXPECT_EQ(wrongCopy, 0u) << "positions / tags per slot";
+
+  const auto ref = referencePairs(p, cell);
+  const auto got = forwardPairs(h, p, cell);
+  EXPECT_GT(ref.size(), n / 2) << "test points too sparse to mean anything";
+  EXPECT_EQ(std::adjacent_find(ref.begin(), ref.end()), ref.end()) << "reference met a pair twice";
+  EXPECT_EQ(std::adjacent_find(got.begin(), got.end()), got.end()) << "a pair was met twice";
+  EXPECT_EQ(got.size(), ref.size());
+  EXPECT_TRUE(got == ref) << "forward pairs differ from the cell-list reference";
+
+  // Queries: every point within `cell` of a query point is passed (a superset is allowed).
+  std::vector<std::vector<std::uint32_t>> near(n);
+  for (auto k : ref) {
+    near[k >> 32].push_back(std::uint32_t(k));
+    near[std::uint32_t(k)].push_back(std::uint32_t(k >> 32));
+  }
+  std::size_t missed = 0;
+  SpatialHash::Cursor cur;
+  for (std::size_t v = 0; v < n; v += 97) {
+    std::set<std::uint32_t> seen;
+    h.forEachNearWithPosition(cur, p[v], [&](std::uint32_t u, const glm::vec3& pu) {
+      seen.insert(u);
+      missed += !sameBits(pu, p[u]);
+    });
+    for (auto u : near[v]) missed += seen.count(u) == 0;
+    missed += seen.count(std::uint32_t(v)) == 0;
+  }
+  EXPECT_EQ(missed, 0u) << "query missed a point within the cell (or passed a wrong position)";
+
+  SpatialHash one;
+  {
+    tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 1);
+    one.build(p, cell, marks, 4);
+  }
+  ASSERT_EQ(one.blockCount(), h.blockCount());
+  EXPECT_EQ(std::memcmp(one.order(), h.order(), n * sizeof(std::uint32_t)), 0);
+  EXPECT_EQ(std::memcmp(one.tags(), h.tags(), n * sizeof(std::int32_t)), 0);
+}
+
+}  // namespace
+
+TEST(SpatialHashTest, ParallelBuildMatchesSerialReferenceDenseGrid) {
+  checkHash(pointsOnSpheres(kManyPoints, 5), 1.0f, true);
+}
+
+TEST(SpatialHashTest, ParallelBuildMatchesSerialReferenceHashTable) {
+  // A far cluster (1e5 cells away) makes the blocks' box too large for the dense grid.
+  auto p = pointsOnSpheres(kManyPoints, 6);
+  for (std::size_t v = 0; v < p.size(); v += 5) p[v].x += 1e5f;
+  checkHash(p, 1.0f, true);
+}
+
+TEST(SpatialHashTest, HugeFiniteCoordinatesAreSafe) {
+  // review s3, finding 2: coordinates of 1e12 (and beyond 2^31 cells on every axis) used to
+  // overflow the dense grid's size and the cell arithmetic. Now they land in the boundary
+  // cells: no exception, no out-of-bounds access (ASan), and still every close pair.
+  auto p = pointsOnSpheres(3000, 7);
+  const glm::vec3 far[] = {{1e12f, 1e12f, 1e12f}, {-1e12f, -1e12f, -1e12f}, {1e12f, 5.0f, -3e9f},
+                           {3e9f, -2.2e9f, 4e7f}, {-FLT_MAX, FLT_MAX, 0.0f}, {4194303.5f, -4194304.5f, 8e6f}};
+  for (const auto& f : far)
+    for (int k = 0; k < 4; ++k) p.push_back(f + glm::vec3(0.0f, 0.25f * float(k), 0.0f));  // close in y where y is small
+  for (int k = 0; k < 50; ++k) p.push_back(glm::vec3(1e12f, 1e12f, 1e12f));  // identical: all pairs at distance 0
+  ASSERT_NO_THROW(checkHash(p, 1.0f, false));
+  // A dense grid is possible too: a few far points among many (box of blocks still huge).
+  auto q = pointsOnSpheres(kManyPoints / 4, 8);
+  q.push_back({1e12f, 0.0f, 0.0f});
+  q.push_back({0.0f, -1e12f, 0.0f});
+  ASSERT_NO_THROW(checkHash(q, 1.0f, false));
+}
+
+TEST(SpatialHashTest, TooManyPointsIsValueError) {
+  // 2^31 points need 24 GiB, so the span only claims them: build must refuse before reading.
+  static const glm::vec3 dummy{};
+  const std::span<const glm::vec3> huge(&dummy, std::size_t(1) << 31);
+  SpatialHash h;
+  EXPECT_THROW(h.build(huge, 1.0f), ValueError);
+}
+
+// ---- The SSE2 round 1 (what machines without AVX2 run) ----
+
+namespace {
+struct ForceSse2 {
+  ForceSse2() { detail::forceGuardSse2ForTesting(true); }
+  ~ForceSse2() { detail::forceGuardSse2ForTesting(false); }
+};
+}  // namespace
+
+TEST(GuardTest, Sse2PathEqualsBruteForceReference) {
+  const ForceSse2 force;
+  const Slab s, far(true);
+  EXPECT_GT(checkAgainstReference(s, 6, 0.0), 100u);
+  EXPECT_GT(checkAgainstReference(s, 4, 0.3), 20u);
+  EXPECT_GT(checkAgainstReference(far, 4, 0.0), 100u);
+}
+
+TEST(GuardTest, Sse2PathSameBitsAsDefaultPath) {
+  const Slab s;
+  DeformParams on;
+  on.preventIntersections = true;
+  auto run = [&](bool sse2) {
+    detail::forceGuardSse2ForTesting(sse2);
+    Deformer d(s.mesh, s.volume, s.labels, on);
+    std::size_t reverted = 0;
+    for (int k = 0; k < 8; ++k) reverted += d.step().reverted;
+    detail::forceGuardSse2ForTesting(false);
+    EXPECT_GT(reverted, 100u);
+    return std::make_pair(d.positions(), d.states());
+  };
+  const auto def = run(false), sse = run(true);
+  ASSERT_EQ(def.first.size(), sse.first.size());
+  std::size_t diff = 0;
+  for (std::size_t v = 0; v < def.first.size(); ++v)
+    diff += !sameBits(def.first[v], sse.first[v]) + (def.second[v] != sse.second[v]);
   EXPECT_EQ(diff, 0u);
 }
