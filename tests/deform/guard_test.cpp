@@ -13,6 +13,7 @@
 #include <set>
 #include <span>
 #include <tuple>
+#include <unordered_map>
 #include <utility>
 
 #include <tbb/global_control.h>
@@ -224,10 +225,15 @@ bool within(const glm::vec3& a, const glm::vec3& b, float cell) {
 // (independent of the hash's clamping and its float cell arithmetic: any grid of cells >= the
 // distance finds all pairs when it looks at the 27 neighbours).
 std::vector<std::uint64_t> referencePairs(const std::vector<glm::vec3>& p, float cell) {
-  auto key = [&](const glm::dvec3& c) {
-    return std::tuple<std::int64_t, std::int64_t, std::int64_t>(std::int64_t(c.x), std::int64_t(c.y), std::int64_t(c.z));
+  using Key = std::tuple<std::int64_t, std::int64_t, std::int64_t>;
+  auto key = [&](const glm::dvec3& c) { return Key(std::int64_t(c.x), std::int64_t(c.y), std::int64_t(c.z)); };
+  struct KeyHash {
+    std::size_t operator()(const Key& k) const {
+      return std::size_t((std::uint64_t(std::get<0>(k)) * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t(std::get<1>(k)) * 0xC2B2AE3D27D4EB4Full) ^
+                         (std::uint64_t(std::get<2>(k)) * 0x165667B19E3779F9ull));
+    }
   };
-  std::map<std::tuple<std::int64_t, std::int64_t, std::int64_t>, std::vector<std::uint32_t>> cells;
+  std::unordered_map<Key, std::vector<std::uint32_t>, KeyHash> cells;
   std::vector<glm::dvec3> cellOf(p.size());
   for (std::uint32_t v = 0; v < p.size(); ++v) {
     // Clamped (monotone, so no pair is lost) to where doubles are exact integers and int64 holds them.
