@@ -376,10 +376,10 @@ TEST(SpatialHashTest, HugeFiniteCoordinatesAreSafe) {
     for (int k = 0; k < 4; ++k) p.push_back(f + glm::vec3(0.0f, 0.25f * float(k), 0.0f));  // close in y where y is small
   for (int k = 0; k < 50; ++k) p.push_back(glm::vec3(1e12f, 1e12f, 1e12f));  // identical: all pairs at distance 0
   ASSERT_NO_THROW(checkHash(p, 1.0f, false));
-  // A dense grid is possible too: a few far points among many (box of blocks still huge).
-  auto q = pointsOnSpheres(kManyPoints / 4, 8);
-  q.push_back({1e12f, 0.0f, 0.0f});
-  q.push_back({0.0f, -1e12f, 0.0f});
+  // All points far out in x: they share the boundary cells in x, so the blocks' box is small
+  // and the dense grid path is taken with clamped cells.
+  auto q = pointsOnSpheres(20000, 8);
+  for (auto& v : q) v.x += 1e12f;
   ASSERT_NO_THROW(checkHash(q, 1.0f, false));
 }
 
