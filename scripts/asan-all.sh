@@ -49,7 +49,8 @@ echo "asan-all: core painter deform io cli drape $((SECONDS - t0)) s"
 # alone broke std::thread in the test processes); ctest carries the preload too (it exits
 # clean under it). Xvfb itself starts without.
 t0=$SECONDS
-asan=$(ldd "$build/tests/gui_tests" | awk '/libasan/ {print $3; exit}')
+# (awk reads all of ldd's output: an early exit would SIGPIPE ldd, and pipefail would stop here)
+asan=$(ldd "$build/tests/gui_tests" | awk '/libasan/ && !found {print $3; found = 1}')
 dri=$(ls /usr/lib/*/dri/swrast_dri.so 2>/dev/null | head -n1 || true)
 preload=
 [[ -n $asan && -n $dri ]] && preload="$asan $dri"
