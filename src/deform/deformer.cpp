@@ -23,7 +23,6 @@ namespace {
 constexpr std::size_t kGrain = 2048;
 constexpr std::size_t kBlock = 8192;  // vertices per block of the fused statistics pass
 
-
 template <class F> void parallelVertices(std::size_t n, F&& f) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t v = r.begin(); v < r.end(); ++v) f(v);
