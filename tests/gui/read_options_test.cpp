@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "dicom_series_fixture.h"
 #include "temp_dirs.h"
 #include "main_window.h"
 #include "read_options_dialog.h"
@@ -26,22 +27,6 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_readopt_", name); }
-
-void writeSeries(const fs::path& folder, int slices, const std::string& uid, const std::string& description) {
-  fs::create_directories(folder);
-  for (int k = 0; k < slices; ++k) {
-    DicomSlice s;
-    s.rows = 6;
-    s.columns = 5;
-    for (int j = 0; j < s.rows; ++j)
-      for (int i = 0; i < s.columns; ++i) s.pixels.push_back(std::int16_t(100 * k + 10 * j + i));
-    s.position = {0.0, 0.0, 2.0 * k};
-    s.seriesUid = uid;
-    s.seriesDescription = description;
-    s.instanceNumber = k + 1;
-    writeDicomSlice((folder / (uid + "_" + std::to_string(k) + ".dcm")).string(), s);
-  }
-}
 
 void put16(std::string& b, std::size_t at, int v) {
   b[at] = char((v >> 8) & 0xff);
@@ -80,8 +65,8 @@ void writeOddByteSegy(const std::string& path, int nil, int nxl, int ns) {
 
 TEST(ReadOptions, DicomFolderWithTwoSeriesAsksWhichOneAndOpensIt) {
   const fs::path dir = tempDir("dicom");
-  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
-  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
   const QString folder = QString::fromStdString((dir / "study").string());
   MainWindow w;
   w.setInteractive(false);
@@ -223,8 +208,8 @@ TEST(ReadOptions, SegyBytesSurviveProjectAndAutosave) {
 
 TEST(ReadOptions, SeriesChoicesComeFromTheFolder) {
   const fs::path dir = tempDir("choices");
-  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
-  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
   const auto two = dicomSeriesChoices(QString::fromStdString((dir / "study").string()));
   ASSERT_EQ(two.size(), 2u);
   EXPECT_EQ(two[0].uid, "1.2.3.111");

@@ -25,7 +25,9 @@
 #include "surfwrap/io/dicom_write.h"
 #include "surfwrap/io/project_io.h"
 #include "surfwrap/io/volume_io.h"
+#include "dicom_series_fixture.h"
 #include "temp_dirs.h"
+#include "vdb_grids_fixture.h"
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
@@ -73,46 +75,6 @@ void writeOddByteSegy(const std::string& path, int nil, int nxl, int ns) {
       file += t;
     }
   std::ofstream(path, std::ios::binary).write(file.data(), std::streamsize(file.size()));
-}
-
-void writeSeries(const fs::path& folder, int slices, const std::string& uid, const std::string& description) {
-  fs::create_directories(folder);
-  for (int k = 0; k < slices; ++k) {
-    DicomSlice s;
-    s.rows = 6;
-    s.columns = 5;
-    for (int j = 0; j < s.rows; ++j)
-      for (int i = 0; i < s.columns; ++i) s.pixels.push_back(std::int16_t(100 * k + 10 * j + i));
-    s.position = {0.0, 0.0, 2.0 * k};
-    s.seriesUid = uid;
-    s.seriesDescription = description;
-    s.instanceNumber = k + 1;
-    writeDicomSlice((folder / (uid + "_" + std::to_string(k) + ".dcm")).string(), s);
-  }
-}
-
-// "density" float (3 active voxels along x), "flags" int32, "temperature" double (2x2x2
-// block at 4..5, value 20 + x); with `twoFloats` false, no "temperature".
-void writeGrids(const std::string& path, bool twoFloats = true) {
-  openvdb::initialize();
-  auto density = openvdb::FloatGrid::create(0.0f);
-  density->setName("density");
-  for (int x = 0; x < 3; ++x) density->tree().setValue(openvdb::Coord(x, 1, 2), 1.0f + float(x));
-  auto flags = openvdb::Int32Grid::create(0);
-  flags->setName("flags");
-  flags->tree().setValue(openvdb::Coord(0), 7);
-  openvdb::GridPtrVec grids{density, flags};
-  if (twoFloats) {
-    auto temperature = openvdb::DoubleGrid::create(-1.0);
-    temperature->setName("temperature");
-    for (int z = 4; z < 6; ++z)
-      for (int y = 4; y < 6; ++y)
-        for (int x = 4; x < 6; ++x) temperature->tree().setValue(openvdb::Coord(x, y, z), 20.0 + x);
-    grids.push_back(temperature);
-  }
-  openvdb::io::File f(path);
-  f.write(grids);
-  f.close();
 }
 
 // Float grids named `grids[i].first` with `grids[i].second` active voxels along x (so the
@@ -246,8 +208,8 @@ TEST(RecentFiles, OldEntriesAndBadStoredOptionsOpenWithDefaults) {
 TEST(RecentFiles, DicomSeriesIsRememberedAndNotAskedAgain) {
   FreshRecent fresh;
   const fs::path dir = tempDir("dicom");
-  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
-  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
   const QString folder = QString::fromStdString((dir / "study").string());
   {
     MainWindow w;
@@ -273,7 +235,7 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
   FreshRecent fresh;
   const fs::path dir = tempDir("vdb");
   const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
-  writeGrids(vdb.toStdString());
+  testfixtures::writeMixedVdbGrids(vdb.toStdString());
   QString project;
   {
     MainWindow w;
@@ -336,7 +298,7 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
   }
   // One float grid (and an int grid): nothing to ask.
   const QString single = QString::fromStdString((dir / "single.vdb").string());
-  writeGrids(single.toStdString(), false);
+  testfixtures::writeMixedVdbGrids(single.toStdString(), false);
   MainWindow w;
   w.setInteractive(false);
   w.setGridChooser(countAsks);
@@ -349,7 +311,7 @@ TEST(VdbGridChooser, CancelOpensNothingAndKeepsTheWork) {
   FreshRecent fresh;
   const fs::path dir = tempDir("vdbcancel");
   const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
-  writeGrids(vdb.toStdString());
+  testfixtures::writeMixedVdbGrids(vdb.toStdString());
   MainWindow w;
   w.setInteractive(false);
   ASSERT_TRUE(w.loadDemo("sphere"));
@@ -511,8 +473,8 @@ TEST(VdbGridChooser, CancellingTheQuestionForAGoneGridKeepsTheWork) {
 TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
   FreshRecent fresh;
   const fs::path dir = tempDir("dicomgone");
-  writeSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
-  writeSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
   const QString folder = QString::fromStdString((dir / "study").string());
   const QString project = QString::fromStdString((dir / "p.swproj").string());
   {
@@ -525,7 +487,7 @@ TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
   }
   // T2 re-exported: a new UID and one slice more.
   fs::remove_all(dir / "study" / "sub");
-  writeSeries(dir / "study" / "sub2", 5, "1.2.3.333", "T2 axial again");
+  testfixtures::writeDicomSeries(dir / "study" / "sub2", 5, "1.2.3.333", "T2 axial again");
   QStringList offered;
   QString shown;
   int asked = 0;
@@ -592,7 +554,7 @@ TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
   EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).dicomSeriesUid, "1.2.3.333");
   // Cancelling the Recent question opens nothing and keeps the Recent entry as it was.
   fs::remove_all(dir / "study" / "sub2");
-  writeSeries(dir / "study" / "sub3", 2, "1.2.3.444", "T2 axial third");
+  testfixtures::writeDicomSeries(dir / "study" / "sub3", 2, "1.2.3.444", "T2 axial third");
   const QStringList recentBefore = QSettings().value("files/recentOptions").toStringList();
   const int volumes = w.volumeCount();
   pickNewT2(w, true);

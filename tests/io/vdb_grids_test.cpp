@@ -13,6 +13,7 @@
 #include "surfwrap/core/error.h"
 #include "surfwrap/io/volume_io.h"
 #include "temp_dirs.h"
+#include "vdb_grids_fixture.h"
 
 namespace fs = std::filesystem;
 using namespace surfwrap;
@@ -21,32 +22,12 @@ namespace {
 
 fs::path dirFor(const char* name) { return testdirs::fresh("surfwrap_vdbgrids_", name); }
 
-// Grids "density" (float, 3 active voxels), "flags" (int32), "temperature" (double,
-// a 2x2x2 block): two readable ones around an unreadable one.
-void writeThreeGrids(const std::string& path) {
-  openvdb::initialize();
-  auto density = openvdb::FloatGrid::create(0.0f);
-  density->setName("density");
-  for (int x = 0; x < 3; ++x) density->tree().setValue(openvdb::Coord(x, 1, 2), 1.0f + float(x));
-  auto flags = openvdb::Int32Grid::create(0);
-  flags->setName("flags");
-  flags->tree().setValue(openvdb::Coord(0), 7);
-  auto temperature = openvdb::DoubleGrid::create(-1.0);
-  temperature->setName("temperature");
-  for (int z = 4; z < 6; ++z)
-    for (int y = 4; y < 6; ++y)
-      for (int x = 4; x < 6; ++x) temperature->tree().setValue(openvdb::Coord(x, y, z), 20.0 + x);
-  openvdb::io::File f(path);
-  f.write({density, flags, temperature});
-  f.close();
-}
-
 }  // namespace
 
 TEST(VdbGrids, ListsEveryGridAndMarksTheFloatOnesReadable) {
   const fs::path dir = dirFor("list");
   const std::string path = (dir / "three.vdb").string();
-  writeThreeGrids(path);
+  testfixtures::writeMixedVdbGrids(path);
   const auto grids = listVdbGrids(path);
   ASSERT_EQ(grids.size(), 3u);
   EXPECT_EQ(grids[0].name, "density");
@@ -81,7 +62,7 @@ TEST(VdbGrids, ListsEveryGridAndMarksTheFloatOnesReadable) {
 TEST(VdbGrids, CorruptTruncatedAndMissingFilesGiveTypedErrors) {
   const fs::path dir = dirFor("corrupt");
   const std::string good = (dir / "three.vdb").string();
-  writeThreeGrids(good);
+  testfixtures::writeMixedVdbGrids(good);
   {
     std::ofstream f(dir / "junk.vdb", std::ios::binary);
     f << "this is not an OpenVDB file at all, just some text";
