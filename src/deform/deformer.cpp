@@ -1,9 +1,14 @@
 #include "surfwrap/deform/deformer.h"
 
 #include <algorithm>
+#include <bit>
 #include <atomic>
 #include <cmath>
 #include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -29,9 +34,14 @@ template <class F> void parallelVertices(std::size_t n, F&& f) {
   });
 }
 
+std::atomic<bool> scalarStep{false};
+
 bool sameBits(const glm::vec3& a, const glm::vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
 }  // namespace
+
+void detail::forceScalarStepForTesting(bool force) { scalarStep.store(force, std::memory_order_relaxed); }
+bool detail::scalarStepForced() { return scalarStep.load(std::memory_order_relaxed); }
 
 Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, DeformParams params)
     : mesh_(std::move(basis)), volume_(volume), labels_(labels), params_(params) {
@@ -87,32 +97,94 @@ void Deformer::setState(std::span<const glm::vec3> positions, std::span<const Ve
   positions_.assign(positions.begin(), positions.end());
   states_.assign(states.begin(), states.end());
   normalsValid_ = false;
+  positions4Valid_ = false;
   moved_.clear();
   restated_.clear();
 }
 
-void Deformer::computeFaceNormals(const std::vector<glm::vec3>& positions) {
+namespace {
+
+void toPositions4(const std::vector<glm::vec3>& src, std::vector<glm::vec4>& dst) {
+  dst.resize(src.size());
+  parallelVertices(src.size(), [&](std::size_t v) { dst[v] = glm::vec4(src[v], 0.0f); });
+}
+
+#if defined(__SSE2__)
+inline __m128 load4(const glm::vec4& v) { return _mm_loadu_ps(&v.x); }
+inline void store4(glm::vec4& v, __m128 x) { _mm_storeu_ps(&v.x, x); }
+#endif
+
+}  // namespace
+
+void Deformer::ensurePositions4() {
+  if (positions4Valid_) return;
+  toPositions4(positions_, positions4_);
+  positions4Valid_ = true;
+}
+
+void Deformer::computeFaceNormals(const std::vector<glm::vec4>& positions) {
   // Unit face normals; a vertex's plain mean of them is its m (eq. 3.6), w = m / |m|.
   const std::size_t nt = mesh_.triangles.size();
   faceNormals_.resize(nt);
+  const glm::uvec3* const T = mesh_.triangles.data();
+  const glm::vec4* const P = positions.data();
+  glm::vec4* const FN = faceNormals_.data();
+  auto one = [&](std::size_t t) {
+    const glm::vec3 a(P[T[t].x]);
+    const glm::vec3 n = glm::cross(glm::vec3(P[T[t].y]) - a, glm::vec3(P[T[t].z]) - a);
+    const float len = glm::length(n);
+    FN[t] = glm::vec4(len > 0.0f ? n / len : glm::vec3(0.0f), 0.0f);
+  };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t t = r.begin(); t < r.end(); ++t) {
-      const auto& tri = mesh_.triangles[t];
-      const glm::vec3 n = glm::cross(positions[tri.y] - positions[tri.x], positions[tri.z] - positions[tri.x]);
-      const float len = glm::length(n);
-      faceNormals_[t] = len > 0.0f ? n / len : glm::vec3(0.0f);
+    std::size_t t = r.begin();
+#if defined(__SSE2__)
+    // Four triangles at a time in x / y / z lanes: glm::cross(b - a, c - a) and n / |n| with the
+    // same operations in the same order as `one`, so the same bits.
+    for (; t + 4 <= r.end(); t += 4) {
+      __m128 ax = load4(P[T[t].x]), ay = load4(P[T[t + 1].x]), az = load4(P[T[t + 2].x]), aw = load4(P[T[t + 3].x]);
+      __m128 bx = load4(P[T[t].y]), by = load4(P[T[t + 1].y]), bz = load4(P[T[t + 2].y]), bw = load4(P[T[t + 3].y]);
+      __m128 cx = load4(P[T[t].z]), cy = load4(P[T[t + 1].z]), cz = load4(P[T[t + 2].z]), cw = load4(P[T[t + 3].z]);
+      _MM_TRANSPOSE4_PS(ax, ay, az, aw);
+      _MM_TRANSPOSE4_PS(bx, by, bz, bw);
+      _MM_TRANSPOSE4_PS(cx, cy, cz, cw);
+      const __m128 e1x = _mm_sub_ps(bx, ax), e1y = _mm_sub_ps(by, ay), e1z = _mm_sub_ps(bz, az);
+      const __m128 e2x = _mm_sub_ps(cx, ax), e2y = _mm_sub_ps(cy, ay), e2z = _mm_sub_ps(cz, az);
+      __m128 nx = _mm_sub_ps(_mm_mul_ps(e1y, e2z), _mm_mul_ps(e2y, e1z));
+      __m128 ny = _mm_sub_ps(_mm_mul_ps(e1z, e2x), _mm_mul_ps(e2z, e1x));
+      __m128 nz = _mm_sub_ps(_mm_mul_ps(e1x, e2y), _mm_mul_ps(e2x, e1y));
+      const __m128 len = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, nx), _mm_mul_ps(ny, ny)), _mm_mul_ps(nz, nz)));
+      const __m128 ok = _mm_cmpgt_ps(len, _mm_setzero_ps());
+      nx = _mm_and_ps(_mm_div_ps(nx, len), ok);
+      ny = _mm_and_ps(_mm_div_ps(ny, len), ok);
+      nz = _mm_and_ps(_mm_div_ps(nz, len), ok);
+      __m128 nw = _mm_setzero_ps();
+      _MM_TRANSPOSE4_PS(nx, ny, nz, nw);
+      store4(FN[t], nx), store4(FN[t + 1], ny), store4(FN[t + 2], nz), store4(FN[t + 3], nw);
     }
+#endif
+    for (; t < r.end(); ++t) one(t);
   });
 }
 
-glm::vec3 Deformer::meanOfFaceNormals(std::size_t v) const {
+__attribute__((always_inline)) inline glm::vec4 Deformer::meanOfFaceNormals(std::size_t v) const {
+  const std::uint32_t* it = topo_.vertexTriangles.items.data() + topo_.vertexTriangles.offsets[v];
+  const std::uint32_t* const end = topo_.vertexTriangles.items.data() + topo_.vertexTriangles.offsets[v + 1];
+  if (it == end) return glm::vec4(0.0f);
+  const float count = float(end - it);
+#if defined(__SSE2__)
+  __m128 sum = _mm_setzero_ps();
+  for (; it != end; ++it) sum = _mm_add_ps(sum, load4(faceNormals_[*it]));
+  glm::vec4 m;
+  store4(m, _mm_div_ps(sum, _mm_set1_ps(count)));  // w: 0 / count = 0
+  return m;
+#else
   glm::vec3 sum(0.0f);
-  const auto row = topo_.vertexTriangles.row(v);
-  for (auto t : row) sum += faceNormals_[t];
-  return row.empty() ? glm::vec3(0.0f) : sum / float(row.size());
+  for (; it != end; ++it) sum += glm::vec3(faceNormals_[*it]);
+  return glm::vec4(sum / count, 0.0f);
+#endif
 }
 
-void Deformer::computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out) {
+void Deformer::computeMeanNormals(const std::vector<glm::vec4>& positions, std::vector<glm::vec4>& out) {
   computeFaceNormals(positions);
   out.resize(positions.size());
   parallelVertices(positions.size(), [&](std::size_t v) { out[v] = meanOfFaceNormals(v); });
@@ -120,7 +192,8 @@ void Deformer::computeMeanNormals(const std::vector<glm::vec3>& positions, std::
 
 void Deformer::ensureNormals() {
   if (normalsValid_) return;
-  computeMeanNormals(positions_, meanNormals_);
+  ensurePositions4();
+  computeMeanNormals(positions4_, meanNormals_);
   normalsValid_ = true;
 }
 
@@ -204,7 +277,7 @@ const glm::vec3* Deformer::relaxTangentially(int substeps) {
       // Fixed vertices stay; open borders keep their border-only centring.
       if (states_[v] == VertexState::Fixed || topo_.isBorder[v]) return;
       const auto row = topo_.vertexNeighbours.row(v);
-      const glm::vec3 m = meanNormals_[v];
+      const glm::vec3 m(meanNormals_[v]);
       const float mlen = glm::length(m);
       if (row.empty() || !(mlen > 0.0f)) return;
       const glm::vec3 w = m / mlen;
@@ -220,8 +293,10 @@ const glm::vec3* Deformer::relaxTangentially(int substeps) {
 
 StepStats Deformer::pass(const PassOptions& opt) {
   ensureNormals();
+  ensurePositions4();
   const std::size_t nv = positions_.size();
   nextPositions_.resize(nv);
+  nextPositions4_.resize(nv);
   nextStates_.resize(nv);
   movedFlags_.resize(nv);
   const float c = float(opt.centring);
@@ -247,7 +322,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // members the compiler would reload every vector's data pointer after each of them.
   const glm::vec3* const P = positions_.data();
   const VertexState* const S = states_.data();
-  const glm::vec3* const M = meanNormals_.data();
+  const glm::vec4* const M = meanNormals_.data();
+  const glm::vec4* const P4 = positions4_.data();
+  glm::vec4* const NP4 = nextPositions4_.data();
   const std::uint8_t* const B = topo_.isBorder.data();
   glm::vec3* const NP = nextPositions_.data();
   VertexState* const NS = nextStates_.data();
@@ -255,7 +332,8 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
   const bool snapping = opt.snapping;
-  parallelVertices(nv, [=, this](std::size_t v) {
+  // The general per-vertex step (the fold guard's parts 1 and 2 and its relaxed start need it).
+  auto vertexStep = [=, this](std::size_t v) __attribute__((always_inline)) {
     const glm::vec3 p0 = P[v];
     const VertexState st = S[v];
     if (st == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
@@ -265,7 +343,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
       return;
     }
     const glm::vec3 p = R[v];  // = p0 unless the fold guard redistributed it
-    const glm::vec3 m = M[v];
+    const glm::vec3 m(M[v]);
     const float mlen = glm::length(m);
     const glm::vec3 w = mlen > 0.0f ? m / mlen : glm::vec3(0.0f);
     // r = (p_f (1-c) + p_g c) - p_i = (1-c) 0.5 s w + c (p_g - p_i)   (eqs. 3.2-3.4, DESIGN.md)
@@ -328,15 +406,178 @@ StepStats Deformer::pass(const PassOptions& opt) {
     NP[v] = q;
     NS[v] = ns;
     F[v] = flags;
-  });
+  };
+  // Snapping, state and flags of a free vertex whose new position q, voxel test, normal
+  // direction w and (constrained, capped) motion rz are known: the tail of vertexStep.
+  auto finishVertex = [=, this](std::size_t v, glm::vec3 q, bool target, glm::vec3 w, float rz, VertexState st,
+                                glm::vec3 p0) __attribute__((always_inline)) {
+    std::uint8_t flags = 0;
+    VertexState ns = VertexState::Free;
+    if (target) {
+      if (snapping && snap(q, w, rz)) flags |= kSnapped;
+      ns = VertexState::Fixed;
+    }
+    if (!sameBits(q, p0)) flags |= kMoved;
+    if (ns != st) flags |= kStateChanged;
+    NP[v] = q;
+    NP4[v] = glm::vec4(q, 0.0f);
+    NS[v] = ns;
+    F[v] = flags;
+  };
+  bool wrotePositions4 = false;
+#if defined(__SSE2__)
+  // The thesis model (no fold guard) four vertices at a time: the loads and neighbour sums per
+  // vertex, the arithmetic of eqs. 3.2-3.5 in SSE lanes (the same operations in the same order,
+  // so the same bits as vertexStep), then the voxel test per vertex. Per vertex, the chain
+  // sqrt -> divide -> sqrt -> compare -> voxel load left the core idle; four independent
+  // chains at a time and a third of the instructions keep it busy.
+  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced()) {
+    const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
+    const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
+    const __m128 vProj = _mm_set1_ps(projection), vC = _mm_set1_ps(c), vZScale = _mm_set1_ps(zScale);
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    const __m128 hiX = _mm_set1_ps(hi.x), hiY = _mm_set1_ps(hi.y), hiZ = _mm_set1_ps(hi.z);
+    const __m128 hiX1 = _mm_set1_ps(hi.x + 1.0f), hiY1 = _mm_set1_ps(hi.y + 1.0f), hiZ1 = _mm_set1_ps(hi.z + 1.0f);
+    const std::uint64_t* const bricks = targetBricks_.data();
+    const std::size_t brickX = std::size_t(brickDims_.x), brickY = std::size_t(brickDims_.y);
+    auto select = [](__m128 mask, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)); };
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
+      for (std::size_t b0 = range.begin(); b0 < range.end(); b0 += 4) {
+        const std::size_t lanes = std::min<std::size_t>(4, range.end() - b0);
+        // Per lane: the vertex's position, normal and neighbour sum as (x, y, z, 0) registers,
+        // transposed to x / y / z lanes below.
+        struct Lane {
+          __m128 p0, m, sum;
+          float count;
+          float hasRow;  // all bits set: eq. 3.3 applies
+          bool active;
+        };
+        auto load = [&](std::size_t l) __attribute__((always_inline)) {
+          Lane L{_mm_setzero_ps(), _mm_setzero_ps(), _mm_setzero_ps(), 1.0f, 0.0f, false};
+          const std::size_t v = b0 + l;
+          if (l >= lanes) return L;
+          if (S[v] == VertexState::Fixed) {
+            NP[v] = P[v];
+            NP4[v] = P4[v];
+            NS[v] = VertexState::Fixed;
+            F[v] = 0;
+            return L;
+          }
+          L.active = true;
+          L.p0 = load4(P4[v]);
+          L.m = load4(M[v]);
+          const bool border = B[v];
+          const std::uint32_t* it = border ? bdItem + bdOff[v] : nbItem + nbOff[v];
+          const std::uint32_t* const end = border ? bdItem + bdOff[v + 1] : nbItem + nbOff[v + 1];
+          if (it != end && c > 0.0f) {
+            L.count = float(end - it);
+            for (; it != end; ++it) L.sum = _mm_add_ps(L.sum, load4(P4[*it]));  // in row order, from 0
+            L.hasRow = std::bit_cast<float>(0xFFFFFFFFu);
+          }
+          return L;
+        };
+        const Lane L0 = load(0), L1 = load(1), L2 = load(2), L3 = load(3);
+        const unsigned active = unsigned(L0.active) | unsigned(L1.active) << 1 | unsigned(L2.active) << 2 | unsigned(L3.active) << 3;
+        if (!active) continue;
+        __m128 p0x = L0.p0, p0y = L1.p0, p0z = L2.p0, p0w = L3.p0;
+        _MM_TRANSPOSE4_PS(p0x, p0y, p0z, p0w);
+        __m128 m0x = L0.m, m0y = L1.m, m0z = L2.m, m0w = L3.m;
+        _MM_TRANSPOSE4_PS(m0x, m0y, m0z, m0w);
+        __m128 s0x = L0.sum, s0y = L1.sum, s0z = L2.sum, s0w = L3.sum;
+        _MM_TRANSPOSE4_PS(s0x, s0y, s0z, s0w);
+        const __m128 hasRow = _mm_setr_ps(L0.hasRow, L1.hasRow, L2.hasRow, L3.hasRow);
+        const __m128 n = _mm_setr_ps(L0.count, L1.count, L2.count, L3.count);
+        // w = m / |m| (0 where m = 0); r = projection w
+        const __m128 mlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(m0x, m0x), _mm_mul_ps(m0y, m0y)), _mm_mul_ps(m0z, m0z)));
+        const __m128 hasNormal = _mm_cmpgt_ps(mlen, zero);
+        const __m128 wx = _mm_and_ps(_mm_div_ps(m0x, mlen), hasNormal), wy = _mm_and_ps(_mm_div_ps(m0y, mlen), hasNormal),
+                     wz = _mm_and_ps(_mm_div_ps(m0z, mlen), hasNormal);
+        __m128 rx = _mm_mul_ps(vProj, wx), ry = _mm_mul_ps(vProj, wy), rz = _mm_mul_ps(vProj, wz);
+        // r += c (p_g - p), p_g = mean of the neighbours (eq. 3.3)
+        const __m128 lx = _mm_sub_ps(_mm_div_ps(s0x, n), p0x), ly = _mm_sub_ps(_mm_div_ps(s0y, n), p0y),
+                     lz = _mm_sub_ps(_mm_div_ps(s0z, n), p0z);
+        rx = select(hasRow, _mm_add_ps(rx, _mm_mul_ps(vC, lx)), rx);
+        ry = select(hasRow, _mm_add_ps(ry, _mm_mul_ps(vC, ly)), ry);
+        rz = select(hasRow, _mm_add_ps(rz, _mm_mul_ps(vC, lz)), rz);
+        switch (constraint) {
+          case DeformationConstraint::None: rz = _mm_mul_ps(rz, vZScale); break;
+          case DeformationConstraint::NoTime: rz = zero; break;
+          case DeformationConstraint::TimeOnly: rx = ry = zero; break;
+        }
+        // eq. 3.5: at most one voxel per iteration
+        const __m128 rlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(rx, rx), _mm_mul_ps(ry, ry)), _mm_mul_ps(rz, rz)));
+        const __m128 tooFar = _mm_cmpgt_ps(rlen, one);
+        rx = select(tooFar, _mm_div_ps(rx, rlen), rx);
+        ry = select(tooFar, _mm_div_ps(ry, rlen), ry);
+        rz = select(tooFar, _mm_div_ps(rz, rlen), rz);
+        __m128 qx = _mm_add_ps(p0x, rx), qy = _mm_add_ps(p0y, ry), qz = _mm_add_ps(p0z, rz);
+        if (!solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
+          qx = _mm_min_ps(hiX, _mm_max_ps(zero, qx));
+          qy = _mm_min_ps(hiY, _mm_max_ps(zero, qy));
+          qz = _mm_min_ps(hiZ, _mm_max_ps(zero, qz));
+        }
+        // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0
+        // and floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
+        const __m128 half = _mm_set1_ps(0.5f);
+        const __m128 tx = _mm_add_ps(qx, half), ty = _mm_add_ps(qy, half), tz = _mm_add_ps(qz, half);
+        const __m128 inside = _mm_and_ps(
+            _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(tx, zero), _mm_cmplt_ps(tx, hiX1)), _mm_and_ps(_mm_cmpge_ps(ty, zero), _mm_cmplt_ps(ty, hiY1))),
+            _mm_and_ps(_mm_cmpge_ps(tz, zero), _mm_cmplt_ps(tz, hiZ1)));
+        const unsigned insideMask = unsigned(_mm_movemask_ps(inside));
+        alignas(16) std::int32_t oi[4], oj[4], ok[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(oi), _mm_cvttps_epi32(_mm_and_ps(tx, inside)));
+        _mm_store_si128(reinterpret_cast<__m128i*>(oj), _mm_cvttps_epi32(_mm_and_ps(ty, inside)));
+        _mm_store_si128(reinterpret_cast<__m128i*>(ok), _mm_cvttps_epi32(_mm_and_ps(tz, inside)));
+        unsigned targetMask = solid ? active & ~insideMask : 0u;  // Solid Volume Boundary: outside = target
+        for (unsigned l = 0; l < 4; ++l) {
+          if (!(active & insideMask & (1u << l))) continue;
+          const std::uint32_t i = std::uint32_t(oi[l]), j = std::uint32_t(oj[l]), k = std::uint32_t(ok[l]);
+          const std::size_t word = std::size_t(i >> 2) + brickX * (std::size_t(j >> 2) + brickY * std::size_t(k >> 2));
+          targetMask |= unsigned((bricks[word] >> ((i & 3u) | ((j & 3u) << 2) | ((k & 3u) << 4))) & 1u) << l;
+        }
+        if (snapping && targetMask) {  // snapping moves q per vertex: the per-vertex tail
+          alignas(16) float ox[4], oy[4], oz[4], owx[4], owy[4], owz[4], orz[4];
+          _mm_store_ps(ox, qx), _mm_store_ps(oy, qy), _mm_store_ps(oz, qz);
+          _mm_store_ps(owx, wx), _mm_store_ps(owy, wy), _mm_store_ps(owz, wz), _mm_store_ps(orz, rz);
+          for (std::size_t l = 0; l < lanes; ++l)
+            if (active & (1u << l))
+              finishVertex(b0 + l, glm::vec3(ox[l], oy[l], oz[l]), (targetMask >> l) & 1u, glm::vec3(owx[l], owy[l], owz[l]),
+                           orz[l], S[b0 + l], P[b0 + l]);
+          continue;
+        }
+        // Moved: any coordinate's bits differ from M_i's.
+        const __m128i same = _mm_and_si128(
+            _mm_and_si128(_mm_cmpeq_epi32(_mm_castps_si128(qx), _mm_castps_si128(p0x)), _mm_cmpeq_epi32(_mm_castps_si128(qy), _mm_castps_si128(p0y))),
+            _mm_cmpeq_epi32(_mm_castps_si128(qz), _mm_castps_si128(p0z)));
+        const unsigned movedMask = ~unsigned(_mm_movemask_ps(_mm_castsi128_ps(same))) & 0xFu;
+        __m128 q0 = qx, q1 = qy, q2 = qz, q3 = zero;
+        _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
+        const __m128 q[4] = {q0, q1, q2, q3};
+        for (std::size_t l = 0; l < lanes; ++l) {
+          if (!(active & (1u << l))) continue;
+          const std::size_t v = b0 + l;
+          store4(NP4[v], q[l]);
+          _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q[l]);
+          _mm_store_ss(&NP[v].z, _mm_movehl_ps(q[l], q[l]));
+          const VertexState ns = (targetMask >> l) & 1u ? VertexState::Fixed : VertexState::Free;
+          NS[v] = ns;
+          F[v] = std::uint8_t(((movedMask >> l) & 1u ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
+        }
+      }
+    });
+    wrotePositions4 = true;
+  } else
+#endif
+    parallelVertices(nv, vertexStep);
 
   if (params_.preventIntersections) guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_);
+  if (!wrotePositions4 || params_.preventIntersections) toPositions4(nextPositions_, nextPositions4_);
 
   // Normals of the new state (permeability needs them now, the next step reuses them), fused
   // with permeability, the statistics and the counts of the changed lists: one pass over the
   // vertices instead of four. Fixed blocks combined in block order: the same bits for any
   // thread count.
-  computeFaceNormals(nextPositions_);
+  computeFaceNormals(nextPositions4_);
   nextMeanNormals_.resize(nv);
   const bool permeable = opt.permeability;
   const float t = float(params_.permeability);
@@ -346,8 +587,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
     for (std::size_t b = br.begin(); b < br.end(); ++b) {
       BlockAcc a;
       for (std::size_t v = b * kBlock, e = std::min(nv, (b + 1) * kBlock); v < e; ++v) {
-        const glm::vec3 m = meanOfFaceNormals(v);
-        nextMeanNormals_[v] = m;
+        const glm::vec4 m4 = meanOfFaceNormals(v);
+        nextMeanNormals_[v] = m4;
+        const glm::vec3 m(m4);
         std::uint8_t f = movedFlags_[v];
         // eqs. 3.6/3.7: a fixed vertex that is too sharp is released for the next iteration.
         if (permeable && nextStates_[v] == VertexState::Fixed && glm::length(m) <= t) {
@@ -399,6 +641,8 @@ StepStats Deformer::pass(const PassOptions& opt) {
   positions_.swap(nextPositions_);
   states_.swap(nextStates_);
   meanNormals_.swap(nextMeanNormals_);
+  positions4_.swap(nextPositions4_);
+  positions4Valid_ = true;
   normalsValid_ = true;
 
   StepStats s;

@@ -5,6 +5,11 @@
 
 namespace surfwrap::detail {
 
+/// Tests only: makes step() take its per-vertex path where it would batch four vertices in SSE
+/// lanes (both must give the same bits). Set it between steps. Defined in deformer.cpp.
+void forceScalarStepForTesting(bool force);
+bool scalarStepForced();
+
 constexpr std::uint8_t kMoved = 1, kSnapped = 2, kStateChanged = 4, kReverted = 8, kReleased = 16;
 
 }  // namespace surfwrap::detail

@@ -1,6 +1,7 @@
 #include "surfwrap/deform/iteration_cache.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstring>
 #include <bit>
 #include <string>
@@ -11,6 +12,9 @@
 #include <cstdlib>
 
 #include <tbb/parallel_for.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <new>
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -79,25 +83,31 @@ void writeRawChunk(std::size_t k0, std::size_t k1, std::span<const glm::vec3> po
 constexpr std::uint32_t kNoStamp = 0xFFFFFFFFu;     // "never moved since the keyframe"
 
 std::uint32_t bitsOf(float f) { return std::bit_cast<std::uint32_t>(f); }
-std::uint32_t zigzag(std::int32_t r) { return (std::uint32_t(r) << 1) ^ std::uint32_t(r >> 31); }
+[[maybe_unused]] std::uint32_t zigzag(std::int32_t r) { return (std::uint32_t(r) << 1) ^ std::uint32_t(r >> 31); }
 std::int32_t unzigzag(std::uint32_t z) { return std::int32_t(z >> 1) ^ -std::int32_t(z & 1u); }
 
-struct ByteCounter {
-  std::size_t n = 0;
-  void varint(std::uint32_t x) {
-    n += 1 + (x >= (1u << 7)) + (x >= (1u << 14)) + (x >= (1u << 21)) + (x >= (1u << 28));
-  }
-};
-struct ByteWriter {
-  std::uint8_t* p;
-  void varint(std::uint32_t x) {
+// LEB128 varint without data-dependent branches: the 7-bit groups are spread into bytes with
+// shifts and written with one 8-byte store (the caller guarantees 8 writable bytes at p); the
+// bytes are those of the usual byte-by-byte loop. The encoder spent most of its time in that
+// loop's mispredicted branches (lengths vary from vertex to vertex).
+inline std::uint8_t* putVarint(std::uint8_t* p, std::uint32_t x) {
+  const unsigned len = 1u + (x >= (1u << 7)) + (x >= (1u << 14)) + (x >= (1u << 21)) + (x >= (1u << 28));
+  if constexpr (std::endian::native == std::endian::little) {
+    const std::uint64_t v = x;
+    std::uint64_t e = (v & 0x7Fu) | ((v & 0x3F80u) << 1) | ((v & 0x1FC000u) << 2) | ((v & 0xFE00000u) << 3) |
+                      ((v & 0xF0000000u) << 4);
+    e |= 0x8080808080ull & ((std::uint64_t(1) << (8 * (len - 1))) - 1u);  // continuation bits
+    std::memcpy(p, &e, 8);
+  } else {
+    std::uint8_t* q = p;
     while (x >= 0x80u) {
-      *p++ = std::uint8_t(x | 0x80u);
+      *q++ = std::uint8_t(x | 0x80u);
       x >>= 7;
     }
-    *p++ = std::uint8_t(x);
+    *q = std::uint8_t(x);
   }
-};
+  return p + len;
+}
 std::uint32_t readVarint(const std::uint8_t*& p) {
   std::uint32_t x = *p++;
   if (x < 0x80u) return x;
@@ -115,36 +125,76 @@ bool predicts(std::uint32_t stamp, std::size_t step, std::size_t keyframeStep) {
   return stamp != kNoStamp && std::size_t(stamp) + 1 == step && std::size_t(stamp) > keyframeStep;
 }
 
+#if defined(__SSE2__)
+// A vec3's float bits in lanes 0-2 (lane 3 = 0), from 12 bytes (no read past the vector).
+inline __m128i loadVec3Bits(const glm::vec3& p) {
+  static_assert(sizeof(glm::vec3) == 12);
+  return _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&p.x)), _mm_cvtsi32_si128(std::bit_cast<std::int32_t>(p.z)));
+}
+inline void storeVec3Bits(glm::vec3& p, __m128i x) {
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(&p.x), x);
+  p.z = std::bit_cast<float>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(x, x)));
+}
+#endif
+
 // One chunk of moved entries [k0, k1): runs of consecutive indices (varint skip, varint
-// length - 1), then per vertex three zigzag varints of (bit change - predicted change).
-// With `commit`, the tail (positions, change, stamp) advances to the new state.
-template <bool commit, class Sink>
-void encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
-                 std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
-                 IterationCache::Predictor* tailPred, Sink& sink) {
+// length - 1), then per vertex three zigzag varints of (bit change - predicted change), written
+// from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
+// encoding stops there and returns nullptr. Either way the tail (positions, change, stamp)
+// advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
+constexpr std::size_t kMaxOvershoot = 2 * 5 + 3 * 5 + 8;  // a run header, an entry, a store's slack
+std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
+                          std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
+                          IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
+  std::uint8_t* const end = out + limit;
+  bool coding = true;
   std::uint32_t prev = moved[k0] - 1u;  // wraps for vertex 0: the skip is still 0
   for (std::size_t k = k0; k < k1;) {
     const std::uint32_t start = moved[k];
     std::size_t len = 1;
     while (k + len < k1 && moved[k + len] == start + std::uint32_t(len)) ++len;
-    sink.varint(start - prev - 1u);
-    sink.varint(std::uint32_t(len - 1));
+    if (coding) {
+      out = putVarint(out, start - prev - 1u);
+      out = putVarint(out, std::uint32_t(len - 1));
+    }
     for (std::uint32_t v = start; v < start + std::uint32_t(len); ++v) {
+#if defined(__SSE2__)
+      // The three bit changes, their residuals and zigzags in SSE lanes; the predictor record
+      // (change, stamp) is one 16-byte store.
+      const __m128i q = loadVec3Bits(positions[v]);
+      const __m128i change = _mm_sub_epi32(q, loadVec3Bits(tailPos[v]));
+      const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&tailPred[v]));
+      const __m128i pred = predicts(tailPred[v].stamp, step, keyframeStep) ? old : _mm_setzero_si128();
+      if (coding) {
+        const __m128i r = _mm_sub_epi32(change, pred);
+        alignas(16) std::uint32_t z[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(z), _mm_xor_si128(_mm_slli_epi32(r, 1), _mm_srai_epi32(r, 31)));
+        out = putVarint(out, z[0]);
+        out = putVarint(out, z[1]);
+        out = putVarint(out, z[2]);
+        coding = out <= end;
+      }
+      storeVec3Bits(tailPos[v], q);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(&tailPred[v]),
+                       _mm_or_si128(_mm_and_si128(change, _mm_setr_epi32(-1, -1, -1, 0)), _mm_setr_epi32(0, 0, 0, std::int32_t(std::uint32_t(step)))));
+#else
       const IterationCache::Predictor old = tailPred[v];
       const glm::ivec3 pred = predicts(old.stamp, step, keyframeStep) ? old.change : glm::ivec3(0);
+      const glm::vec3 q = positions[v];
       glm::ivec3 change;
-      for (int a = 0; a < 3; ++a) {
-        change[a] = std::int32_t(bitsOf(positions[v][a]) - bitsOf(tailPos[v][a]));
-        sink.varint(zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a]))));
+      for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(tailPos[v][a]));
+      if (coding) {
+        for (int a = 0; a < 3; ++a) out = putVarint(out, zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a]))));
+        coding = out <= end;
       }
-      if constexpr (commit) {
-        tailPos[v] = positions[v];
-        tailPred[v] = {change, std::uint32_t(step)};
-      }
+      tailPos[v] = q;
+      tailPred[v] = {change, std::uint32_t(step)};
+#endif
     }
     prev = start + std::uint32_t(len) - 1u;
     k += len;
   }
+  return coding ? out : nullptr;
 }
 }  // namespace
 
@@ -165,6 +215,9 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   peakBytes_ = 0;
   tail_.positions.assign(positions.begin(), positions.end());
   tail_.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
+  // The encoder's scratch for the most a delta can need (every vertex moved), so its memory
+  // is part of the fixed per-vertex cost from the start.
+  encodeScratch_.resize(kMaxVarintBytesPerEntry * vertexCount_ + kMaxOvershoot * ((vertexCount_ >> kBlockShift) + 1));
   recount();
 }
 
@@ -174,27 +227,36 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   const std::size_t kfStep = keyframes_.back().step;
   d.movedCount = m;
   if (m == 0) return;
-  // Chunks: at most kChunk entries, cut at every 4096-vertex block, so rebuilding can give each
-  // thread whole blocks of vertices. The list must be ascending and in range, or the
-  // encoder's tail state would be corrupted.
+  // One chunk per 4096-vertex block with moved vertices (a block holds fewer than kChunk
+  // entries), so rebuilding can give each thread whole blocks of vertices. append() checked
+  // the list: ascending and in range (a bad list would corrupt the encoder's tail state).
+  static_assert(kChunk >= (std::size_t(1) << kBlockShift));
   std::vector<std::size_t>& start = chunkStarts_;
   start.clear();
-  for (std::size_t k = 0; k < m; ++k) {  // append() checked the list: ascending, in range
-    if (k == 0 || k - start.back() == kChunk || (moved[k] >> kBlockShift) != (moved[k - 1] >> kBlockShift))
-      start.push_back(k);
+  for (std::size_t k = 0; k < m;) {
+    start.push_back(k);
+    const std::uint64_t blockEnd = ((std::uint64_t(moved[k]) >> kBlockShift) + 1) << kBlockShift;
+    k = std::size_t(std::partition_point(moved.begin() + std::ptrdiff_t(k), moved.end(),
+                                         [&](std::uint32_t v) { return v < blockEnd; }) - moved.begin());
   }
   const std::size_t nc = start.size();
   start.push_back(m);
   glm::vec3* tp = tail_.positions.data();
   Predictor* tq = tail_.pred.data();
-  // Two passes over the chunks (the same bytes for any thread count): sizes, then bytes.
+  // One pass encodes each chunk into scratch (at most kMaxVarintBytesPerEntry bytes per entry
+  // before it turns raw) and advances the tail; the second copies the chunks into place. The
+  // same bytes for any thread count.
+  encodeScratch_.resize(kMaxVarintBytesPerEntry * m + kMaxOvershoot * nc);
   std::vector<std::uint64_t> offset(nc + 1, 0);
+  std::vector<std::uint8_t> raw(nc);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c < r.end(); ++c) {
-      ByteCounter count;
-      encodeChunk<false>(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, count);
       const std::size_t n = start[c + 1] - start[c];
-      offset[c + 1] = count.n > kMaxVarintBytesPerEntry * n ? kRawEntry * n : count.n;
+      std::uint8_t* const s = encodeScratch_.data() + kMaxVarintBytesPerEntry * start[c] + kMaxOvershoot * c;
+      const std::uint8_t* e =
+          encodeChunk(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, s, kMaxVarintBytesPerEntry * n);
+      raw[c] = e == nullptr;
+      offset[c + 1] = raw[c] ? kRawEntry * n : std::uint64_t(e - s);
     }
   });
   for (std::size_t c = 0; c < nc; ++c) offset[c + 1] += offset[c];
@@ -203,21 +265,12 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c < r.end(); ++c) {
       const std::size_t n = start[c + 1] - start[c];
-      const bool raw = offset[c + 1] - offset[c] == kRawEntry * n && kRawEntry * n > kMaxVarintBytesPerEntry * n;
-      d.chunks[c] = {moved[start[c]], std::uint32_t(n) | (raw ? kRawChunk : 0u), offset[c]};
-      if (raw) {
+      d.chunks[c] = {moved[start[c]], std::uint32_t(n) | (raw[c] ? kRawChunk : 0u), offset[c]};
+      if (raw[c])
         writeRawChunk(start[c], start[c + 1], positions, moved, d.code.data() + offset[c]);
-        for (std::size_t k = start[c]; k < start[c + 1]; ++k) {  // the predictor advances all the same
-          const std::uint32_t v = moved[k];
-          glm::ivec3 change;
-          for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(positions[v][a]) - bitsOf(tp[v][a]));
-          tp[v] = positions[v];
-          tq[v] = {change, std::uint32_t(step)};
-        }
-        continue;
-      }
-      ByteWriter w{d.code.data() + offset[c]};
-      encodeChunk<true>(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, w);
+      else
+        std::memcpy(d.code.data() + offset[c], encodeScratch_.data() + kMaxVarintBytesPerEntry * start[c] + kMaxOvershoot * c,
+                    offset[c + 1] - offset[c]);
     }
   });
 }
@@ -230,11 +283,17 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
     throw ValueError("mesh state size differs from the cached mesh");
   // Both lists ascending and in range, for keyframes and deltas alike: a bad list would
   // corrupt the encoder's tail state (or index out of bounds).
-  for (const auto list : {moved, restated})
-    for (std::size_t k = 0; k < list.size(); ++k)
-      if (list[k] >= vertexCount_ || (k > 0 && list[k] <= list[k - 1]))
-        throw ValueError(std::string(list.data() == moved.data() ? "moved" : "restated") +
-                         " vertex list must be ascending vertex indices below " + std::to_string(vertexCount_));
+  for (const auto list : {moved, restated}) {
+    std::atomic<bool> bad{false};
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, list.size(), 65536), [&](const tbb::blocked_range<std::size_t>& r) {
+      bool ok = true;
+      for (std::size_t k = r.begin(); k < r.end(); ++k) ok &= list[k] < vertexCount_ && (k == 0 || list[k] > list[k - 1]);
+      if (!ok) bad.store(true, std::memory_order_relaxed);
+    });
+    if (bad.load())
+      throw ValueError(std::string(list.data() == moved.data() ? "moved" : "restated") +
+                       " vertex list must be ascending vertex indices below " + std::to_string(vertexCount_));
+  }
   const std::size_t step = stats_.size();
   const std::size_t entries = moved.size() + restated.size();
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
@@ -272,7 +331,7 @@ void IterationCache::recount() {
   for (const auto& k : keyframes_) b += k.positions.size() * sizeof(glm::vec3) + k.states.size() + sizeof(Keyframe);
   for (const auto& d : deltas_) b += d.bytes() + kPerStepOverhead;
   // The encoder's copy of the last state and its predictor (per vertex, not per step).
-  b += vertexCount_ * (sizeof(glm::vec3) + sizeof(Predictor));
+  b += vertexCount_ * (sizeof(glm::vec3) + sizeof(Predictor)) + encodeScratch_.capacity();
   bytes_ = b;
   peakBytes_ = std::max(peakBytes_, bytes_);
 }

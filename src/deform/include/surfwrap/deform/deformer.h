@@ -81,9 +81,10 @@ private:
     bool permeability;
   };
   void ensureNormals();
-  void computeMeanNormals(const std::vector<glm::vec3>& positions, std::vector<glm::vec3>& out);
-  void computeFaceNormals(const std::vector<glm::vec3>& positions);
-  glm::vec3 meanOfFaceNormals(std::size_t v) const;  // of faceNormals_
+  void ensurePositions4();
+  void computeMeanNormals(const std::vector<glm::vec4>& positions, std::vector<glm::vec4>& out);
+  void computeFaceNormals(const std::vector<glm::vec4>& positions);
+  glm::vec4 meanOfFaceNormals(std::size_t v) const;  // of faceNormals_ (w = 0)
   StepStats pass(const PassOptions& opt);
   /// Fold guard part 3: positions_ after `substeps` in-plane smoothing sub-steps (positions_
   /// itself if 0); points into relaxed_, valid until the next call.
@@ -117,14 +118,17 @@ private:
   glm::i64vec3 brickDims_{0};
   std::vector<std::uint32_t> moved_, restated_;
 
-  // Scratch, reused between steps.
-  std::vector<glm::vec3> faceNormals_;
-  std::vector<glm::vec3> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
+  // Scratch, reused between steps. Normals and a copy of the positions are kept as (x, y, z, 0):
+  // one 16-byte SSE load per neighbour instead of a 12-byte vector assembled from two loads.
+  std::vector<glm::vec4> faceNormals_;
+  std::vector<glm::vec4> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
   bool normalsValid_ = false;
+  std::vector<glm::vec4> positions4_, nextPositions4_;  // = positions_ / nextPositions_ when valid
+  bool positions4Valid_ = false;
   std::vector<glm::vec3> nextPositions_;
   std::vector<VertexState> nextStates_;
   std::vector<std::uint8_t> movedFlags_;
-  std::vector<glm::vec3> nextMeanNormals_;
+  std::vector<glm::vec4> nextMeanNormals_;
   std::vector<glm::vec3> relaxed_[2];  // tangential sub-steps, ping-pong
   struct BlockAcc {  // statistics of one block of vertices, combined in block order
     double motion = 0.0, maxMotion = 0.0;

@@ -127,6 +127,7 @@ private:
   Tail tail_;                         // the last state, for encoding the next delta
   mutable Tail scratch_;
   std::vector<std::size_t> chunkStarts_;  // encoder scratch
+  detail::CacheVector<std::uint8_t> encodeScratch_;  // huge pages: fresh 4 KB pages cost ~3 ns per byte here
   mutable std::mutex decodeMutex_;
 };
 
