@@ -426,142 +426,146 @@ StepStats Deformer::pass(const PassOptions& opt) {
   };
   bool wrotePositions4 = false;
 #if defined(__SSE2__)
-  // The thesis model (no fold guard) four vertices at a time: the loads and neighbour sums per
-  // vertex, the arithmetic of eqs. 3.2-3.5 in SSE lanes (the same operations in the same order,
-  // so the same bits as vertexStep), then the voxel test per vertex. Per vertex, the chain
-  // sqrt -> divide -> sqrt -> compare -> voxel load left the core idle; four independent
-  // chains at a time and a third of the instructions keep it busy.
+  // The thesis model (no fold guard) in chunks of 64 vertices and three loops: the loads and
+  // neighbour sums per vertex; the arithmetic of eqs. 3.2-3.5 four vertices at a time in SSE
+  // lanes (the same operations in the same order, so the same bits as vertexStep); the voxel
+  // test and the stores per vertex. One vertex (or a group of four) is a chain of sqrt, divide,
+  // sqrt, compare, divide and a voxel load too long for the core to overlap with the next one;
+  // in separate loops, the iterations are independent and overlap.
   if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced()) {
     const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
     const __m128 vProj = _mm_set1_ps(projection), vC = _mm_set1_ps(c), vZScale = _mm_set1_ps(zScale);
-    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f);
     const __m128 hiX = _mm_set1_ps(hi.x), hiY = _mm_set1_ps(hi.y), hiZ = _mm_set1_ps(hi.z);
     const __m128 hiX1 = _mm_set1_ps(hi.x + 1.0f), hiY1 = _mm_set1_ps(hi.y + 1.0f), hiZ1 = _mm_set1_ps(hi.z + 1.0f);
     const std::uint64_t* const bricks = targetBricks_.data();
     const std::size_t brickX = std::size_t(brickDims_.x), brickY = std::size_t(brickDims_.y);
     auto select = [](__m128 mask, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)); };
+    constexpr std::size_t kChunk = 64;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
-      for (std::size_t b0 = range.begin(); b0 < range.end(); b0 += 4) {
-        const std::size_t lanes = std::min<std::size_t>(4, range.end() - b0);
-        // Per lane: the vertex's position, normal and neighbour sum as (x, y, z, 0) registers,
-        // transposed to x / y / z lanes below.
-        struct Lane {
-          __m128 p0, m, sum;
-          float count;
-          float hasRow;  // all bits set: eq. 3.3 applies
-          bool active;
-        };
-        auto load = [&](std::size_t l) __attribute__((always_inline)) {
-          Lane L{_mm_setzero_ps(), _mm_setzero_ps(), _mm_setzero_ps(), 1.0f, 0.0f, false};
-          const std::size_t v = b0 + l;
-          if (l >= lanes) return L;
-          if (S[v] == VertexState::Fixed) {
+      // Per vertex of the chunk: inputs (x, y, z, 0), then results.
+      alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
+      alignas(16) float counts[kChunk], rows[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
+      alignas(16) std::int32_t vi[kChunk], vj[kChunk], vk[kChunk];
+      std::uint8_t act[kChunk], inside[kChunk], moved[kChunk];
+      for (std::size_t c0 = range.begin(); c0 < range.end(); c0 += kChunk) {
+        const std::size_t n = std::min(kChunk, range.end() - c0);
+        const std::size_t groups = (n + 3) / 4;
+        // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
+        for (std::size_t l = 0; l < groups * 4; ++l) {
+          const std::size_t v = c0 + l;
+          store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
+          counts[l] = 1.0f;
+          rows[l] = 0.0f;
+          act[l] = 0;
+          if (l >= n) continue;
+          if (S[v] == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
             NP[v] = P[v];
             NP4[v] = P4[v];
             NS[v] = VertexState::Fixed;
             F[v] = 0;
-            return L;
+            continue;
           }
-          L.active = true;
-          L.p0 = load4(P4[v]);
-          L.m = load4(M[v]);
+          act[l] = 1;
+          p0s[l] = P4[v];
+          ms[l] = M[v];
+          // Open borders (draping) centre along the border only, so they do not shrink inward.
           const bool border = B[v];
           const std::uint32_t* it = border ? bdItem + bdOff[v] : nbItem + nbOff[v];
           const std::uint32_t* const end = border ? bdItem + bdOff[v + 1] : nbItem + nbOff[v + 1];
           if (it != end && c > 0.0f) {
-            L.count = float(end - it);
-            for (; it != end; ++it) L.sum = _mm_add_ps(L.sum, load4(P4[*it]));  // in row order, from 0
-            L.hasRow = std::bit_cast<float>(0xFFFFFFFFu);
+            counts[l] = float(end - it);
+            __m128 sum = zero;
+            for (; it != end; ++it) sum = _mm_add_ps(sum, load4(P4[*it]));
+            store4(sums[l], sum);
+            rows[l] = std::bit_cast<float>(0xFFFFFFFFu);
           }
-          return L;
-        };
-        const Lane L0 = load(0), L1 = load(1), L2 = load(2), L3 = load(3);
-        const unsigned active = unsigned(L0.active) | unsigned(L1.active) << 1 | unsigned(L2.active) << 2 | unsigned(L3.active) << 3;
-        if (!active) continue;
-        __m128 p0x = L0.p0, p0y = L1.p0, p0z = L2.p0, p0w = L3.p0;
-        _MM_TRANSPOSE4_PS(p0x, p0y, p0z, p0w);
-        __m128 m0x = L0.m, m0y = L1.m, m0z = L2.m, m0w = L3.m;
-        _MM_TRANSPOSE4_PS(m0x, m0y, m0z, m0w);
-        __m128 s0x = L0.sum, s0y = L1.sum, s0z = L2.sum, s0w = L3.sum;
-        _MM_TRANSPOSE4_PS(s0x, s0y, s0z, s0w);
-        const __m128 hasRow = _mm_setr_ps(L0.hasRow, L1.hasRow, L2.hasRow, L3.hasRow);
-        const __m128 n = _mm_setr_ps(L0.count, L1.count, L2.count, L3.count);
-        // w = m / |m| (0 where m = 0); r = projection w
-        const __m128 mlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(m0x, m0x), _mm_mul_ps(m0y, m0y)), _mm_mul_ps(m0z, m0z)));
-        const __m128 hasNormal = _mm_cmpgt_ps(mlen, zero);
-        const __m128 wx = _mm_and_ps(_mm_div_ps(m0x, mlen), hasNormal), wy = _mm_and_ps(_mm_div_ps(m0y, mlen), hasNormal),
-                     wz = _mm_and_ps(_mm_div_ps(m0z, mlen), hasNormal);
-        __m128 rx = _mm_mul_ps(vProj, wx), ry = _mm_mul_ps(vProj, wy), rz = _mm_mul_ps(vProj, wz);
-        // r += c (p_g - p), p_g = mean of the neighbours (eq. 3.3)
-        const __m128 lx = _mm_sub_ps(_mm_div_ps(s0x, n), p0x), ly = _mm_sub_ps(_mm_div_ps(s0y, n), p0y),
-                     lz = _mm_sub_ps(_mm_div_ps(s0z, n), p0z);
-        rx = select(hasRow, _mm_add_ps(rx, _mm_mul_ps(vC, lx)), rx);
-        ry = select(hasRow, _mm_add_ps(ry, _mm_mul_ps(vC, ly)), ry);
-        rz = select(hasRow, _mm_add_ps(rz, _mm_mul_ps(vC, lz)), rz);
-        switch (constraint) {
-          case DeformationConstraint::None: rz = _mm_mul_ps(rz, vZScale); break;
-          case DeformationConstraint::NoTime: rz = zero; break;
-          case DeformationConstraint::TimeOnly: rx = ry = zero; break;
         }
-        // eq. 3.5: at most one voxel per iteration
-        const __m128 rlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(rx, rx), _mm_mul_ps(ry, ry)), _mm_mul_ps(rz, rz)));
-        const __m128 tooFar = _mm_cmpgt_ps(rlen, one);
-        rx = select(tooFar, _mm_div_ps(rx, rlen), rx);
-        ry = select(tooFar, _mm_div_ps(ry, rlen), ry);
-        rz = select(tooFar, _mm_div_ps(rz, rlen), rz);
-        __m128 qx = _mm_add_ps(p0x, rx), qy = _mm_add_ps(p0y, ry), qz = _mm_add_ps(p0z, rz);
-        if (!solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
-          qx = _mm_min_ps(hiX, _mm_max_ps(zero, qx));
-          qy = _mm_min_ps(hiY, _mm_max_ps(zero, qy));
-          qz = _mm_min_ps(hiZ, _mm_max_ps(zero, qz));
+        // 2. Eqs. 3.2-3.5 and the voxel index, four vertices per SSE register.
+        for (std::size_t g = 0; g < groups; ++g) {
+          const std::size_t l = 4 * g;
+          __m128 p0x = load4(p0s[l]), p0y = load4(p0s[l + 1]), p0z = load4(p0s[l + 2]), p0w = load4(p0s[l + 3]);
+          _MM_TRANSPOSE4_PS(p0x, p0y, p0z, p0w);
+          __m128 m0x = load4(ms[l]), m0y = load4(ms[l + 1]), m0z = load4(ms[l + 2]), m0w = load4(ms[l + 3]);
+          _MM_TRANSPOSE4_PS(m0x, m0y, m0z, m0w);
+          __m128 s0x = load4(sums[l]), s0y = load4(sums[l + 1]), s0z = load4(sums[l + 2]), s0w = load4(sums[l + 3]);
+          _MM_TRANSPOSE4_PS(s0x, s0y, s0z, s0w);
+          const __m128 hasRow = _mm_load_ps(rows + l), cnt = _mm_load_ps(counts + l);
+          // w = m / |m| (0 where m = 0); r = (1-c) 0.5 s w + c (p_g - p)   (eqs. 3.2-3.4)
+          const __m128 mlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(m0x, m0x), _mm_mul_ps(m0y, m0y)), _mm_mul_ps(m0z, m0z)));
+          const __m128 hasNormal = _mm_cmpgt_ps(mlen, zero);
+          const __m128 nx = _mm_and_ps(_mm_div_ps(m0x, mlen), hasNormal), ny = _mm_and_ps(_mm_div_ps(m0y, mlen), hasNormal),
+                       nz = _mm_and_ps(_mm_div_ps(m0z, mlen), hasNormal);
+          __m128 rx = _mm_mul_ps(vProj, nx), ry = _mm_mul_ps(vProj, ny), rz = _mm_mul_ps(vProj, nz);
+          const __m128 lx = _mm_sub_ps(_mm_div_ps(s0x, cnt), p0x), ly = _mm_sub_ps(_mm_div_ps(s0y, cnt), p0y),
+                       lz = _mm_sub_ps(_mm_div_ps(s0z, cnt), p0z);
+          rx = select(hasRow, _mm_add_ps(rx, _mm_mul_ps(vC, lx)), rx);
+          ry = select(hasRow, _mm_add_ps(ry, _mm_mul_ps(vC, ly)), ry);
+          rz = select(hasRow, _mm_add_ps(rz, _mm_mul_ps(vC, lz)), rz);
+          switch (constraint) {
+            case DeformationConstraint::None: rz = _mm_mul_ps(rz, vZScale); break;
+            case DeformationConstraint::NoTime: rz = zero; break;
+            case DeformationConstraint::TimeOnly: rx = ry = zero; break;
+          }
+          // eq. 3.5: at most one voxel per iteration
+          const __m128 rlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(rx, rx), _mm_mul_ps(ry, ry)), _mm_mul_ps(rz, rz)));
+          const __m128 tooFar = _mm_cmpgt_ps(rlen, one);
+          rx = select(tooFar, _mm_div_ps(rx, rlen), rx);
+          ry = select(tooFar, _mm_div_ps(ry, rlen), ry);
+          rz = select(tooFar, _mm_div_ps(rz, rlen), rz);
+          __m128 qx = _mm_add_ps(p0x, rx), qy = _mm_add_ps(p0y, ry), qz = _mm_add_ps(p0z, rz);
+          if (!solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
+            qx = _mm_min_ps(hiX, _mm_max_ps(zero, qx));
+            qy = _mm_min_ps(hiY, _mm_max_ps(zero, qy));
+            qz = _mm_min_ps(hiZ, _mm_max_ps(zero, qz));
+          }
+          // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0
+          // and floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
+          const __m128 tx = _mm_add_ps(qx, half), ty = _mm_add_ps(qy, half), tz = _mm_add_ps(qz, half);
+          const __m128 in = _mm_and_ps(
+              _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(tx, zero), _mm_cmplt_ps(tx, hiX1)), _mm_and_ps(_mm_cmpge_ps(ty, zero), _mm_cmplt_ps(ty, hiY1))),
+              _mm_and_ps(_mm_cmpge_ps(tz, zero), _mm_cmplt_ps(tz, hiZ1)));
+          const unsigned inMask = unsigned(_mm_movemask_ps(in));
+          _mm_store_si128(reinterpret_cast<__m128i*>(vi + l), _mm_cvttps_epi32(_mm_and_ps(tx, in)));
+          _mm_store_si128(reinterpret_cast<__m128i*>(vj + l), _mm_cvttps_epi32(_mm_and_ps(ty, in)));
+          _mm_store_si128(reinterpret_cast<__m128i*>(vk + l), _mm_cvttps_epi32(_mm_and_ps(tz, in)));
+          // Moved: any coordinate's bits differ from M_i's.
+          const __m128i same = _mm_and_si128(
+              _mm_and_si128(_mm_cmpeq_epi32(_mm_castps_si128(qx), _mm_castps_si128(p0x)), _mm_cmpeq_epi32(_mm_castps_si128(qy), _mm_castps_si128(p0y))),
+              _mm_cmpeq_epi32(_mm_castps_si128(qz), _mm_castps_si128(p0z)));
+          const unsigned movedMask = ~unsigned(_mm_movemask_ps(_mm_castsi128_ps(same)));
+          for (unsigned k = 0; k < 4; ++k) {
+            inside[l + k] = (inMask >> k) & 1u;
+            moved[l + k] = (movedMask >> k) & 1u;
+          }
+          _mm_store_ps(wx + l, nx), _mm_store_ps(wy + l, ny), _mm_store_ps(wz + l, nz), _mm_store_ps(rzs + l, rz);
+          __m128 q0 = qx, q1 = qy, q2 = qz, q3 = zero;
+          _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
+          store4(qs[l], q0), store4(qs[l + 1], q1), store4(qs[l + 2], q2), store4(qs[l + 3], q3);
         }
-        // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0
-        // and floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
-        const __m128 half = _mm_set1_ps(0.5f);
-        const __m128 tx = _mm_add_ps(qx, half), ty = _mm_add_ps(qy, half), tz = _mm_add_ps(qz, half);
-        const __m128 inside = _mm_and_ps(
-            _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(tx, zero), _mm_cmplt_ps(tx, hiX1)), _mm_and_ps(_mm_cmpge_ps(ty, zero), _mm_cmplt_ps(ty, hiY1))),
-            _mm_and_ps(_mm_cmpge_ps(tz, zero), _mm_cmplt_ps(tz, hiZ1)));
-        const unsigned insideMask = unsigned(_mm_movemask_ps(inside));
-        alignas(16) std::int32_t oi[4], oj[4], ok[4];
-        _mm_store_si128(reinterpret_cast<__m128i*>(oi), _mm_cvttps_epi32(_mm_and_ps(tx, inside)));
-        _mm_store_si128(reinterpret_cast<__m128i*>(oj), _mm_cvttps_epi32(_mm_and_ps(ty, inside)));
-        _mm_store_si128(reinterpret_cast<__m128i*>(ok), _mm_cvttps_epi32(_mm_and_ps(tz, inside)));
-        unsigned targetMask = solid ? active & ~insideMask : 0u;  // Solid Volume Boundary: outside = target
-        for (unsigned l = 0; l < 4; ++l) {
-          if (!(active & insideMask & (1u << l))) continue;
-          const std::uint32_t i = std::uint32_t(oi[l]), j = std::uint32_t(oj[l]), k = std::uint32_t(ok[l]);
-          const std::size_t word = std::size_t(i >> 2) + brickX * (std::size_t(j >> 2) + brickY * std::size_t(k >> 2));
-          targetMask |= unsigned((bricks[word] >> ((i & 3u) | ((j & 3u) << 2) | ((k & 3u) << 4))) & 1u) << l;
-        }
-        if (snapping && targetMask) {  // snapping moves q per vertex: the per-vertex tail
-          alignas(16) float ox[4], oy[4], oz[4], owx[4], owy[4], owz[4], orz[4];
-          _mm_store_ps(ox, qx), _mm_store_ps(oy, qy), _mm_store_ps(oz, qz);
-          _mm_store_ps(owx, wx), _mm_store_ps(owy, wy), _mm_store_ps(owz, wz), _mm_store_ps(orz, rz);
-          for (std::size_t l = 0; l < lanes; ++l)
-            if (active & (1u << l))
-              finishVertex(b0 + l, glm::vec3(ox[l], oy[l], oz[l]), (targetMask >> l) & 1u, glm::vec3(owx[l], owy[l], owz[l]),
-                           orz[l], S[b0 + l], P[b0 + l]);
-          continue;
-        }
-        // Moved: any coordinate's bits differ from M_i's.
-        const __m128i same = _mm_and_si128(
-            _mm_and_si128(_mm_cmpeq_epi32(_mm_castps_si128(qx), _mm_castps_si128(p0x)), _mm_cmpeq_epi32(_mm_castps_si128(qy), _mm_castps_si128(p0y))),
-            _mm_cmpeq_epi32(_mm_castps_si128(qz), _mm_castps_si128(p0z)));
-        const unsigned movedMask = ~unsigned(_mm_movemask_ps(_mm_castsi128_ps(same))) & 0xFu;
-        __m128 q0 = qx, q1 = qy, q2 = qz, q3 = zero;
-        _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
-        const __m128 q[4] = {q0, q1, q2, q3};
-        for (std::size_t l = 0; l < lanes; ++l) {
-          if (!(active & (1u << l))) continue;
-          const std::size_t v = b0 + l;
-          store4(NP4[v], q[l]);
-          _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q[l]);
-          _mm_store_ss(&NP[v].z, _mm_movehl_ps(q[l], q[l]));
-          const VertexState ns = (targetMask >> l) & 1u ? VertexState::Fixed : VertexState::Free;
+        // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
+        // states, flags and stores.
+        for (std::size_t l = 0; l < n; ++l) {
+          if (!act[l]) continue;
+          const std::size_t v = c0 + l;
+          bool target = solid;  // Solid Volume Boundary: outside counts as target
+          if (inside[l]) {
+            const std::uint32_t i = std::uint32_t(vi[l]), j = std::uint32_t(vj[l]), k = std::uint32_t(vk[l]);
+            const std::size_t word = std::size_t(i >> 2) + brickX * (std::size_t(j >> 2) + brickY * std::size_t(k >> 2));
+            target = (bricks[word] >> ((i & 3u) | ((j & 3u) << 2) | ((k & 3u) << 4))) & 1u;
+          }
+          if (target && snapping) {  // snapping moves q along k: the per-vertex tail
+            finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], S[v], P[v]);
+            continue;
+          }
+          const __m128 q = load4(qs[l]);
+          store4(NP4[v], q);
+          _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
+          _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
+          const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
           NS[v] = ns;
-          F[v] = std::uint8_t(((movedMask >> l) & 1u ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
+          F[v] = std::uint8_t((moved[l] ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
         }
       }
     });

@@ -91,12 +91,13 @@ std::int32_t unzigzag(std::uint32_t z) { return std::int32_t(z >> 1) ^ -std::int
 // bytes are those of the usual byte-by-byte loop. The encoder spent most of its time in that
 // loop's mispredicted branches (lengths vary from vertex to vertex).
 inline std::uint8_t* putVarint(std::uint8_t* p, std::uint32_t x) {
-  const unsigned len = 1u + (x >= (1u << 7)) + (x >= (1u << 14)) + (x >= (1u << 21)) + (x >= (1u << 28));
+  const unsigned len = (unsigned(std::bit_width(x | 1u)) + 6u) * 37u >> 8;  // ceil(bits / 7): 1..5
   if constexpr (std::endian::native == std::endian::little) {
     const std::uint64_t v = x;
     std::uint64_t e = (v & 0x7Fu) | ((v & 0x3F80u) << 1) | ((v & 0x1FC000u) << 2) | ((v & 0xFE00000u) << 3) |
                       ((v & 0xF0000000u) << 4);
-    e |= 0x8080808080ull & ((std::uint64_t(1) << (8 * (len - 1))) - 1u);  // continuation bits
+    static constexpr std::uint64_t kContinuation[6] = {0, 0, 0x80, 0x8080, 0x808080, 0x80808080};
+    e |= kContinuation[len];
     std::memcpy(p, &e, 8);
   } else {
     std::uint8_t* q = p;
