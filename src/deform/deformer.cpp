@@ -455,32 +455,37 @@ StepStats Deformer::pass(const PassOptions& opt) {
         // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
         for (std::size_t l = 0; l < groups * 4; ++l) {
           const std::size_t v = c0 + l;
-          store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
-          counts[l] = 1.0f;
-          rows[l] = 0.0f;
-          act[l] = 0;
-          if (l >= n) continue;
-          if (S[v] == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
-            NP[v] = P[v];
-            NP4[v] = P4[v];
-            NS[v] = VertexState::Fixed;
-            F[v] = 0;
+          if (l >= n || S[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
+            if (l < n) {  // fixed vertices do not move (until permeability frees them)
+              NP[v] = P[v];
+              NP4[v] = P4[v];
+              NS[v] = VertexState::Fixed;
+              F[v] = 0;
+            }
+            store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
+            counts[l] = 1.0f;
+            rows[l] = 0.0f;
+            act[l] = 0;
             continue;
           }
           act[l] = 1;
-          p0s[l] = P4[v];
-          ms[l] = M[v];
+          store4(p0s[l], load4(P4[v]));
+          store4(ms[l], load4(M[v]));
           // Open borders (draping) centre along the border only, so they do not shrink inward.
           const bool border = B[v];
           const std::uint32_t* it = border ? bdItem + bdOff[v] : nbItem + nbOff[v];
           const std::uint32_t* const end = border ? bdItem + bdOff[v + 1] : nbItem + nbOff[v + 1];
+          __m128 sum = zero;
           if (it != end && c > 0.0f) {
             counts[l] = float(end - it);
-            __m128 sum = zero;
-            for (; it != end; ++it) sum = _mm_add_ps(sum, load4(P4[*it]));
-            store4(sums[l], sum);
+            for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(P4[it[0]])), load4(P4[it[1]]));
+            if (it != end) sum = _mm_add_ps(sum, load4(P4[*it]));
             rows[l] = std::bit_cast<float>(0xFFFFFFFFu);
+          } else {
+            counts[l] = 1.0f;
+            rows[l] = 0.0f;
           }
+          store4(sums[l], sum);
         }
         // 2. Eqs. 3.2-3.5 and the voxel index, four vertices per SSE register.
         for (std::size_t g = 0; g < groups; ++g) {

@@ -199,6 +199,14 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
 }
 }  // namespace
 
+IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec3> p, std::span<const VertexState> st)
+    : step(s), vertices(p.size()) {
+  static_assert(alignof(glm::vec3) <= 16 && sizeof(VertexState) == 1);
+  data.resize(p.size() * sizeof(glm::vec3) + st.size());
+  if (!p.empty()) std::memcpy(data.data(), p.data(), p.size() * sizeof(glm::vec3));
+  if (!st.empty()) std::memcpy(data.data() + p.size() * sizeof(glm::vec3), st.data(), st.size());
+}
+
 void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const VertexState> states) {
   if (positions.size() != states.size()) throw ValueError("positions and states differ in size");
   if (positions.size() >= std::size_t(kNoStamp)) throw ValueError("too many vertices for the iteration cache");
@@ -206,7 +214,7 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   keyframes_.clear();
   deltas_.clear();
   stats_.clear();
-  keyframes_.push_back({0, {positions.begin(), positions.end()}, {states.begin(), states.end()}});
+  keyframes_.emplace_back(0, positions, states);
   deltas_.emplace_back();
   stats_.push_back(StepStats{});
   std::size_t fixed = 0;
@@ -298,7 +306,7 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
   const std::size_t step = stats_.size();
   const std::size_t entries = moved.size() + restated.size();
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
-    keyframes_.push_back({step, {positions.begin(), positions.end()}, {states.begin(), states.end()}});
+    keyframes_.emplace_back(step, positions, states);
     deltas_.emplace_back();
     for (auto v : moved) tail_.positions[v] = positions[v];  // stamps <= the keyframe predict nothing
     entriesSinceKeyframe_ = 0;
@@ -329,7 +337,7 @@ void IterationCache::truncate(std::size_t last) {
 
 void IterationCache::recount() {
   std::size_t b = 0;
-  for (const auto& k : keyframes_) b += k.positions.size() * sizeof(glm::vec3) + k.states.size() + sizeof(Keyframe);
+  for (const auto& k : keyframes_) b += k.data.size() + sizeof(Keyframe);
   for (const auto& d : deltas_) b += d.bytes() + kPerStepOverhead;
   // The encoder's copy of the last state and its predictor (per vertex, not per step).
   b += vertexCount_ * (sizeof(glm::vec3) + sizeof(Predictor)) + encodeScratch_.capacity();
@@ -351,7 +359,7 @@ const IterationCache::Keyframe& IterationCache::keyframeFor(std::size_t step) co
 
 void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions, Tail& t) const {
   const Keyframe& kf = keyframeFor(step);
-  positions.assign(kf.positions.begin(), kf.positions.end());
+  positions.assign(kf.positions().begin(), kf.positions().end());
   t.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
   glm::vec3* out = positions.data();
   Predictor* tq = t.pred.data();
@@ -414,7 +422,7 @@ void IterationCache::positionsAt(std::size_t step, std::vector<glm::vec3>& out) 
 void IterationCache::statesAt(std::size_t step, std::vector<VertexState>& out) const {
   checkStep(step);
   const Keyframe& kf = keyframeFor(step);
-  out.assign(kf.states.begin(), kf.states.end());
+  out.assign(kf.states().begin(), kf.states().end());
   for (std::size_t s = kf.step + 1; s <= step; ++s) {
     const Delta& d = deltas_[s];
     for (std::size_t k = 0; k < d.restated.size(); ++k) out[d.restated[k]] = d.states[k];

@@ -73,37 +73,37 @@ TorusCase& bigTorus() {
   return t;
 }
 
-// Best-of-`repeats` wall time of one Update() with `iterations` smoothing iterations.
-double vtkSincSeconds(const TriMesh& mesh, int iterations, int repeats) {
-  vtkNew<vtkPoints> pts;
-  pts->SetDataTypeToFloat();
-  pts->SetNumberOfPoints(vtkIdType(mesh.positions.size()));
-  for (std::size_t v = 0; v < mesh.positions.size(); ++v)
-    pts->SetPoint(vtkIdType(v), mesh.positions[v].x, mesh.positions[v].y, mesh.positions[v].z);
-  vtkNew<vtkCellArray> polys;
-  for (const auto& t : mesh.triangles) {
-    const vtkIdType ids[3] = {t.x, t.y, t.z};
-    polys->InsertNextCell(3, ids);
-  }
+// vtkWindowedSincPolyDataFilter on a copy of the mesh; seconds(n) = wall time of one Update()
+// with n smoothing iterations.
+struct VtkSinc {
   vtkNew<vtkPolyData> pd;
-  pd->SetPoints(pts);
-  pd->SetPolys(polys);
   vtkNew<vtkWindowedSincPolyDataFilter> f;
-  f->SetInputData(pd);
-  f->SetNumberOfIterations(iterations);
-  f->BoundarySmoothingOff();
-  f->FeatureEdgeSmoothingOff();
-  f->NonManifoldSmoothingOff();
-  double best = 1e300;
-  for (int r = 0; r < repeats; ++r) {
+  explicit VtkSinc(const TriMesh& mesh) {
+    vtkNew<vtkPoints> pts;
+    pts->SetDataTypeToFloat();
+    pts->SetNumberOfPoints(vtkIdType(mesh.positions.size()));
+    for (std::size_t v = 0; v < mesh.positions.size(); ++v)
+      pts->SetPoint(vtkIdType(v), mesh.positions[v].x, mesh.positions[v].y, mesh.positions[v].z);
+    vtkNew<vtkCellArray> polys;
+    for (const auto& t : mesh.triangles) {
+      const vtkIdType ids[3] = {t.x, t.y, t.z};
+      polys->InsertNextCell(3, ids);
+    }
+    pd->SetPoints(pts);
+    pd->SetPolys(polys);
+    f->SetInputData(pd);
+    f->BoundarySmoothingOff();
+    f->FeatureEdgeSmoothingOff();
+    f->NonManifoldSmoothingOff();
+  }
+  double seconds(int iterations) {
+    f->SetNumberOfIterations(iterations);
     f->Modified();
     const auto t0 = std::chrono::steady_clock::now();
     f->Update();
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    best = std::min(best, s);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  return best;
-}
+};
 
 // One iteration = normals, projection, centring, voxel test, fixing, permeability (and the
 // guard when on), plus storing the result in the iteration cache. Measured like the VTK
@@ -149,25 +149,31 @@ RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
   return best;
 }
 
-// One benchmark iteration = 3 runs of ours, then VTK's best-of-3 T(1) and T(1 + kVtkSteps),
-// so both sides see the same load; repeat with --benchmark_repetitions and take medians.
-// VTK's marginal iteration is a difference of two timings, so it is taken over 30 iterations
-// (over 10, a 20 ms hiccup in either timing moved it by 2 ns/vertex).
-constexpr int kVtkSteps = 30;
+// One benchmark iteration = 3 runs of ours, then VTK, so both sides see the same load; repeat
+// with --benchmark_repetitions and take medians. VTK's marginal iteration is the least-squares
+// slope of its best-of-3 Update() times against 1, 11, 21 and 31 iterations, the 12 Updates
+// interleaved: one hiccup moves a slope through four points less than it moved a difference of
+// two timings (T(1) alone varied from 111 to 189 ms between runs here).
+constexpr int kVtkCounts[4] = {1, 11, 21, 31};
 void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   TorusCase& t = bigTorus();
   const double nv = double(t.basis.positions.size());
   RunTimes ours;
-  double vtk1 = 0.0, vtkN = 0.0;
+  double best[4] = {1e300, 1e300, 1e300, 1e300};
   for (auto _ : state) {
     ours = timeRuns(t, DeformParams{}, 3);
-    vtk1 = vtkSincSeconds(t.basis, 1, 3);
-    vtkN = vtkSincSeconds(t.basis, 1 + kVtkSteps, 3);
+    VtkSinc vtk(t.basis);
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 4; ++k) best[k] = std::min(best[k], vtk.seconds(kVtkCounts[k]));
     state.SetIterationTime(ours.total);
   }
-  // VTK: one Update() with one iteration (includes the filter's own set-up), and the
-  // marginal cost of one more iteration, (T(1 + n) - T(1)) / n.
-  const double oursNs = ours.total * 1e9 / nv, vtkCall = vtk1 * 1e9 / nv, vtkIter = (vtkN - vtk1) / kVtkSteps * 1e9 / nv;
+  double mx = 0.0, my = 0.0;
+  for (int k = 0; k < 4; ++k) mx += kVtkCounts[k] / 4.0, my += best[k] / 4.0;
+  double sxy = 0.0, sxx = 0.0;
+  for (int k = 0; k < 4; ++k) sxy += (kVtkCounts[k] - mx) * (best[k] - my), sxx += (kVtkCounts[k] - mx) * (kVtkCounts[k] - mx);
+  // VTK: one Update() with one iteration (includes the filter's own set-up), and the marginal
+  // cost of one more iteration.
+  const double oursNs = ours.total * 1e9 / nv, vtkCall = best[0] * 1e9 / nv, vtkIter = sxy / sxx * 1e9 / nv;
   state.counters["vertices"] = nv;
   state.counters["ns_per_vertex"] = oursNs;
   state.counters["vtk_sinc_call_ns_per_vertex"] = vtkCall;

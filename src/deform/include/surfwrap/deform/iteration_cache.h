@@ -82,10 +82,17 @@ public:
   };
 
 private:
-  struct Keyframe {
+  struct Keyframe {  // positions then states in one block, so it gets huge pages (13 bytes per vertex)
     std::size_t step = 0;
-    detail::CacheVector<glm::vec3> positions;
-    detail::CacheVector<VertexState> states;
+    std::size_t vertices = 0;
+    detail::CacheVector<std::uint8_t> data;
+    Keyframe(std::size_t s, std::span<const glm::vec3> p, std::span<const VertexState> st);
+    std::span<const glm::vec3> positions() const {
+      return {reinterpret_cast<const glm::vec3*>(data.data()), vertices};
+    }
+    std::span<const VertexState> states() const {
+      return {reinterpret_cast<const VertexState*>(data.data() + vertices * sizeof(glm::vec3)), vertices};
+    }
   };
   struct Chunk {               // consecutive entries of a step's moved list, within one vertex block
     std::uint32_t firstVertex;  // its first moved vertex
