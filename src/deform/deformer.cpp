@@ -114,7 +114,145 @@ inline __m128 load4(const glm::vec4& v) { return _mm_loadu_ps(&v.x); }
 inline void store4(glm::vec4& v, __m128 x) { _mm_storeu_ps(&v.x, x); }
 #endif
 
+
+#if defined(__SSE2__)
+// The lane kernels (deformer_lanes.inc) four floats wide, and with AVX2 eight wide where the CPU
+// has it. Both give the same bits; tests force the SSE2 width (forceSseLanesForTesting).
+namespace lanes_sse {
+constexpr int W = 4;
+using F = __m128;
+using I = __m128i;
+inline F add(F a, F b) { return _mm_add_ps(a, b); }
+inline F sub(F a, F b) { return _mm_sub_ps(a, b); }
+inline F mul(F a, F b) { return _mm_mul_ps(a, b); }
+inline F div(F a, F b) { return _mm_div_ps(a, b); }
+inline F sqrtv(F a) { return _mm_sqrt_ps(a); }
+inline F andv(F a, F b) { return _mm_and_ps(a, b); }
+inline F selectv(F mask, F a, F b) { return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)); }
+inline F cmpgt(F a, F b) { return _mm_cmpgt_ps(a, b); }
+inline F cmpge(F a, F b) { return _mm_cmpge_ps(a, b); }
+inline F cmplt(F a, F b) { return _mm_cmplt_ps(a, b); }
+inline F minv(F a, F b) { return _mm_min_ps(a, b); }
+inline F maxv(F a, F b) { return _mm_max_ps(a, b); }
+inline F set1(float x) { return _mm_set1_ps(x); }
+inline F zerov() { return _mm_setzero_ps(); }
+inline F loadv(const float* p) { return _mm_loadu_ps(p); }
+inline void storev(float* p, F a) { _mm_storeu_ps(p, a); }
+inline I cvtt(F a) { return _mm_cvttps_epi32(a); }
+inline void storei(std::int32_t* p, I a) { _mm_storeu_si128(reinterpret_cast<__m128i*>(p), a); }
+inline unsigned movemask(F a) { return unsigned(_mm_movemask_ps(a)); }
+inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
+  const __m128i e = _mm_and_si128(_mm_and_si128(_mm_cmpeq_epi32(_mm_castps_si128(ax), _mm_castps_si128(bx)),
+                                                _mm_cmpeq_epi32(_mm_castps_si128(ay), _mm_castps_si128(by))),
+                                  _mm_cmpeq_epi32(_mm_castps_si128(az), _mm_castps_si128(bz)));
+  return unsigned(_mm_movemask_ps(_mm_castsi128_ps(e)));
+}
+inline void transposeIn(const glm::vec4* const* r, F& x, F& y, F& z) {
+  __m128 a = load4(*r[0]), b = load4(*r[1]), c = load4(*r[2]), d = load4(*r[3]);
+  _MM_TRANSPOSE4_PS(a, b, c, d);
+  x = a, y = b, z = c;
+}
+inline void transposeOut(F x, F y, F z, glm::vec4* out) {
+  __m128 w = _mm_setzero_ps();
+  _MM_TRANSPOSE4_PS(x, y, z, w);
+  store4(out[0], x), store4(out[1], y), store4(out[2], z), store4(out[3], w);
+}
+#include "deformer_lanes.inc"
+}  // namespace lanes_sse
+
+#if defined(__x86_64__) || defined(__i386__)
+#define SURFWRAP_LANES_AVX2 1
+#pragma GCC push_options
+#pragma GCC target("avx2")
+namespace lanes_avx2 {
+constexpr int W = 8;
+using F = __m256;
+using I = __m256i;
+inline F add(F a, F b) { return _mm256_add_ps(a, b); }
+inline F sub(F a, F b) { return _mm256_sub_ps(a, b); }
+inline F mul(F a, F b) { return _mm256_mul_ps(a, b); }
+inline F div(F a, F b) { return _mm256_div_ps(a, b); }
+inline F sqrtv(F a) { return _mm256_sqrt_ps(a); }
+inline F andv(F a, F b) { return _mm256_and_ps(a, b); }
+inline F selectv(F mask, F a, F b) { return _mm256_blendv_ps(b, a, mask); }
+inline F cmpgt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
+inline F cmpge(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+inline F cmplt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+inline F minv(F a, F b) { return _mm256_min_ps(a, b); }
+inline F maxv(F a, F b) { return _mm256_max_ps(a, b); }
+inline F set1(float x) { return _mm256_set1_ps(x); }
+inline F zerov() { return _mm256_setzero_ps(); }
+inline F loadv(const float* p) { return _mm256_loadu_ps(p); }
+inline void storev(float* p, F a) { _mm256_storeu_ps(p, a); }
+inline I cvtt(F a) { return _mm256_cvttps_epi32(a); }
+inline void storei(std::int32_t* p, I a) { _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), a); }
+inline unsigned movemask(F a) { return unsigned(_mm256_movemask_ps(a)); }
+inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
+  const __m256i e = _mm256_and_si256(_mm256_and_si256(_mm256_cmpeq_epi32(_mm256_castps_si256(ax), _mm256_castps_si256(bx)),
+                                                      _mm256_cmpeq_epi32(_mm256_castps_si256(ay), _mm256_castps_si256(by))),
+                                     _mm256_cmpeq_epi32(_mm256_castps_si256(az), _mm256_castps_si256(bz)));
+  return unsigned(_mm256_movemask_ps(_mm256_castsi256_ps(e)));
+}
+// Rows k and k + 4 share a 256-bit register; the 4 x 4 transpose then runs in both halves.
+inline void transposeIn(const glm::vec4* const* r, F& x, F& y, F& z) {
+  auto pair = [&](int k) { return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&r[k]->x)), _mm_loadu_ps(&r[k + 4]->x), 1); };
+  const __m256 a0 = pair(0), a1 = pair(1), a2 = pair(2), a3 = pair(3);
+  const __m256 t0 = _mm256_unpacklo_ps(a0, a1), t1 = _mm256_unpacklo_ps(a2, a3);
+  const __m256 t2 = _mm256_unpackhi_ps(a0, a1), t3 = _mm256_unpackhi_ps(a2, a3);
+  x = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+  y = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  z = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+}
+inline void transposeOut(F x, F y, F z, glm::vec4* out) {
+  const __m256 w = _mm256_setzero_ps();
+  const __m256 t0 = _mm256_unpacklo_ps(x, y), t1 = _mm256_unpacklo_ps(z, w);
+  const __m256 t2 = _mm256_unpackhi_ps(x, y), t3 = _mm256_unpackhi_ps(z, w);
+  const __m256 r0 = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)), r1 = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 r2 = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)), r3 = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  _mm_storeu_ps(&out[0].x, _mm256_castps256_ps128(r0)), _mm_storeu_ps(&out[1].x, _mm256_castps256_ps128(r1));
+  _mm_storeu_ps(&out[2].x, _mm256_castps256_ps128(r2)), _mm_storeu_ps(&out[3].x, _mm256_castps256_ps128(r3));
+  _mm_storeu_ps(&out[4].x, _mm256_extractf128_ps(r0, 1)), _mm_storeu_ps(&out[5].x, _mm256_extractf128_ps(r1, 1));
+  _mm_storeu_ps(&out[6].x, _mm256_extractf128_ps(r2, 1)), _mm_storeu_ps(&out[7].x, _mm256_extractf128_ps(r3, 1));
+}
+#include "deformer_lanes.inc"
+
+// Whole loops here, so the 256-bit code never runs outside an AVX2 function.
+std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t, std::size_t end) {
+  for (; t + W <= end; t += W) faceNormalsLanes(T, P, FN, t);
+  return t;
+}
+void stepChunk(float projection, float c, float zScale, glm::vec3 hi, DeformationConstraint constraint, bool solid,
+               std::size_t groups, const glm::vec4* p0s, const glm::vec4* ms, const glm::vec4* sums, const float* counts,
+               const float* rows, glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::int32_t* vi,
+               std::int32_t* vj, std::int32_t* vk, std::uint8_t* inside, std::uint8_t* moved) {
+  const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, constraint, solid);
+  for (std::size_t g = 0; g < groups; ++g)
+    stepLanes(K, W * g, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, vi, vj, vk, inside, moved);
+}
+}  // namespace lanes_avx2
+#pragma GCC pop_options
+#endif
+
+std::atomic<bool> sseLanes{false};
+bool avx2Lanes() {
+#if defined(SURFWRAP_LANES_AVX2)
+  static const bool have = __builtin_cpu_supports("avx2");
+  return have && !sseLanes.load(std::memory_order_relaxed);
+#else
+  return false;
+#endif
+}
+#endif  // __SSE2__
+
 }  // namespace
+
+void detail::forceSseLanesForTesting(bool force) {
+#if defined(__SSE2__)
+  sseLanes.store(force, std::memory_order_relaxed);
+#else
+  (void)force;
+#endif
+}
 
 void Deformer::ensurePositions4() {
   if (positions4Valid_) return;
@@ -137,30 +275,13 @@ void Deformer::computeFaceNormals(const std::vector<glm::vec4>& positions) {
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     std::size_t t = r.begin();
+#if defined(SURFWRAP_LANES_AVX2)
+    if (avx2Lanes()) t = lanes_avx2::faceNormals(T, P, FN, t, r.end());
+#endif
 #if defined(__SSE2__)
     // Four triangles at a time in x / y / z lanes: glm::cross(b - a, c - a) and n / |n| with the
     // same operations in the same order as `one`, so the same bits.
-    for (; t + 4 <= r.end(); t += 4) {
-      __m128 ax = load4(P[T[t].x]), ay = load4(P[T[t + 1].x]), az = load4(P[T[t + 2].x]), aw = load4(P[T[t + 3].x]);
-      __m128 bx = load4(P[T[t].y]), by = load4(P[T[t + 1].y]), bz = load4(P[T[t + 2].y]), bw = load4(P[T[t + 3].y]);
-      __m128 cx = load4(P[T[t].z]), cy = load4(P[T[t + 1].z]), cz = load4(P[T[t + 2].z]), cw = load4(P[T[t + 3].z]);
-      _MM_TRANSPOSE4_PS(ax, ay, az, aw);
-      _MM_TRANSPOSE4_PS(bx, by, bz, bw);
-      _MM_TRANSPOSE4_PS(cx, cy, cz, cw);
-      const __m128 e1x = _mm_sub_ps(bx, ax), e1y = _mm_sub_ps(by, ay), e1z = _mm_sub_ps(bz, az);
-      const __m128 e2x = _mm_sub_ps(cx, ax), e2y = _mm_sub_ps(cy, ay), e2z = _mm_sub_ps(cz, az);
-      __m128 nx = _mm_sub_ps(_mm_mul_ps(e1y, e2z), _mm_mul_ps(e2y, e1z));
-      __m128 ny = _mm_sub_ps(_mm_mul_ps(e1z, e2x), _mm_mul_ps(e2z, e1x));
-      __m128 nz = _mm_sub_ps(_mm_mul_ps(e1x, e2y), _mm_mul_ps(e2x, e1y));
-      const __m128 len = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(nx, nx), _mm_mul_ps(ny, ny)), _mm_mul_ps(nz, nz)));
-      const __m128 ok = _mm_cmpgt_ps(len, _mm_setzero_ps());
-      nx = _mm_and_ps(_mm_div_ps(nx, len), ok);
-      ny = _mm_and_ps(_mm_div_ps(ny, len), ok);
-      nz = _mm_and_ps(_mm_div_ps(nz, len), ok);
-      __m128 nw = _mm_setzero_ps();
-      _MM_TRANSPOSE4_PS(nx, ny, nz, nw);
-      store4(FN[t], nx), store4(FN[t + 1], ny), store4(FN[t + 2], nz), store4(FN[t + 3], nw);
-    }
+    for (; t + 4 <= r.end(); t += 4) lanes_sse::faceNormalsLanes(T, P, FN, t);
 #endif
     for (; t < r.end(); ++t) one(t);
   });
@@ -435,14 +556,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
   if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced()) {
     const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
-    const __m128 vProj = _mm_set1_ps(projection), vC = _mm_set1_ps(c), vZScale = _mm_set1_ps(zScale);
-    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), half = _mm_set1_ps(0.5f);
-    const __m128 hiX = _mm_set1_ps(hi.x), hiY = _mm_set1_ps(hi.y), hiZ = _mm_set1_ps(hi.z);
-    const __m128 hiX1 = _mm_set1_ps(hi.x + 1.0f), hiY1 = _mm_set1_ps(hi.y + 1.0f), hiZ1 = _mm_set1_ps(hi.z + 1.0f);
+    const __m128 zero = _mm_setzero_ps();
     const std::uint64_t* const bricks = targetBricks_.data();
     const std::size_t brickX = std::size_t(brickDims_.x), brickY = std::size_t(brickDims_.y);
-    auto select = [](__m128 mask, __m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)); };
-    constexpr std::size_t kChunk = 64;
+    constexpr std::size_t kChunk = 64;  // a multiple of 8
+    const lanes_sse::StepLaneConstants sseK = lanes_sse::stepLaneConstants(projection, c, zScale, hi, constraint, solid);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
       // Per vertex of the chunk: inputs (x, y, z, 0), then results.
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
@@ -451,9 +569,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
       std::uint8_t act[kChunk], inside[kChunk], moved[kChunk];
       for (std::size_t c0 = range.begin(); c0 < range.end(); c0 += kChunk) {
         const std::size_t n = std::min(kChunk, range.end() - c0);
-        const std::size_t groups = (n + 3) / 4;
+        const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
         // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
-        for (std::size_t l = 0; l < groups * 4; ++l) {
+        for (std::size_t l = 0; l < padded; ++l) {
           const std::size_t v = c0 + l;
           if (l >= n || S[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
             if (l < n) {  // fixed vertices do not move (until permeability frees them)
@@ -487,68 +605,15 @@ StepStats Deformer::pass(const PassOptions& opt) {
           }
           store4(sums[l], sum);
         }
-        // 2. Eqs. 3.2-3.5 and the voxel index, four vertices per SSE register.
-        for (std::size_t g = 0; g < groups; ++g) {
-          const std::size_t l = 4 * g;
-          __m128 p0x = load4(p0s[l]), p0y = load4(p0s[l + 1]), p0z = load4(p0s[l + 2]), p0w = load4(p0s[l + 3]);
-          _MM_TRANSPOSE4_PS(p0x, p0y, p0z, p0w);
-          __m128 m0x = load4(ms[l]), m0y = load4(ms[l + 1]), m0z = load4(ms[l + 2]), m0w = load4(ms[l + 3]);
-          _MM_TRANSPOSE4_PS(m0x, m0y, m0z, m0w);
-          __m128 s0x = load4(sums[l]), s0y = load4(sums[l + 1]), s0z = load4(sums[l + 2]), s0w = load4(sums[l + 3]);
-          _MM_TRANSPOSE4_PS(s0x, s0y, s0z, s0w);
-          const __m128 hasRow = _mm_load_ps(rows + l), cnt = _mm_load_ps(counts + l);
-          // w = m / |m| (0 where m = 0); r = (1-c) 0.5 s w + c (p_g - p)   (eqs. 3.2-3.4)
-          const __m128 mlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(m0x, m0x), _mm_mul_ps(m0y, m0y)), _mm_mul_ps(m0z, m0z)));
-          const __m128 hasNormal = _mm_cmpgt_ps(mlen, zero);
-          const __m128 nx = _mm_and_ps(_mm_div_ps(m0x, mlen), hasNormal), ny = _mm_and_ps(_mm_div_ps(m0y, mlen), hasNormal),
-                       nz = _mm_and_ps(_mm_div_ps(m0z, mlen), hasNormal);
-          __m128 rx = _mm_mul_ps(vProj, nx), ry = _mm_mul_ps(vProj, ny), rz = _mm_mul_ps(vProj, nz);
-          const __m128 lx = _mm_sub_ps(_mm_div_ps(s0x, cnt), p0x), ly = _mm_sub_ps(_mm_div_ps(s0y, cnt), p0y),
-                       lz = _mm_sub_ps(_mm_div_ps(s0z, cnt), p0z);
-          rx = select(hasRow, _mm_add_ps(rx, _mm_mul_ps(vC, lx)), rx);
-          ry = select(hasRow, _mm_add_ps(ry, _mm_mul_ps(vC, ly)), ry);
-          rz = select(hasRow, _mm_add_ps(rz, _mm_mul_ps(vC, lz)), rz);
-          switch (constraint) {
-            case DeformationConstraint::None: rz = _mm_mul_ps(rz, vZScale); break;
-            case DeformationConstraint::NoTime: rz = zero; break;
-            case DeformationConstraint::TimeOnly: rx = ry = zero; break;
-          }
-          // eq. 3.5: at most one voxel per iteration
-          const __m128 rlen = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(rx, rx), _mm_mul_ps(ry, ry)), _mm_mul_ps(rz, rz)));
-          const __m128 tooFar = _mm_cmpgt_ps(rlen, one);
-          rx = select(tooFar, _mm_div_ps(rx, rlen), rx);
-          ry = select(tooFar, _mm_div_ps(ry, rlen), ry);
-          rz = select(tooFar, _mm_div_ps(rz, rlen), rz);
-          __m128 qx = _mm_add_ps(p0x, rx), qy = _mm_add_ps(p0y, ry), qz = _mm_add_ps(p0z, rz);
-          if (!solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
-            qx = _mm_min_ps(hiX, _mm_max_ps(zero, qx));
-            qy = _mm_min_ps(hiY, _mm_max_ps(zero, qy));
-            qz = _mm_min_ps(hiZ, _mm_max_ps(zero, qz));
-          }
-          // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0
-          // and floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
-          const __m128 tx = _mm_add_ps(qx, half), ty = _mm_add_ps(qy, half), tz = _mm_add_ps(qz, half);
-          const __m128 in = _mm_and_ps(
-              _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(tx, zero), _mm_cmplt_ps(tx, hiX1)), _mm_and_ps(_mm_cmpge_ps(ty, zero), _mm_cmplt_ps(ty, hiY1))),
-              _mm_and_ps(_mm_cmpge_ps(tz, zero), _mm_cmplt_ps(tz, hiZ1)));
-          const unsigned inMask = unsigned(_mm_movemask_ps(in));
-          _mm_store_si128(reinterpret_cast<__m128i*>(vi + l), _mm_cvttps_epi32(_mm_and_ps(tx, in)));
-          _mm_store_si128(reinterpret_cast<__m128i*>(vj + l), _mm_cvttps_epi32(_mm_and_ps(ty, in)));
-          _mm_store_si128(reinterpret_cast<__m128i*>(vk + l), _mm_cvttps_epi32(_mm_and_ps(tz, in)));
-          // Moved: any coordinate's bits differ from M_i's.
-          const __m128i same = _mm_and_si128(
-              _mm_and_si128(_mm_cmpeq_epi32(_mm_castps_si128(qx), _mm_castps_si128(p0x)), _mm_cmpeq_epi32(_mm_castps_si128(qy), _mm_castps_si128(p0y))),
-              _mm_cmpeq_epi32(_mm_castps_si128(qz), _mm_castps_si128(p0z)));
-          const unsigned movedMask = ~unsigned(_mm_movemask_ps(_mm_castsi128_ps(same)));
-          for (unsigned k = 0; k < 4; ++k) {
-            inside[l + k] = (inMask >> k) & 1u;
-            moved[l + k] = (movedMask >> k) & 1u;
-          }
-          _mm_store_ps(wx + l, nx), _mm_store_ps(wy + l, ny), _mm_store_ps(wz + l, nz), _mm_store_ps(rzs + l, rz);
-          __m128 q0 = qx, q1 = qy, q2 = qz, q3 = zero;
-          _MM_TRANSPOSE4_PS(q0, q1, q2, q3);
-          store4(qs[l], q0), store4(qs[l + 1], q1), store4(qs[l + 2], q2), store4(qs[l + 3], q3);
-        }
+        // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
+#if defined(SURFWRAP_LANES_AVX2)
+        if (avx2Lanes())
+          lanes_avx2::stepChunk(projection, c, zScale, hi, constraint, solid, padded / 8, p0s, ms, sums, counts, rows, qs, wx,
+                                wy, wz, rzs, vi, vj, vk, inside, moved);
+        else
+#endif
+          for (std::size_t l = 0; l < padded; l += 4)
+            lanes_sse::stepLanes(sseK, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, vi, vj, vk, inside, moved);
         // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
         // states, flags and stores.
         for (std::size_t l = 0; l < n; ++l) {

@@ -1,7 +1,8 @@
-// step() runs the thesis model four vertices at a time in SSE lanes and computes the normals
-// four triangles at a time; the per-vertex path (kept for the fold guard) is the reference.
-// Both must give the same bits for every parameter the batched path handles: positions,
-// states, changed lists and statistics, step after step, and for Tighten Mesh.
+// step() runs the thesis model eight (AVX2) or four (SSE2) vertices at a time in SIMD lanes and
+// computes the normals as many triangles at a time; the per-vertex path (kept for the fold
+// guard) is the reference. All three must give the same bits for every parameter the batched
+// path handles: positions, states, changed lists and statistics, step after step, and for
+// Tighten Mesh.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -21,6 +22,10 @@ namespace {
 struct ForceScalar {
   ForceScalar() { detail::forceScalarStepForTesting(true); }
   ~ForceScalar() { detail::forceScalarStepForTesting(false); }
+};
+struct ForceSse {
+  ForceSse() { detail::forceSseLanesForTesting(true); }
+  ~ForceSse() { detail::forceSseLanesForTesting(false); }
 };
 
 struct Case {
@@ -114,18 +119,25 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
     SCOPED_TRACE(c.name);
     const TriMesh basis = basisFor(c);
     Deformer batched(basis, dome_->volume, *labels_, c.params);
+    Deformer sse(basis, dome_->volume, *labels_, c.params);
     Deformer scalar(basis, dome_->volume, *labels_, c.params);
     std::size_t fixedSeen = 0, snappedSeen = 0, releasedSeen = 0;
     for (int s = 0; s < 60; ++s) {
       const StepStats a = batched.step();
-      StepStats b;
+      StepStats b, d;
       {
         ForceScalar force;
         b = scalar.step();
       }
+      {
+        ForceSse force;
+        d = sse.step();
+      }
       const std::string where = c.name + ", step " + std::to_string(s + 1);
       expectSameStats(a, b, where);
+      expectSameStats(d, b, where + " (SSE2 lanes)");
       ASSERT_TRUE(sameState(batched, scalar)) << where;
+      ASSERT_TRUE(sameState(sse, scalar)) << where << " (SSE2 lanes)";
       fixedSeen = std::max(fixedSeen, std::size_t(a.fixedFraction * double(basis.positions.size())));
       snappedSeen += a.snapped;
       releasedSeen += a.released;
