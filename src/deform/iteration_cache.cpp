@@ -64,11 +64,11 @@ namespace {
 constexpr std::size_t kPerStepOverhead = sizeof(StepStats) + sizeof(std::size_t) + 4 * sizeof(std::vector<int>);
 constexpr std::size_t kChunk = 8192;                // moved entries per independently decodable chunk
 constexpr unsigned kBlockShift = 12;                // chunks never straddle a block of 4096 vertices
-constexpr std::uint32_t kRawChunk = 0x80000000u;    // Chunk::count flag: raw entries, not varints
+constexpr std::uint32_t kRawChunk = 0x80000000u;    // Chunk::count flag: raw entries, not coded
 constexpr std::size_t kRawEntry = 2 + sizeof(glm::vec3);  // u16 offset in the block + position
-// Varints cost branch mispredictions when their lengths vary (sparse, irregular motion: ~6 ns
-// per entry to rebuild instead of ~1); such chunks are stored raw, which rebuilds like a copy.
-constexpr std::size_t kMaxVarintBytesPerEntry = 4;
+// A chunk whose coded entries take more than this many bytes each (irregular motion) is stored
+// raw (kRawEntry bytes each), which also rebuilds like a copy.
+constexpr std::size_t kMaxCodedBytesPerEntry = 8;
 
 // Raw chunk: u16 offsets of the vertices within their block, then their positions.
 void writeRawChunk(std::size_t k0, std::size_t k1, std::span<const glm::vec3> positions,
@@ -109,6 +109,43 @@ inline std::uint8_t* putVarint(std::uint8_t* p, std::uint32_t x) {
   }
   return p + len;
 }
+// An entry's three zigzag residuals: a tag byte with each one's byte count - 1 (2 bits each),
+// then each in that many little-endian bytes. Lengths come from the bit width, values are
+// written with 4-byte stores (the caller guarantees 13 writable bytes at p): no branches, where
+// three varints cost most of the encoder's time. Decoding reads 4 bytes per value, so a delta's
+// code ends with kCodePadding spare bytes.
+constexpr std::size_t kCodePadding = 4;
+inline std::uint8_t* putResiduals(std::uint8_t* p, std::uint32_t z0, std::uint32_t z1, std::uint32_t z2) {
+  auto bytes = [](std::uint32_t z) { return (unsigned(std::bit_width(z | 1u)) + 7u) >> 3; };  // 1..4
+  const unsigned n0 = bytes(z0), n1 = bytes(z1), n2 = bytes(z2);
+  *p = std::uint8_t((n0 - 1) | (n1 - 1) << 2 | (n2 - 1) << 4);
+  std::uint8_t* q = p + 1;
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(q, &z0, 4), q += n0;
+    std::memcpy(q, &z1, 4), q += n1;
+    std::memcpy(q, &z2, 4), q += n2;
+  } else {
+    for (const auto& [z, n] : {std::pair{z0, n0}, std::pair{z1, n1}, std::pair{z2, n2}})
+      for (unsigned k = 0; k < n; ++k) *q++ = std::uint8_t(z >> (8 * k));
+  }
+  return q;
+}
+inline void getResiduals(const std::uint8_t*& p, std::uint32_t z[3]) {
+  static constexpr std::uint32_t kMask[4] = {0xFFu, 0xFFFFu, 0xFFFFFFu, 0xFFFFFFFFu};
+  const unsigned tag = *p++;
+  for (int a = 0; a < 3; ++a) {
+    const unsigned n = (tag >> (2 * a)) & 3u;
+    std::uint32_t x = 0;
+    if constexpr (std::endian::native == std::endian::little) {
+      std::memcpy(&x, p, 4);
+    } else {
+      for (unsigned k = 0; k <= n; ++k) x |= std::uint32_t(p[k]) << (8 * k);
+    }
+    z[a] = x & kMask[n];
+    p += n + 1;
+  }
+}
+
 std::uint32_t readVarint(const std::uint8_t*& p) {
   std::uint32_t x = *p++;
   if (x < 0x80u) return x;
@@ -139,11 +176,11 @@ inline void storeVec3Bits(glm::vec3& p, __m128i x) {
 #endif
 
 // One chunk of moved entries [k0, k1): runs of consecutive indices (varint skip, varint
-// length - 1), then per vertex three zigzag varints of (bit change - predicted change), written
+// length - 1), then per vertex the three zigzags of (bit change - predicted change) (putResiduals), written
 // from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
 // encoding stops there and returns nullptr. Either way the tail (positions, change, stamp)
 // advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
-constexpr std::size_t kMaxOvershoot = 2 * 5 + 3 * 5 + 8;  // a run header, an entry, a store's slack
+constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 13;  // a run header and its store's slack, an entry
 std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
                           std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
@@ -170,9 +207,7 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
         const __m128i r = _mm_sub_epi32(change, pred);
         alignas(16) std::uint32_t z[4];
         _mm_store_si128(reinterpret_cast<__m128i*>(z), _mm_xor_si128(_mm_slli_epi32(r, 1), _mm_srai_epi32(r, 31)));
-        out = putVarint(out, z[0]);
-        out = putVarint(out, z[1]);
-        out = putVarint(out, z[2]);
+        out = putResiduals(out, z[0], z[1], z[2]);
         coding = out <= end;
       }
       storeVec3Bits(tailPos[v], q);
@@ -185,7 +220,9 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       glm::ivec3 change;
       for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(tailPos[v][a]));
       if (coding) {
-        for (int a = 0; a < 3; ++a) out = putVarint(out, zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a]))));
+        std::uint32_t z[3];
+        for (int a = 0; a < 3; ++a) z[a] = zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a])));
+        out = putResiduals(out, z[0], z[1], z[2]);
         coding = out <= end;
       }
       tailPos[v] = q;
@@ -226,7 +263,7 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   tail_.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
   // The encoder's scratch for the most a delta can need (every vertex moved), so its memory
   // is part of the fixed per-vertex cost from the start.
-  encodeScratch_.resize(kMaxVarintBytesPerEntry * vertexCount_ + kMaxOvershoot * ((vertexCount_ >> kBlockShift) + 1));
+  encodeScratch_.resize(kMaxCodedBytesPerEntry * vertexCount_ + kMaxOvershoot * ((vertexCount_ >> kBlockShift) + 1));
   recount();
 }
 
@@ -252,24 +289,25 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   start.push_back(m);
   glm::vec3* tp = tail_.positions.data();
   Predictor* tq = tail_.pred.data();
-  // One pass encodes each chunk into scratch (at most kMaxVarintBytesPerEntry bytes per entry
+  // One pass encodes each chunk into scratch (at most kMaxCodedBytesPerEntry bytes per entry
   // before it turns raw) and advances the tail; the second copies the chunks into place. The
   // same bytes for any thread count.
-  encodeScratch_.resize(kMaxVarintBytesPerEntry * m + kMaxOvershoot * nc);
+  encodeScratch_.resize(kMaxCodedBytesPerEntry * m + kMaxOvershoot * nc);
   std::vector<std::uint64_t> offset(nc + 1, 0);
   std::vector<std::uint8_t> raw(nc);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c < r.end(); ++c) {
       const std::size_t n = start[c + 1] - start[c];
-      std::uint8_t* const s = encodeScratch_.data() + kMaxVarintBytesPerEntry * start[c] + kMaxOvershoot * c;
+      std::uint8_t* const s = encodeScratch_.data() + kMaxCodedBytesPerEntry * start[c] + kMaxOvershoot * c;
       const std::uint8_t* e =
-          encodeChunk(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, s, kMaxVarintBytesPerEntry * n);
+          encodeChunk(start[c], start[c + 1], step, kfStep, positions, moved, tp, tq, s, kMaxCodedBytesPerEntry * n);
       raw[c] = e == nullptr;
       offset[c + 1] = raw[c] ? kRawEntry * n : std::uint64_t(e - s);
     }
   });
   for (std::size_t c = 0; c < nc; ++c) offset[c + 1] += offset[c];
-  d.code.resize(offset[nc]);
+  d.code.resize(offset[nc] + kCodePadding);
+  std::memset(d.code.data() + offset[nc], 0, kCodePadding);
   d.chunks.resize(nc);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c < r.end(); ++c) {
@@ -278,7 +316,7 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
       if (raw[c])
         writeRawChunk(start[c], start[c + 1], positions, moved, d.code.data() + offset[c]);
       else
-        std::memcpy(d.code.data() + offset[c], encodeScratch_.data() + kMaxVarintBytesPerEntry * start[c] + kMaxOvershoot * c,
+        std::memcpy(d.code.data() + offset[c], encodeScratch_.data() + kMaxCodedBytesPerEntry * start[c] + kMaxOvershoot * c,
                     offset[c + 1] - offset[c]);
     }
   });
@@ -399,8 +437,10 @@ void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions,
             const Predictor old = tq[v];
             const glm::ivec3 pred = predicts(old.stamp, s, kf.step) ? old.change : glm::ivec3(0);
             glm::ivec3 change;
+            std::uint32_t z[3];
+            getResiduals(p, z);
             for (int a = 0; a < 3; ++a) {
-              change[a] = std::int32_t(std::uint32_t(unzigzag(readVarint(p))) + std::uint32_t(pred[a]));
+              change[a] = std::int32_t(std::uint32_t(unzigzag(z[a])) + std::uint32_t(pred[a]));
               out[v][a] = std::bit_cast<float>(bitsOf(out[v][a]) + std::uint32_t(change[a]));
             }
             tq[v] = {change, std::uint32_t(s)};

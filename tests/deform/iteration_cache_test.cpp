@@ -1,4 +1,4 @@
-// The iteration cache's compact deltas (varint bit changes against a per-vertex predictor)
+// The iteration cache's compact deltas (coded bit changes against a per-vertex predictor)
 // must rebuild every state bit for bit: many vertices (several chunks and decode ranges),
 // dense and sparse steps, motions of every size and sign, zero crossings, NaN-free but
 // extreme floats, truncation in the middle of a predictor run and continuing from there.
@@ -126,6 +126,39 @@ TEST(IterationCacheTest, SmoothMotionCostsAboutThreeBytesPerMovedVertex) {
   std::vector<glm::vec3> p;
   cache.positionsAt(cache.size() - 1, p);
   EXPECT_TRUE(sameBits(p, pos));
+}
+
+TEST(IterationCacheTest, IrregularAndSmoothMotionInTheSameStepRebuildExactly) {
+  // Block 0 (vertices 0-4095) jumps at random: its residuals take 4 bytes each, so its chunk
+  // goes raw (14 bytes per entry). Block 1 moves smoothly: coded, a few bytes per entry. Both
+  // rebuild exactly, and the smooth block keeps predicting across the mixed steps.
+  const std::size_t nv = 8192;
+  std::vector<glm::vec3> pos(nv);
+  for (std::size_t v = 0; v < nv; ++v) pos[v] = glm::vec3(float(v % 64), float(v / 64), 7.0f);
+  std::vector<VertexState> st(nv, VertexState::Free);
+  std::vector<std::uint32_t> all(nv);
+  for (std::uint32_t v = 0; v < nv; ++v) all[v] = v;
+  IterationCache cache(100.0);
+  cache.reset(pos, st);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> jump(-1e4f, 1e4f);
+  std::vector<std::vector<glm::vec3>> truth{pos};
+  std::vector<std::size_t> bytes{cache.bytes()};
+  for (int s = 0; s < 4; ++s) {
+    for (std::size_t v = 0; v < nv; ++v)
+      pos[v] = v < 4096 ? glm::vec3(jump(rng), jump(rng), jump(rng)) : pos[v] + glm::vec3(0.01f, 0.02f, -0.01f);
+    cache.append(pos, st, all, {}, StepStats{});
+    truth.push_back(pos);
+    bytes.push_back(cache.bytes());
+  }
+  const double perEntry = double(bytes[4] - bytes[3]) / double(nv);  // both blocks, steady state
+  EXPECT_GT(perEntry, 0.5 * 13.0);        // random bits do not compress
+  EXPECT_LT(perEntry, 0.5 * 14.0 + 3.0);  // and the smooth half costs a few bytes per entry
+  std::vector<glm::vec3> p;
+  for (std::size_t s = 0; s < truth.size(); ++s) {
+    cache.positionsAt(s, p);
+    EXPECT_TRUE(sameBits(p, truth[s])) << "step " << s;
+  }
 }
 
 TEST(IterationCacheTest, RejectsUnsortedOrOutOfRangeMovedLists) {

@@ -9,9 +9,10 @@
 // plus keyframeFactor x vertexCount sequential writes, whatever the step.
 //
 // A delta stores each moved vertex's new position losslessly as the change of its float bits
-// relative to the vertex's change in the previous step (a smooth motion repeats itself), in
-// zigzag varints: ~3 bytes per moved vertex instead of 16. Fresh memory is what an append
-// costs on a VM (first-touch page faults ~1.5-2 ns per byte here), so bytes are time.
+// relative to the vertex's change in the previous step (a smooth motion repeats itself): three
+// zigzag residuals behind a tag byte with their byte counts, ~3-5 bytes per moved vertex instead
+// of 16. Fresh memory is what an append costs on a VM (first-touch page faults 0.05-3 ns per
+// byte here, huge pages at the low end), so bytes are time.
 #include <cstdint>
 #include <mutex>
 #include <new>
@@ -102,7 +103,7 @@ private:
   struct Delta {  // M_{step-1} -> M_step; empty for keyframe steps
     std::size_t movedCount = 0;                   // vertices whose position changed
     detail::CacheVector<Chunk> chunks;            // decodable in parallel
-    detail::CacheVector<std::uint8_t> code;       // runs of moved indices + varint residuals
+    detail::CacheVector<std::uint8_t> code;       // runs of moved indices + coded residuals
     detail::CacheVector<std::uint32_t> restated;  // vertices whose state changed
     detail::CacheVector<VertexState> states;      // their new states
     std::size_t bytes() const {
