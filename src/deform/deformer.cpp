@@ -139,7 +139,20 @@ inline F zerov() { return _mm_setzero_ps(); }
 inline F loadv(const float* p) { return _mm_loadu_ps(p); }
 inline void storev(float* p, F a) { _mm_storeu_ps(p, a); }
 inline I cvtt(F a) { return _mm_cvttps_epi32(a); }
-inline void storei(std::int32_t* p, I a) { _mm_storeu_si128(reinterpret_cast<__m128i*>(p), a); }
+inline I set1i(std::uint32_t x) { return _mm_set1_epi32(std::int32_t(x)); }
+// Word (i / 4) + bx ((j / 4) + by (k / 4)) and bit (i & 3) | (j & 3) << 2 | (k & 3) << 4 of
+// voxel (i, j, k) in the 4x4x4-brick bit mask (SSE2 has no 32-bit multiply: per lane).
+inline void brickIndex(I i, I j, I k, I bx, I by, std::uint32_t* word, std::uint32_t* bit) {
+  alignas(16) std::uint32_t ii[4], jj[4], kk[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(ii), i);
+  _mm_store_si128(reinterpret_cast<__m128i*>(jj), j);
+  _mm_store_si128(reinterpret_cast<__m128i*>(kk), k);
+  const std::uint32_t x = std::uint32_t(_mm_cvtsi128_si32(bx)), y = std::uint32_t(_mm_cvtsi128_si32(by));
+  for (int l = 0; l < 4; ++l) {
+    word[l] = (ii[l] >> 2) + x * ((jj[l] >> 2) + y * (kk[l] >> 2));
+    bit[l] = (ii[l] & 3u) | (jj[l] & 3u) << 2 | (kk[l] & 3u) << 4;
+  }
+}
 inline unsigned movemask(F a) { return unsigned(_mm_movemask_ps(a)); }
 inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
   const __m128i e = _mm_and_si128(_mm_and_si128(_mm_cmpeq_epi32(_mm_castps_si128(ax), _mm_castps_si128(bx)),
@@ -185,7 +198,17 @@ inline F zerov() { return _mm256_setzero_ps(); }
 inline F loadv(const float* p) { return _mm256_loadu_ps(p); }
 inline void storev(float* p, F a) { _mm256_storeu_ps(p, a); }
 inline I cvtt(F a) { return _mm256_cvttps_epi32(a); }
-inline void storei(std::int32_t* p, I a) { _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), a); }
+inline I set1i(std::uint32_t x) { return _mm256_set1_epi32(std::int32_t(x)); }
+inline void brickIndex(I i, I j, I k, I bx, I by, std::uint32_t* word, std::uint32_t* bit) {
+  const __m256i three = _mm256_set1_epi32(3);
+  const __m256i w = _mm256_add_epi32(
+      _mm256_srli_epi32(i, 2),
+      _mm256_mullo_epi32(bx, _mm256_add_epi32(_mm256_srli_epi32(j, 2), _mm256_mullo_epi32(by, _mm256_srli_epi32(k, 2)))));
+  const __m256i b = _mm256_or_si256(_mm256_or_si256(_mm256_and_si256(i, three), _mm256_slli_epi32(_mm256_and_si256(j, three), 2)),
+                                    _mm256_slli_epi32(_mm256_and_si256(k, three), 4));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(word), w);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(bit), b);
+}
 inline unsigned movemask(F a) { return unsigned(_mm256_movemask_ps(a)); }
 inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
   const __m256i e = _mm256_and_si256(_mm256_and_si256(_mm256_cmpeq_epi32(_mm256_castps_si256(ax), _mm256_castps_si256(bx)),
@@ -221,13 +244,13 @@ std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, 
   for (; t + W <= end; t += W) faceNormalsLanes(T, P, FN, t);
   return t;
 }
-void stepChunk(float projection, float c, float zScale, glm::vec3 hi, DeformationConstraint constraint, bool solid,
-               std::size_t groups, const glm::vec4* p0s, const glm::vec4* ms, const glm::vec4* sums, const float* counts,
-               const float* rows, glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::int32_t* vi,
-               std::int32_t* vj, std::int32_t* vk, std::uint8_t* inside, std::uint8_t* moved) {
-  const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, constraint, solid);
+void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
+               DeformationConstraint constraint, bool solid, std::size_t groups, const glm::vec4* p0s, const glm::vec4* ms,
+               const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy, float* wz,
+               float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint8_t* inside, std::uint8_t* moved) {
+  const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
   for (std::size_t g = 0; g < groups; ++g)
-    stepLanes(K, W * g, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, vi, vj, vk, inside, moved);
+    stepLanes(K, W * g, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
 }
 }  // namespace lanes_avx2
 #pragma GCC pop_options
@@ -287,22 +310,32 @@ void Deformer::computeFaceNormals(const std::vector<glm::vec4>& positions) {
   });
 }
 
-__attribute__((always_inline)) inline glm::vec4 Deformer::meanOfFaceNormals(std::size_t v) const {
-  const std::uint32_t* it = topo_.vertexTriangles.items.data() + topo_.vertexTriangles.offsets[v];
-  const std::uint32_t* const end = topo_.vertexTriangles.items.data() + topo_.vertexTriangles.offsets[v + 1];
+namespace {
+// The mean of vertex v's unit face normals (eq. 3.6), w = 0; from raw pointers, so a loop that
+// also stores bytes does not reload the arrays' addresses for every vertex.
+__attribute__((always_inline)) inline glm::vec4 meanFaceNormal(const std::uint32_t* offsets, const std::uint32_t* items,
+                                                               const glm::vec4* faceNormals, std::size_t v) {
+  const std::uint32_t* it = items + offsets[v];
+  const std::uint32_t* const end = items + offsets[v + 1];
   if (it == end) return glm::vec4(0.0f);
   const float count = float(end - it);
 #if defined(__SSE2__)
   __m128 sum = _mm_setzero_ps();
-  for (; it != end; ++it) sum = _mm_add_ps(sum, load4(faceNormals_[*it]));
+  for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(faceNormals[it[0]])), load4(faceNormals[it[1]]));
+  if (it != end) sum = _mm_add_ps(sum, load4(faceNormals[*it]));  // in row order, from 0
   glm::vec4 m;
   store4(m, _mm_div_ps(sum, _mm_set1_ps(count)));  // w: 0 / count = 0
   return m;
 #else
   glm::vec3 sum(0.0f);
-  for (; it != end; ++it) sum += glm::vec3(faceNormals_[*it]);
+  for (; it != end; ++it) sum += glm::vec3(faceNormals[*it]);
   return glm::vec4(sum / count, 0.0f);
 #endif
+}
+}  // namespace
+
+glm::vec4 Deformer::meanOfFaceNormals(std::size_t v) const {
+  return meanFaceNormal(topo_.vertexTriangles.offsets.data(), topo_.vertexTriangles.items.data(), faceNormals_.data(), v);
 }
 
 void Deformer::computeMeanNormals(const std::vector<glm::vec4>& positions, std::vector<glm::vec4>& out) {
@@ -553,19 +586,39 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // test and the stores per vertex. One vertex (or a group of four) is a chain of sqrt, divide,
   // sqrt, compare, divide and a voxel load too long for the core to overlap with the next one;
   // in separate loops, the iterations are independent and overlap.
-  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced()) {
+  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced() &&
+      targetBricks_.size() < (std::size_t(1) << 32)) {  // 32-bit word indices in the lanes
     const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
     const __m128 zero = _mm_setzero_ps();
     const std::uint64_t* const bricks = targetBricks_.data();
     const std::size_t brickX = std::size_t(brickDims_.x), brickY = std::size_t(brickDims_.y);
     constexpr std::size_t kChunk = 64;  // a multiple of 8
-    const lanes_sse::StepLaneConstants sseK = lanes_sse::stepLaneConstants(projection, c, zScale, hi, constraint, solid);
+    const lanes_sse::StepLaneConstants sseK = lanes_sse::stepLaneConstants(
+        projection, c, zScale, hi, std::uint32_t(brickX), std::uint32_t(brickY), constraint, solid);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
+      // Locals: the captured pointers live in the caller's frame, which a byte store may alias,
+      // so through the captures every one of them was reloaded after each flag store.
+      const glm::vec3* const lP = P;
+      const glm::vec4* const lP4 = P4;
+      const glm::vec4* const lM = M;
+      const VertexState* const lS = S;
+      const std::uint8_t* const lB = B;
+      glm::vec3* const lNP = NP;
+      glm::vec4* const lNP4 = NP4;
+      VertexState* const lNS = NS;
+      std::uint8_t* const lF = F;
+      const std::uint32_t* const lnbOff = nbOff;
+      const std::uint32_t* const lnbItem = nbItem;
+      const std::uint32_t* const lbdOff = bdOff;
+      const std::uint32_t* const lbdItem = bdItem;
+      const std::uint64_t* const lbricks = bricks;
+      const float lc = c;
+      const bool lsolid = solid, lsnapping = snapping;
       // Per vertex of the chunk: inputs (x, y, z, 0), then results.
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
       alignas(16) float counts[kChunk], rows[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
-      alignas(16) std::int32_t vi[kChunk], vj[kChunk], vk[kChunk];
+      alignas(16) std::uint32_t word[kChunk], bit[kChunk];
       std::uint8_t act[kChunk], inside[kChunk], moved[kChunk];
       for (std::size_t c0 = range.begin(); c0 < range.end(); c0 += kChunk) {
         const std::size_t n = std::min(kChunk, range.end() - c0);
@@ -573,12 +626,12 @@ StepStats Deformer::pass(const PassOptions& opt) {
         // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
         for (std::size_t l = 0; l < padded; ++l) {
           const std::size_t v = c0 + l;
-          if (l >= n || S[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
+          if (l >= n || lS[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
             if (l < n) {  // fixed vertices do not move (until permeability frees them)
-              NP[v] = P[v];
-              NP4[v] = P4[v];
-              NS[v] = VertexState::Fixed;
-              F[v] = 0;
+              lNP[v] = lP[v];
+              lNP4[v] = lP4[v];
+              lNS[v] = VertexState::Fixed;
+              lF[v] = 0;
             }
             store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
             counts[l] = 1.0f;
@@ -587,17 +640,17 @@ StepStats Deformer::pass(const PassOptions& opt) {
             continue;
           }
           act[l] = 1;
-          store4(p0s[l], load4(P4[v]));
-          store4(ms[l], load4(M[v]));
+          store4(p0s[l], load4(lP4[v]));
+          store4(ms[l], load4(lM[v]));
           // Open borders (draping) centre along the border only, so they do not shrink inward.
-          const bool border = B[v];
-          const std::uint32_t* it = border ? bdItem + bdOff[v] : nbItem + nbOff[v];
-          const std::uint32_t* const end = border ? bdItem + bdOff[v + 1] : nbItem + nbOff[v + 1];
+          const bool border = lB[v];
+          const std::uint32_t* it = border ? lbdItem + lbdOff[v] : lnbItem + lnbOff[v];
+          const std::uint32_t* const end = border ? lbdItem + lbdOff[v + 1] : lnbItem + lnbOff[v + 1];
           __m128 sum = zero;
-          if (it != end && c > 0.0f) {
+          if (it != end && lc > 0.0f) {
             counts[l] = float(end - it);
-            for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(P4[it[0]])), load4(P4[it[1]]));
-            if (it != end) sum = _mm_add_ps(sum, load4(P4[*it]));
+            for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(lP4[it[0]])), load4(lP4[it[1]]));
+            if (it != end) sum = _mm_add_ps(sum, load4(lP4[*it]));
             rows[l] = std::bit_cast<float>(0xFFFFFFFFu);
           } else {
             counts[l] = 1.0f;
@@ -608,34 +661,30 @@ StepStats Deformer::pass(const PassOptions& opt) {
         // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
 #if defined(SURFWRAP_LANES_AVX2)
         if (avx2Lanes())
-          lanes_avx2::stepChunk(projection, c, zScale, hi, constraint, solid, padded / 8, p0s, ms, sums, counts, rows, qs, wx,
-                                wy, wz, rzs, vi, vj, vk, inside, moved);
+          lanes_avx2::stepChunk(projection, c, zScale, hi, std::uint32_t(brickX), std::uint32_t(brickY), constraint, solid,
+                                padded / 8, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
         else
 #endif
           for (std::size_t l = 0; l < padded; l += 4)
-            lanes_sse::stepLanes(sseK, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, vi, vj, vk, inside, moved);
+            lanes_sse::stepLanes(sseK, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
         // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
         // states, flags and stores.
         for (std::size_t l = 0; l < n; ++l) {
           if (!act[l]) continue;
           const std::size_t v = c0 + l;
-          bool target = solid;  // Solid Volume Boundary: outside counts as target
-          if (inside[l]) {
-            const std::uint32_t i = std::uint32_t(vi[l]), j = std::uint32_t(vj[l]), k = std::uint32_t(vk[l]);
-            const std::size_t word = std::size_t(i >> 2) + brickX * (std::size_t(j >> 2) + brickY * std::size_t(k >> 2));
-            target = (bricks[word] >> ((i & 3u) | ((j & 3u) << 2) | ((k & 3u) << 4))) & 1u;
-          }
-          if (target && snapping) {  // snapping moves q along k: the per-vertex tail
-            finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], S[v], P[v]);
+          bool target = lsolid;  // Solid Volume Boundary: outside counts as target
+          if (inside[l]) target = (lbricks[word[l]] >> bit[l]) & 1u;
+          if (target && lsnapping) {  // snapping moves q along k: the per-vertex tail
+            finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], lS[v], lP[v]);
             continue;
           }
           const __m128 q = load4(qs[l]);
-          store4(NP4[v], q);
-          _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
-          _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
+          store4(lNP4[v], q);
+          _mm_storel_pi(reinterpret_cast<__m64*>(&lNP[v].x), q);
+          _mm_store_ss(&lNP[v].z, _mm_movehl_ps(q, q));
           const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
-          NS[v] = ns;
-          F[v] = std::uint8_t((moved[l] ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
+          lNS[v] = ns;
+          lF[v] = std::uint8_t((moved[l] ? kMoved : 0u) | (ns != lS[v] ? kStateChanged : 0u));
         }
       }
     });
@@ -657,34 +706,60 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const float t = float(params_.permeability);
   const std::size_t nb = (nv + kBlock - 1) / kBlock;
   blockAcc_.resize(nb);
+  // Raw pointers again (byte stores alias everything).
+  const std::uint32_t* const vtOff = topo_.vertexTriangles.offsets.data();
+  const std::uint32_t* const vtItem = topo_.vertexTriangles.items.data();
+  const glm::vec4* const FNs = faceNormals_.data();
+  const glm::vec3* const P1 = nextPositions_.data();
+  VertexState* const NS1 = nextStates_.data();
+  glm::vec4* const NM = nextMeanNormals_.data();
+  std::uint8_t* const F1 = movedFlags_.data();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& br) {
+    // Locals: the captured pointers live in the caller's frame, which a byte store may alias.
+    const std::uint32_t* const lvtOff = vtOff;
+    const std::uint32_t* const lvtItem = vtItem;
+    const glm::vec4* const lFN = FNs;
+    const glm::vec3* const lP = P;
+    const glm::vec3* const lP1 = P1;
+    const VertexState* const lS = S;
+    VertexState* const lNS = NS1;
+    glm::vec4* const lNM = NM;
+    std::uint8_t* const lF = F1;
+    const bool lPermeable = permeable;
+    const float lT = t;
     for (std::size_t b = br.begin(); b < br.end(); ++b) {
       BlockAcc a;
+      std::uint32_t histogram[32][2] = {};  // vertices by flags (5 bits) and by Fixed
       for (std::size_t v = b * kBlock, e = std::min(nv, (b + 1) * kBlock); v < e; ++v) {
-        const glm::vec4 m4 = meanOfFaceNormals(v);
-        nextMeanNormals_[v] = m4;
-        const glm::vec3 m(m4);
-        std::uint8_t f = movedFlags_[v];
+        const glm::vec4 m4 = meanFaceNormal(lvtOff, lvtItem, lFN, v);
+        lNM[v] = m4;
+        std::uint8_t f = lF[v];
+        const VertexState ns = lNS[v];
         // eqs. 3.6/3.7: a fixed vertex that is too sharp is released for the next iteration.
-        if (permeable && nextStates_[v] == VertexState::Fixed && glm::length(m) <= t) {
-          nextStates_[v] = VertexState::FixedSharp;
+        if (lPermeable && ns == VertexState::Fixed && glm::length(glm::vec3(m4)) <= lT) {
+          lNS[v] = VertexState::FixedSharp;
           f |= kReleased;
-          if (states_[v] != VertexState::FixedSharp) f |= kStateChanged;
+          if (lS[v] != VertexState::FixedSharp) f |= kStateChanged;
           else f &= std::uint8_t(~kStateChanged);
-          movedFlags_[v] = f;
+          lF[v] = f;
         }
         if (f & kMoved) {
-          const double d = glm::length(glm::dvec3(nextPositions_[v]) - glm::dvec3(positions_[v]));
+          const double d = glm::length(glm::dvec3(lP1[v]) - glm::dvec3(lP[v]));
           a.motion += d;
           a.maxMotion = std::max(a.maxMotion, d);
           ++a.moved;
         }
-        a.fixed += nextStates_[v] == VertexState::Fixed;
-        a.snapped += (f & kSnapped) != 0;
-        a.released += (f & kReleased) != 0;
-        a.reverted += (f & kReverted) != 0;
-        a.restated += (f & kStateChanged) != 0;
+        ++histogram[f & 31u][lNS[v] == VertexState::Fixed];  // the counts below, from the flags
       }
+      for (unsigned f = 0; f < 32; ++f)
+        for (unsigned fixed = 0; fixed < 2; ++fixed) {
+          const std::size_t k = histogram[f][fixed];
+          a.fixed += fixed ? k : 0;
+          a.snapped += f & kSnapped ? k : 0;
+          a.released += f & kReleased ? k : 0;
+          a.reverted += f & kReverted ? k : 0;
+          a.restated += f & kStateChanged ? k : 0;
+        }
       blockAcc_[b] = a;
     }
   });

@@ -4,8 +4,9 @@
 // operations below; the kernels use only IEEE operations that round the same at any width (no
 // fused multiply-add), in the order of the per-vertex code, so every width gives the same bits.
 //
-// Needs: W, F, I, add, sub, mul, div, sqrtv, andv, orv, selectv, cmpgt, cmpge, cmplt, minv, maxv,
-// set1, zerov, loadv, storev, cvtt, storei, movemask, sameBitsMask, transposeIn, transposeOut.
+// Needs: W, F, I, add, sub, mul, div, sqrtv, andv, selectv, cmpgt, cmpge, cmplt, minv, maxv,
+// set1, set1i, zerov, loadv, storev, cvtt, brickIndex, movemask, sameBitsMask, transposeIn,
+// transposeOut.
 
 // Face normals of triangles [t, t + W): glm::cross(b - a, c - a) / |.| (0 if degenerate).
 inline void faceNormalsLanes(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t) {
@@ -32,22 +33,24 @@ inline void faceNormalsLanes(const glm::uvec3* T, const glm::vec4* P, glm::vec4*
 
 struct StepLaneConstants {
   F proj, c, zScale, hiX, hiY, hiZ, hiX1, hiY1, hiZ1;
+  I brickX, brickY;  // the target bit mask's bricks per row and per slice (Deformer::brickWord)
   DeformationConstraint constraint;
   bool solid;
 };
 
-inline StepLaneConstants stepLaneConstants(float projection, float c, float zScale, glm::vec3 hi,
-                                           DeformationConstraint constraint, bool solid) {
-  return {set1(projection), set1(c), set1(zScale), set1(hi.x), set1(hi.y), set1(hi.z),
-          set1(hi.x + 1.0f), set1(hi.y + 1.0f), set1(hi.z + 1.0f), constraint, solid};
+inline StepLaneConstants stepLaneConstants(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX,
+                                           std::uint32_t brickY, DeformationConstraint constraint, bool solid) {
+  return {set1(projection), set1(c), set1(zScale), set1(hi.x), set1(hi.y), set1(hi.z), set1(hi.x + 1.0f),
+          set1(hi.y + 1.0f), set1(hi.z + 1.0f), set1i(brickX), set1i(brickY), constraint, solid};
 }
 
 // Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (row = all
 // bits where eq. 3.3 applies), the new position q (x, y, z, 0), the unit normal w, the capped
-// motion rz, the nearest voxel (vi, vj, vk, valid where inside), inside and moved.
+// motion rz, the nearest voxel's word and bit in the target bit mask (valid where inside; the
+// caller guarantees the mask has fewer than 2^32 words), inside and moved.
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
                       const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy,
-                      float* wz, float* rzs, std::int32_t* vi, std::int32_t* vj, std::int32_t* vk, std::uint8_t* inside,
+                      float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint8_t* inside,
                       std::uint8_t* moved) {
   const glm::vec4* rp[W];
   const glm::vec4* rm[W];
@@ -90,9 +93,7 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
   const F tx = add(qx, half), ty = add(qy, half), tz = add(qz, half);
   const F in = andv(andv(andv(cmpge(tx, zero), cmplt(tx, K.hiX1)), andv(cmpge(ty, zero), cmplt(ty, K.hiY1))),
                     andv(cmpge(tz, zero), cmplt(tz, K.hiZ1)));
-  storei(vi + l, cvtt(andv(tx, in)));
-  storei(vj + l, cvtt(andv(ty, in)));
-  storei(vk + l, cvtt(andv(tz, in)));
+  brickIndex(cvtt(andv(tx, in)), cvtt(andv(ty, in)), cvtt(andv(tz, in)), K.brickX, K.brickY, word + l, bit + l);
   const unsigned inMask = movemask(in), movedMask = ~sameBitsMask(qx, qy, qz, p0x, p0y, p0z);
   for (int k = 0; k < W; ++k) {
     inside[l + k] = (inMask >> k) & 1u;
