@@ -693,8 +693,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
 #endif
     parallelVertices(nv, vertexStep);
 
-  if (params_.preventIntersections) guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_);
-  if (!wrotePositions4 || params_.preventIntersections) toPositions4(nextPositions_, nextPositions4_);
+  // The guard sends vertices back in both copies when the batched path wrote the padded one.
+  if (params_.preventIntersections)
+    guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_,
+                       wrotePositions4 ? nextPositions4_.data() : nullptr);
+  if (!wrotePositions4) toPositions4(nextPositions_, nextPositions4_);
 
   // Normals of the new state (permeability needs them now, the next step reuses them), fused
   // with permeability, the statistics and the counts of the changed lists: one pass over the

@@ -153,7 +153,7 @@ void detail::forceGuardSse2ForTesting(bool force) { forceSse2.store(force, std::
 std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
                                          std::vector<VertexState>& afterStates,
                                          const std::vector<VertexState>& beforeStates,
-                                         std::vector<std::uint8_t>& flags) {
+                                         std::vector<std::uint8_t>& flags, glm::vec4* after4) {
   // thesis 3.6.3: a vertex that came closer than the guard radius to a vertex it shares
   // no edge with goes back to its previous position. "Came closer" (distance shrank) lets
   // pairs that start close, e.g. split corner vertices of a cell mesh, move apart freely.
@@ -335,6 +335,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     for (auto v : reverted) {
       flag(v).store(2, std::memory_order_relaxed);  // 2 = already sent back
       after[v] = before[v];
+      if (after4) after4[v] = glm::vec4(before[v], 0.0f);  // the padded copy the normals read
       afterStates[v] = beforeStates[v] == VertexState::Fixed ? VertexState::Fixed : VertexState::Free;
       flags[v] = std::uint8_t((flags[v] & ~(kMoved | kSnapped | kStateChanged)) | kReverted);
       if (afterStates[v] != beforeStates[v]) flags[v] |= kStateChanged;

@@ -111,6 +111,9 @@ std::vector<Case> cases() {
   out.push_back({"draping, time only, snap trough (sheet)", p, true});
   p = DeformParams{};
   out.push_back({"defaults (sheet: border centring)", p, true});
+  p = DeformParams{};
+  p.preventIntersections = true;  // vertices sent back in both position copies
+  out.push_back({"prevent intersections", p});
   return out;
 }
 
@@ -121,7 +124,7 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
     Deformer batched(basis, dome_->volume, *labels_, c.params);
     Deformer sse(basis, dome_->volume, *labels_, c.params);
     Deformer scalar(basis, dome_->volume, *labels_, c.params);
-    std::size_t fixedSeen = 0, snappedSeen = 0, releasedSeen = 0;
+    std::size_t fixedSeen = 0, snappedSeen = 0, releasedSeen = 0, revertedSeen = 0;
     for (int s = 0; s < 60; ++s) {
       const StepStats a = batched.step();
       StepStats b, d;
@@ -141,6 +144,7 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
       fixedSeen = std::max(fixedSeen, std::size_t(a.fixedFraction * double(basis.positions.size())));
       snappedSeen += a.snapped;
       releasedSeen += a.released;
+      revertedSeen += a.reverted;
     }
     // The cases reach what they are meant to test.
     EXPECT_GT(fixedSeen, 0u);
@@ -149,6 +153,9 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
     }
     if (c.params.permeability > 0.0 && !c.sheet) {
       EXPECT_GT(releasedSeen, 0u);
+    }
+    if (c.params.preventIntersections) {
+      EXPECT_GT(revertedSeen, 0u);
     }
     // Tighten Mesh takes the batched path too (centring only).
     const StepStats ta = batched.tighten(3);

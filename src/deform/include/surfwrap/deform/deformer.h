@@ -91,7 +91,7 @@ private:
   const glm::vec3* relaxTangentially(int substeps);
   std::size_t guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
                                  std::vector<VertexState>& afterStates, const std::vector<VertexState>& beforeStates,
-                                 std::vector<std::uint8_t>& movedFlags);
+                                 std::vector<std::uint8_t>& movedFlags, glm::vec4* after4);
   bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
   void buildTargetBricks();
   std::size_t brickWord(std::int64_t i, std::int64_t j, std::int64_t k) const {
