@@ -486,6 +486,23 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
   const bool snapping = opt.snapping;
+  // Snapping, state, flags and stores of a free vertex whose new position q, voxel test, normal
+  // direction w and (constrained, capped) motion rz are known.
+  auto finishVertex = [=, this](std::size_t v, glm::vec3 q, bool target, glm::vec3 w, float rz, VertexState st,
+                                glm::vec3 p0) __attribute__((always_inline)) {
+    std::uint8_t flags = 0;
+    VertexState ns = VertexState::Free;
+    if (target) {
+      if (snapping && snap(q, w, rz)) flags |= kSnapped;
+      ns = VertexState::Fixed;
+    }
+    if (!sameBits(q, p0)) flags |= kMoved;
+    if (ns != st) flags |= kStateChanged;
+    NP[v] = q;
+    NP4[v] = glm::vec4(q, 0.0f);
+    NS[v] = ns;
+    F[v] = flags;
+  };
   // The general per-vertex step (the fold guard's parts 1 and 2 and its relaxed start need it).
   auto vertexStep = [=, this](std::size_t v) __attribute__((always_inline)) {
     const glm::vec3 p0 = P[v];
@@ -549,34 +566,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
       target = solid;  // Solid Volume Boundary: outside counts as target
     else
       target = isTarget(std::int64_t(fi), std::int64_t(fj), std::int64_t(fk));
-    std::uint8_t flags = 0;
-    VertexState ns = VertexState::Free;
-    if (target) {
-      if (snapping && snap(q, w, r.z)) flags |= kSnapped;
-      ns = VertexState::Fixed;
-    }
-    if (!sameBits(q, p0)) flags |= kMoved;
-    if (ns != st) flags |= kStateChanged;
-    NP[v] = q;
-    NS[v] = ns;
-    F[v] = flags;
-  };
-  // Snapping, state and flags of a free vertex whose new position q, voxel test, normal
-  // direction w and (constrained, capped) motion rz are known: the tail of vertexStep.
-  auto finishVertex = [=, this](std::size_t v, glm::vec3 q, bool target, glm::vec3 w, float rz, VertexState st,
-                                glm::vec3 p0) __attribute__((always_inline)) {
-    std::uint8_t flags = 0;
-    VertexState ns = VertexState::Free;
-    if (target) {
-      if (snapping && snap(q, w, rz)) flags |= kSnapped;
-      ns = VertexState::Fixed;
-    }
-    if (!sameBits(q, p0)) flags |= kMoved;
-    if (ns != st) flags |= kStateChanged;
-    NP[v] = q;
-    NP4[v] = glm::vec4(q, 0.0f);
-    NS[v] = ns;
-    F[v] = flags;
+    finishVertex(v, q, target, w, r.z, st, p0);
   };
   bool wrotePositions4 = false;
 #if defined(__SSE2__)
