@@ -571,9 +571,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
   bool wrotePositions4 = false;
 #if defined(__SSE2__)
   // The thesis model (no fold guard) in chunks of 64 vertices and three loops: the loads and
-  // neighbour sums per vertex; the arithmetic of eqs. 3.2-3.5 four vertices at a time in SSE
-  // lanes (the same operations in the same order, so the same bits as vertexStep); the voxel
-  // test and the stores per vertex. One vertex (or a group of four) is a chain of sqrt, divide,
+  // neighbour sums per vertex; the arithmetic of eqs. 3.2-3.5 and the nearest voxel eight (AVX2)
+  // or four (SSE2) vertices at a time (deformer_lanes.inc: the same operations in the same
+  // order, so the same bits as vertexStep); the voxel test and the stores per vertex. One vertex (or a group of four) is a chain of sqrt, divide,
   // sqrt, compare, divide and a voxel load too long for the core to overlap with the next one;
   // in separate loops, the iterations are independent and overlap.
   if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced() &&

@@ -5,8 +5,8 @@
 
 namespace surfwrap::detail {
 
-/// Tests only: makes step() take its per-vertex path where it would batch four vertices in SSE
-/// lanes (both must give the same bits). Set it between steps. Defined in deformer.cpp.
+/// Tests only: makes step() take its per-vertex path where it would batch vertices in SIMD lanes
+/// (both must give the same bits). Set it between steps. Defined in deformer.cpp.
 void forceScalarStepForTesting(bool force);
 /// Tests only: the batched step and the face normals use four SSE2 lanes even where AVX2's eight
 /// are available (both must give the same bits). Set it between steps.
