@@ -477,7 +477,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const glm::vec3* const P = positions_.data();
   const VertexState* const S = states_.data();
   const glm::vec4* const M = meanNormals_.data();
-  const glm::vec4* const P4 = positions4_.data();
+  [[maybe_unused]] const glm::vec4* const P4 = positions4_.data();  // the batched path only
   glm::vec4* const NP4 = nextPositions4_.data();
   const std::uint8_t* const B = topo_.isBorder.data();
   glm::vec3* const NP = nextPositions_.data();
