@@ -104,18 +104,10 @@ void Deformer::setState(std::span<const glm::vec3> positions, std::span<const Ve
 
 namespace {
 
-void toPositions4(const std::vector<glm::vec3>& src, std::vector<glm::vec4>& dst) {
-  dst.resize(src.size());
-  parallelVertices(src.size(), [&](std::size_t v) { dst[v] = glm::vec4(src[v], 0.0f); });
-}
-
 #if defined(__SSE2__)
 inline __m128 load4(const glm::vec4& v) { return _mm_loadu_ps(&v.x); }
 inline void store4(glm::vec4& v, __m128 x) { _mm_storeu_ps(&v.x, x); }
-#endif
 
-
-#if defined(__SSE2__)
 // The lane kernels (deformer_lanes.inc) four floats wide, and with AVX2 eight wide where the CPU
 // has it. Both give the same bits; tests force the SSE2 width (forceSseLanesForTesting).
 namespace lanes_sse {
@@ -238,20 +230,6 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   _mm_storeu_ps(&out[6].x, _mm256_extractf128_ps(r2, 1)), _mm_storeu_ps(&out[7].x, _mm256_extractf128_ps(r3, 1));
 }
 #include "deformer_lanes.inc"
-
-// Whole loops here, so the 256-bit code never runs outside an AVX2 function.
-std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t, std::size_t end) {
-  for (; t + W <= end; t += W) faceNormalsLanes(T, P, FN, t);
-  return t;
-}
-void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
-               DeformationConstraint constraint, bool solid, std::size_t groups, const glm::vec4* p0s, const glm::vec4* ms,
-               const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy, float* wz,
-               float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint8_t* inside, std::uint8_t* moved) {
-  const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
-  for (std::size_t g = 0; g < groups; ++g)
-    stepLanes(K, W * g, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
-}
 }  // namespace lanes_avx2
 #pragma GCC pop_options
 #endif
@@ -279,7 +257,8 @@ void detail::forceSseLanesForTesting(bool force) {
 
 void Deformer::ensurePositions4() {
   if (positions4Valid_) return;
-  toPositions4(positions_, positions4_);
+  positions4_.resize(positions_.size());
+  parallelVertices(positions_.size(), [&](std::size_t v) { positions4_[v] = glm::vec4(positions_[v], 0.0f); });
   positions4Valid_ = true;
 }
 
@@ -298,13 +277,12 @@ void Deformer::computeFaceNormals(const std::vector<glm::vec4>& positions) {
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     std::size_t t = r.begin();
+    // Eight or four triangles at a time (the same bits as `one`), the rest one by one.
 #if defined(SURFWRAP_LANES_AVX2)
     if (avx2Lanes()) t = lanes_avx2::faceNormals(T, P, FN, t, r.end());
 #endif
 #if defined(__SSE2__)
-    // Four triangles at a time in x / y / z lanes: glm::cross(b - a, c - a) and n / |n| with the
-    // same operations in the same order as `one`, so the same bits.
-    for (; t + 4 <= r.end(); t += 4) lanes_sse::faceNormalsLanes(T, P, FN, t);
+    t = lanes_sse::faceNormals(T, P, FN, t, r.end());
 #endif
     for (; t < r.end(); ++t) one(t);
   });
@@ -509,6 +487,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     const VertexState st = S[v];
     if (st == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
       NP[v] = p0;
+      NP4[v] = glm::vec4(p0, 0.0f);
       NS[v] = st;
       F[v] = 0;
       return;
@@ -568,24 +547,21 @@ StepStats Deformer::pass(const PassOptions& opt) {
       target = isTarget(std::int64_t(fi), std::int64_t(fj), std::int64_t(fk));
     finishVertex(v, q, target, w, r.z, st, p0);
   };
-  bool wrotePositions4 = false;
 #if defined(__SSE2__)
   // The thesis model (no fold guard) in chunks of 64 vertices and three loops: the loads and
   // neighbour sums per vertex; the arithmetic of eqs. 3.2-3.5 and the nearest voxel eight (AVX2)
   // or four (SSE2) vertices at a time (deformer_lanes.inc: the same operations in the same
-  // order, so the same bits as vertexStep); the voxel test and the stores per vertex. One vertex (or a group of four) is a chain of sqrt, divide,
-  // sqrt, compare, divide and a voxel load too long for the core to overlap with the next one;
-  // in separate loops, the iterations are independent and overlap.
+  // order, so the same bits as vertexStep); the voxel test and the stores per vertex. One vertex
+  // (or one group) is a chain of sqrt, divide, sqrt, compare, divide and a voxel load too long
+  // for the core to overlap with the next one; in separate loops the iterations overlap.
   if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced() &&
       targetBricks_.size() < (std::size_t(1) << 32)) {  // 32-bit word indices in the lanes
     const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
     const __m128 zero = _mm_setzero_ps();
     const std::uint64_t* const bricks = targetBricks_.data();
-    const std::size_t brickX = std::size_t(brickDims_.x), brickY = std::size_t(brickDims_.y);
+    const std::uint32_t brickX = std::uint32_t(brickDims_.x), brickY = std::uint32_t(brickDims_.y);
     constexpr std::size_t kChunk = 64;  // a multiple of 8
-    const lanes_sse::StepLaneConstants sseK = lanes_sse::stepLaneConstants(
-        projection, c, zScale, hi, std::uint32_t(brickX), std::uint32_t(brickY), constraint, solid);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
       // Locals: the captured pointers live in the caller's frame, which a byte store may alias,
       // so through the captures every one of them was reloaded after each flag store.
@@ -651,12 +627,12 @@ StepStats Deformer::pass(const PassOptions& opt) {
         // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
 #if defined(SURFWRAP_LANES_AVX2)
         if (avx2Lanes())
-          lanes_avx2::stepChunk(projection, c, zScale, hi, std::uint32_t(brickX), std::uint32_t(brickY), constraint, solid,
-                                padded / 8, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
+          lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
+                                rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
         else
 #endif
-          for (std::size_t l = 0; l < padded; l += 4)
-            lanes_sse::stepLanes(sseK, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
+          lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
+                               rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
         // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
         // states, flags and stores.
         for (std::size_t l = 0; l < n; ++l) {
@@ -678,16 +654,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
         }
       }
     });
-    wrotePositions4 = true;
   } else
 #endif
     parallelVertices(nv, vertexStep);
 
-  // The guard sends vertices back in both copies when the batched path wrote the padded one.
+  // Both paths write both copies of the positions; the guard sends vertices back in both.
   if (params_.preventIntersections)
-    guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_,
-                       wrotePositions4 ? nextPositions4_.data() : nullptr);
-  if (!wrotePositions4) toPositions4(nextPositions_, nextPositions4_);
+    guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_, nextPositions4_.data());
 
   // Normals of the new state (permeability needs them now, the next step reuses them), fused
   // with permeability, the statistics and the counts of the changed lists: one pass over the
@@ -699,25 +672,17 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const float t = float(params_.permeability);
   const std::size_t nb = (nv + kBlock - 1) / kBlock;
   blockAcc_.resize(nb);
-  // Raw pointers again (byte stores alias everything).
-  const std::uint32_t* const vtOff = topo_.vertexTriangles.offsets.data();
-  const std::uint32_t* const vtItem = topo_.vertexTriangles.items.data();
-  const glm::vec4* const FNs = faceNormals_.data();
-  const glm::vec3* const P1 = nextPositions_.data();
-  VertexState* const NS1 = nextStates_.data();
-  glm::vec4* const NM = nextMeanNormals_.data();
-  std::uint8_t* const F1 = movedFlags_.data();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& br) {
-    // Locals: the captured pointers live in the caller's frame, which a byte store may alias.
-    const std::uint32_t* const lvtOff = vtOff;
-    const std::uint32_t* const lvtItem = vtItem;
-    const glm::vec4* const lFN = FNs;
+    // Local pointers: through captures or members, every one was reloaded after each byte store.
+    const std::uint32_t* const lvtOff = topo_.vertexTriangles.offsets.data();
+    const std::uint32_t* const lvtItem = topo_.vertexTriangles.items.data();
+    const glm::vec4* const lFN = faceNormals_.data();
     const glm::vec3* const lP = P;
-    const glm::vec3* const lP1 = P1;
+    const glm::vec3* const lP1 = nextPositions_.data();
     const VertexState* const lS = S;
-    VertexState* const lNS = NS1;
-    glm::vec4* const lNM = NM;
-    std::uint8_t* const lF = F1;
+    VertexState* const lNS = nextStates_.data();
+    glm::vec4* const lNM = nextMeanNormals_.data();
+    std::uint8_t* const lF = movedFlags_.data();
     const bool lPermeable = permeable;
     const float lT = t;
     for (std::size_t b = br.begin(); b < br.end(); ++b) {

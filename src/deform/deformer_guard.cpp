@@ -335,7 +335,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     for (auto v : reverted) {
       flag(v).store(2, std::memory_order_relaxed);  // 2 = already sent back
       after[v] = before[v];
-      if (after4) after4[v] = glm::vec4(before[v], 0.0f);  // the padded copy the normals read
+      after4[v] = glm::vec4(before[v], 0.0f);  // the padded copy the normals read
       afterStates[v] = beforeStates[v] == VertexState::Fixed ? VertexState::Fixed : VertexState::Free;
       flags[v] = std::uint8_t((flags[v] & ~(kMoved | kSnapped | kStateChanged)) | kReverted);
       if (afterStates[v] != beforeStates[v]) flags[v] |= kStateChanged;

@@ -102,3 +102,19 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
   storev(wx + l, nx), storev(wy + l, ny), storev(wz + l, nz), storev(rzs + l, rz);
   transposeOut(qx, qy, qz, qs + l);
 }
+
+// Whole loops, so the wide code never runs outside a function compiled for its width.
+inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t, std::size_t end) {
+  for (; t + W <= end; t += W) faceNormalsLanes(T, P, FN, t);
+  return t;
+}
+// Vertices [0, count) of a chunk (count a multiple of W), as stepLanes.
+inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
+                      DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
+                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs,
+                      float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit,
+                      std::uint8_t* inside, std::uint8_t* moved) {
+  const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
+  for (std::size_t l = 0; l < count; l += W)
+    stepLanes(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
+}
