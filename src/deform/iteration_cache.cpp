@@ -86,10 +86,9 @@ std::uint32_t bitsOf(float f) { return std::bit_cast<std::uint32_t>(f); }
 [[maybe_unused]] std::uint32_t zigzag(std::int32_t r) { return (std::uint32_t(r) << 1) ^ std::uint32_t(r >> 31); }
 std::int32_t unzigzag(std::uint32_t z) { return std::int32_t(z >> 1) ^ -std::int32_t(z & 1u); }
 
-// LEB128 varint without data-dependent branches: the 7-bit groups are spread into bytes with
-// shifts and written with one 8-byte store (the caller guarantees 8 writable bytes at p); the
-// bytes are those of the usual byte-by-byte loop. The encoder spent most of its time in that
-// loop's mispredicted branches (lengths vary from vertex to vertex).
+// LEB128 varint (the run headers) without data-dependent branches: the 7-bit groups are spread
+// into bytes with shifts and written with one 8-byte store (the caller guarantees 8 writable
+// bytes at p); the bytes are those of the usual byte-by-byte loop.
 inline std::uint8_t* putVarint(std::uint8_t* p, std::uint32_t x) {
   const unsigned len = (unsigned(std::bit_width(x | 1u)) + 6u) * 37u >> 8;  // ceil(bits / 7): 1..5
   if constexpr (std::endian::native == std::endian::little) {
@@ -176,8 +175,8 @@ inline void storeVec3Bits(glm::vec3& p, __m128i x) {
 #endif
 
 // One chunk of moved entries [k0, k1): runs of consecutive indices (varint skip, varint
-// length - 1), then per vertex the three zigzags of (bit change - predicted change) (putResiduals), written
-// from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
+// length - 1), then per vertex the three zigzags of (bit change - predicted change) as
+// putResiduals writes them, from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
 // encoding stops there and returns nullptr. Either way the tail (positions, change, stamp)
 // advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
 constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 13;  // a run header and its store's slack, an entry
