@@ -262,7 +262,7 @@ void Deformer::ensurePositions4() {
   positions4Valid_ = true;
 }
 
-void Deformer::computeFaceNormals(const std::vector<glm::vec4>& positions) {
+void Deformer::computeFaceNormals(const detail::HugeVector<glm::vec4>& positions) {
   // Unit face normals; a vertex's plain mean of them is its m (eq. 3.6), w = m / |m|.
   const std::size_t nt = mesh_.triangles.size();
   faceNormals_.resize(nt);
@@ -312,11 +312,49 @@ __attribute__((always_inline)) inline glm::vec4 meanFaceNormal(const std::uint32
 }
 }  // namespace
 
+namespace {
+// A vertex's motion in the step's statistics: |q - p| in float, as glm::length evaluates it
+// (sqrt((dx dx + dy dy) + dz dz), the lanes do the same), summed in double. Summation order
+// (the same bits for any thread count and any SIMD width): per block of kBlock vertices, chunks
+// of kMotionChunk from the block's start, each as four partial sums (vertex l of the chunk into
+// sum l mod 4) combined as (s0 + s1) + (s2 + s3), the chunks added in order. d holds the chunk's
+// motions, 0 for vertices that did not move, padded with zeros to a multiple of 4 (d >= 0, so
+// +0 changes no sum). A double square root per vertex, or one long chain of additions, cost
+// more than the rest of the statistics.
+constexpr std::size_t kMotionChunk = 64;
+inline float vertexMotion(const glm::vec3& q, const glm::vec3& p) { return glm::length(q - p); }
+// Adds the chunk's motions to `sum` and raises `max` to their largest.
+inline void addChunkMotion(const float* d, std::size_t n, double& sum, double& max) {
+#if defined(__SSE2__)
+  __m128d a = _mm_setzero_pd(), b = _mm_setzero_pd();
+  __m128 m = _mm_setzero_ps();
+  for (std::size_t l = 0; l < n; l += 4) {
+    const __m128 x = _mm_loadu_ps(d + l);
+    a = _mm_add_pd(a, _mm_cvtps_pd(x));
+    b = _mm_add_pd(b, _mm_cvtps_pd(_mm_movehl_ps(x, x)));
+    m = _mm_max_ps(x, m);
+  }
+  alignas(16) double s[4];
+  _mm_store_pd(s, a), _mm_store_pd(s + 2, b);
+  alignas(16) float mm[4];
+  _mm_store_ps(mm, m);
+  const float chunkMax = std::max(std::max(mm[0], mm[1]), std::max(mm[2], mm[3]));
+#else
+  double s[4] = {0.0, 0.0, 0.0, 0.0};
+  float chunkMax = 0.0f;
+  for (std::size_t l = 0; l < n; l += 4)
+    for (std::size_t k = 0; k < 4; ++k) s[k] += double(d[l + k]), chunkMax = std::max(chunkMax, d[l + k]);
+#endif
+  sum += (s[0] + s[1]) + (s[2] + s[3]);
+  max = std::max(max, double(chunkMax));
+}
+}  // namespace
+
 glm::vec4 Deformer::meanOfFaceNormals(std::size_t v) const {
   return meanFaceNormal(topo_.vertexTriangles.offsets.data(), topo_.vertexTriangles.items.data(), faceNormals_.data(), v);
 }
 
-void Deformer::computeMeanNormals(const std::vector<glm::vec4>& positions, std::vector<glm::vec4>& out) {
+void Deformer::computeMeanNormals(const detail::HugeVector<glm::vec4>& positions, detail::HugeVector<glm::vec4>& out) {
   computeFaceNormals(positions);
   out.resize(positions.size());
   parallelVertices(positions.size(), [&](std::size_t v) { out[v] = meanOfFaceNormals(v); });
@@ -464,6 +502,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
   const bool snapping = opt.snapping;
+  // Statistics per block of kBlock vertices, combined in block order (the same bits for any
+  // thread count). The batched step sums the motion itself where nothing changes the positions
+  // after it (no Prevent Intersections): it has q and p0 in registers, and the statistics pass
+  // then reads neither copy of the positions.
+  const std::size_t nb = (nv + kBlock - 1) / kBlock;
+  blockAcc_.assign(nb, BlockAcc{});
+  bool motionSummed = false;
   // Snapping, state, flags and stores of a free vertex whose new position q, voxel test, normal
   // direction w and (constrained, capped) motion rz are known.
   auto finishVertex = [=, this](std::size_t v, glm::vec3 q, bool target, glm::vec3 w, float rz, VertexState st,
@@ -562,7 +607,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
     const std::uint64_t* const bricks = targetBricks_.data();
     const std::uint32_t brickX = std::uint32_t(brickDims_.x), brickY = std::uint32_t(brickDims_.y);
     constexpr std::size_t kChunk = 64;  // a multiple of 8
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, kGrain), [&](const tbb::blocked_range<std::size_t>& range) {
+    motionSummed = !params_.preventIntersections;
+    BlockAcc* const acc = motionSummed ? blockAcc_.data() : nullptr;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& blocks) {
       // Locals: the captured pointers live in the caller's frame, which a byte store may alias,
       // so through the captures every one of them was reloaded after each flag store.
       const glm::vec3* const lP = P;
@@ -585,73 +632,87 @@ StepStats Deformer::pass(const PassOptions& opt) {
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
       alignas(16) float counts[kChunk], rows[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
       alignas(16) std::uint32_t word[kChunk], bit[kChunk];
+      alignas(32) float dist[kChunk];
       std::uint8_t act[kChunk], inside[kChunk], moved[kChunk];
-      for (std::size_t c0 = range.begin(); c0 < range.end(); c0 += kChunk) {
-        const std::size_t n = std::min(kChunk, range.end() - c0);
-        const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
-        // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
-        for (std::size_t l = 0; l < padded; ++l) {
-          const std::size_t v = c0 + l;
-          if (l >= n || lS[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
-            if (l < n) {  // fixed vertices do not move (until permeability frees them)
-              lNP[v] = lP[v];
-              lNP4[v] = lP4[v];
-              lNS[v] = VertexState::Fixed;
-              lF[v] = 0;
+      for (std::size_t b = blocks.begin(); b < blocks.end(); ++b) {
+        const std::size_t blockEnd = std::min(nv, (b + 1) * kBlock);
+        double motionSum = 0.0, motionMax = 0.0;  // of the moved vertices (addChunkMotion's order)
+        std::size_t movedCount = 0;
+        static_assert(kChunk == kMotionChunk && kBlock % kChunk == 0);
+        for (std::size_t c0 = b * kBlock; c0 < blockEnd; c0 += kChunk) {
+          const std::size_t n = std::min(kChunk, blockEnd - c0);
+          const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
+          // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
+          for (std::size_t l = 0; l < padded; ++l) {
+            const std::size_t v = c0 + l;
+            if (l >= n || lS[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
+              if (l < n) {  // fixed vertices do not move (until permeability frees them)
+                lNP[v] = lP[v];
+                lNP4[v] = lP4[v];
+                lNS[v] = VertexState::Fixed;
+                lF[v] = 0;
+              }
+              store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
+              counts[l] = 1.0f;
+              rows[l] = 0.0f;
+              act[l] = 0;
+              continue;
             }
-            store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
-            counts[l] = 1.0f;
-            rows[l] = 0.0f;
-            act[l] = 0;
-            continue;
+            act[l] = 1;
+            store4(p0s[l], load4(lP4[v]));
+            store4(ms[l], load4(lM[v]));
+            // Open borders (draping) centre along the border only, so they do not shrink inward.
+            const bool border = lB[v];
+            const std::uint32_t* it = border ? lbdItem + lbdOff[v] : lnbItem + lnbOff[v];
+            const std::uint32_t* const end = border ? lbdItem + lbdOff[v + 1] : lnbItem + lnbOff[v + 1];
+            __m128 sum = zero;
+            if (it != end && lc > 0.0f) {
+              counts[l] = float(end - it);
+              for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(lP4[it[0]])), load4(lP4[it[1]]));
+              if (it != end) sum = _mm_add_ps(sum, load4(lP4[*it]));
+              rows[l] = std::bit_cast<float>(0xFFFFFFFFu);
+            } else {
+              counts[l] = 1.0f;
+              rows[l] = 0.0f;
+            }
+            store4(sums[l], sum);
           }
-          act[l] = 1;
-          store4(p0s[l], load4(lP4[v]));
-          store4(ms[l], load4(lM[v]));
-          // Open borders (draping) centre along the border only, so they do not shrink inward.
-          const bool border = lB[v];
-          const std::uint32_t* it = border ? lbdItem + lbdOff[v] : lnbItem + lnbOff[v];
-          const std::uint32_t* const end = border ? lbdItem + lbdOff[v + 1] : lnbItem + lnbOff[v + 1];
-          __m128 sum = zero;
-          if (it != end && lc > 0.0f) {
-            counts[l] = float(end - it);
-            for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(lP4[it[0]])), load4(lP4[it[1]]));
-            if (it != end) sum = _mm_add_ps(sum, load4(lP4[*it]));
-            rows[l] = std::bit_cast<float>(0xFFFFFFFFu);
-          } else {
-            counts[l] = 1.0f;
-            rows[l] = 0.0f;
+          // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
+  #if defined(SURFWRAP_LANES_AVX2)
+          if (avx2Lanes())
+            lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
+                                  rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+          else
+  #endif
+            lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
+                                 rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+          // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
+          // states, flags and stores.
+          for (std::size_t l = 0; l < n; ++l) {
+            if (!act[l]) continue;
+            const std::size_t v = c0 + l;
+            bool target = lsolid;  // Solid Volume Boundary: outside counts as target
+            if (inside[l]) target = (lbricks[word[l]] >> bit[l]) & 1u;
+            bool hasMoved = moved[l];
+            if (target && lsnapping) {  // snapping moves q along k: the per-vertex tail
+              finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], lS[v], lP[v]);
+              hasMoved = lF[v] & kMoved;
+              dist[l] = hasMoved ? vertexMotion(lNP[v], lP[v]) : 0.0f;
+            } else {
+              const __m128 q = load4(qs[l]);
+              store4(lNP4[v], q);
+              _mm_storel_pi(reinterpret_cast<__m64*>(&lNP[v].x), q);
+              _mm_store_ss(&lNP[v].z, _mm_movehl_ps(q, q));
+              const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
+              lNS[v] = ns;
+              lF[v] = std::uint8_t((hasMoved ? kMoved : 0u) | (ns != lS[v] ? kStateChanged : 0u));
+            }
+            movedCount += hasMoved;
           }
-          store4(sums[l], sum);
+          // Lanes of fixed vertices and past the end computed zeros, unmoved vertices have d = 0.
+          addChunkMotion(dist, padded, motionSum, motionMax);
         }
-        // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
-#if defined(SURFWRAP_LANES_AVX2)
-        if (avx2Lanes())
-          lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
-                                rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
-        else
-#endif
-          lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
-                               rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
-        // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
-        // states, flags and stores.
-        for (std::size_t l = 0; l < n; ++l) {
-          if (!act[l]) continue;
-          const std::size_t v = c0 + l;
-          bool target = lsolid;  // Solid Volume Boundary: outside counts as target
-          if (inside[l]) target = (lbricks[word[l]] >> bit[l]) & 1u;
-          if (target && lsnapping) {  // snapping moves q along k: the per-vertex tail
-            finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], lS[v], lP[v]);
-            continue;
-          }
-          const __m128 q = load4(qs[l]);
-          store4(lNP4[v], q);
-          _mm_storel_pi(reinterpret_cast<__m64*>(&lNP[v].x), q);
-          _mm_store_ss(&lNP[v].z, _mm_movehl_ps(q, q));
-          const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
-          lNS[v] = ns;
-          lF[v] = std::uint8_t((moved[l] ? kMoved : 0u) | (ns != lS[v] ? kStateChanged : 0u));
-        }
+        if (acc) acc[b].motion = motionSum, acc[b].maxMotion = motionMax, acc[b].moved = movedCount;
       }
     });
   } else
@@ -670,8 +731,6 @@ StepStats Deformer::pass(const PassOptions& opt) {
   nextMeanNormals_.resize(nv);
   const bool permeable = opt.permeability;
   const float t = float(params_.permeability);
-  const std::size_t nb = (nv + kBlock - 1) / kBlock;
-  blockAcc_.resize(nb);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& br) {
     // Local pointers: through captures or members, every one was reloaded after each byte store.
     const std::uint32_t* const lvtOff = topo_.vertexTriangles.offsets.data();
@@ -683,11 +742,12 @@ StepStats Deformer::pass(const PassOptions& opt) {
     VertexState* const lNS = nextStates_.data();
     glm::vec4* const lNM = nextMeanNormals_.data();
     std::uint8_t* const lF = movedFlags_.data();
-    const bool lPermeable = permeable;
+    const bool lPermeable = permeable, lMotionSummed = motionSummed;
     const float lT = t;
     for (std::size_t b = br.begin(); b < br.end(); ++b) {
-      BlockAcc a;
+      BlockAcc a = blockAcc_[b];  // the motion, when the step summed it
       std::uint32_t histogram[32][2] = {};  // vertices by flags (5 bits) and by Fixed
+      alignas(16) float dist[kMotionChunk];
       for (std::size_t v = b * kBlock, e = std::min(nv, (b + 1) * kBlock); v < e; ++v) {
         const glm::vec4 m4 = meanFaceNormal(lvtOff, lvtItem, lFN, v);
         lNM[v] = m4;
@@ -701,11 +761,17 @@ StepStats Deformer::pass(const PassOptions& opt) {
           else f &= std::uint8_t(~kStateChanged);
           lF[v] = f;
         }
-        if (f & kMoved) {
-          const double d = glm::length(glm::dvec3(lP1[v]) - glm::dvec3(lP[v]));
-          a.motion += d;
-          a.maxMotion = std::max(a.maxMotion, d);
-          ++a.moved;
+        if (!lMotionSummed) {  // the motion in addChunkMotion's order
+          const std::size_t l = (v - b * kBlock) % kMotionChunk;
+          dist[l] = 0.0f;
+          if (f & kMoved) {
+            dist[l] = vertexMotion(lP1[v], lP[v]);
+            ++a.moved;
+          }
+          if (l + 1 == kMotionChunk || v + 1 == e) {
+            for (std::size_t k = l + 1; k % 4 != 0; ++k) dist[k] = 0.0f;
+            addChunkMotion(dist, (l + 4) / 4 * 4, a.motion, a.maxMotion);
+          }
         }
         ++histogram[f & 31u][lNS[v] == VertexState::Fixed];  // the counts below, from the flags
       }

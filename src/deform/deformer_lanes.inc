@@ -47,11 +47,12 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 // Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (row = all
 // bits where eq. 3.3 applies), the new position q (x, y, z, 0), the unit normal w, the capped
 // motion rz, the nearest voxel's word and bit in the target bit mask (valid where inside; the
-// caller guarantees the mask has fewer than 2^32 words), inside and moved.
+// caller guarantees the mask has fewer than 2^32 words), inside, moved and the motion |q - p0|
+// (as vertexMotion, for the step's statistics).
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
                       const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy,
                       float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint8_t* inside,
-                      std::uint8_t* moved) {
+                      std::uint8_t* moved, float* dist) {
   const glm::vec4* rp[W];
   const glm::vec4* rm[W];
   const glm::vec4* rs[W];
@@ -101,6 +102,8 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
   }
   storev(wx + l, nx), storev(wy + l, ny), storev(wz + l, nz), storev(rzs + l, rz);
   transposeOut(qx, qy, qz, qs + l);
+  const F dx = sub(qx, p0x), dy = sub(qy, p0y), dz = sub(qz, p0z);
+  storev(dist + l, sqrtv(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))));
 }
 
 // Whole loops, so the wide code never runs outside a function compiled for its width.
@@ -113,8 +116,8 @@ inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std
                       DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
                       const glm::vec4* ms, const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs,
                       float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit,
-                      std::uint8_t* inside, std::uint8_t* moved) {
+                      std::uint8_t* inside, std::uint8_t* moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
   for (std::size_t l = 0; l < count; l += W)
-    stepLanes(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved);
+    stepLanes(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }

@@ -13,6 +13,7 @@
 
 #include "surfwrap/core/trimesh.h"
 #include "surfwrap/core/volume.h"
+#include "surfwrap/deform/huge_pages.h"
 #include "surfwrap/deform/params.h"
 
 namespace surfwrap {
@@ -82,8 +83,8 @@ private:
   };
   void ensureNormals();
   void ensurePositions4();
-  void computeMeanNormals(const std::vector<glm::vec4>& positions, std::vector<glm::vec4>& out);
-  void computeFaceNormals(const std::vector<glm::vec4>& positions);
+  void computeMeanNormals(const detail::HugeVector<glm::vec4>& positions, detail::HugeVector<glm::vec4>& out);
+  void computeFaceNormals(const detail::HugeVector<glm::vec4>& positions);
   glm::vec4 meanOfFaceNormals(std::size_t v) const;  // of faceNormals_ (w = 0)
   StepStats pass(const PassOptions& opt);
   /// Fold guard part 3: positions_ after `substeps` in-plane smoothing sub-steps (positions_
@@ -120,15 +121,16 @@ private:
 
   // Scratch, reused between steps. Normals and a copy of the positions are kept as (x, y, z, 0):
   // one 16-byte SSE load per neighbour instead of a 12-byte vector assembled from two loads.
-  std::vector<glm::vec4> faceNormals_;
-  std::vector<glm::vec4> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
+  // On huge pages (huge_pages.h), not zero-filled by resize().
+  detail::HugeVector<glm::vec4> faceNormals_;
+  detail::HugeVector<glm::vec4> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
   bool normalsValid_ = false;
-  std::vector<glm::vec4> positions4_, nextPositions4_;  // = positions_ / nextPositions_ when valid
+  detail::HugeVector<glm::vec4> positions4_, nextPositions4_;  // = positions_ / nextPositions_ when valid
   bool positions4Valid_ = false;
   std::vector<glm::vec3> nextPositions_;
   std::vector<VertexState> nextStates_;
   std::vector<std::uint8_t> movedFlags_;
-  std::vector<glm::vec4> nextMeanNormals_;
+  detail::HugeVector<glm::vec4> nextMeanNormals_;
   std::vector<glm::vec3> relaxed_[2];  // tangential sub-steps, ping-pong
   struct BlockAcc {  // statistics of one block of vertices, combined in block order
     double motion = 0.0, maxMotion = 0.0;

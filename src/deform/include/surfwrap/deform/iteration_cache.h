@@ -23,27 +23,13 @@
 #include <glm/glm.hpp>
 
 #include "surfwrap/deform/deformer.h"
+#include "surfwrap/deform/huge_pages.h"
 
 namespace surfwrap {
 
 namespace detail {
-/// Allocates big blocks on transparent huge pages where the OS offers them (Linux
-/// madvise mode): a wrap writes its cache once, and 4 KB page faults would dominate.
-void* allocateCacheBlock(std::size_t bytes);
-void freeCacheBlock(void* p, std::size_t bytes) noexcept;
-
-template <class T> struct CacheAllocator {
-  using value_type = T;
-  CacheAllocator() = default;
-  template <class U> CacheAllocator(const CacheAllocator<U>&) noexcept {}
-  T* allocate(std::size_t n) { return static_cast<T*>(allocateCacheBlock(n * sizeof(T))); }
-  // resize() default-initialises (no zero fill): every byte is written once, by the cache.
-  template <class U> void construct(U* p) noexcept { ::new (static_cast<void*>(p)) U; }
-  template <class U, class... A> void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
-  void deallocate(T* p, std::size_t n) noexcept { freeCacheBlock(p, n * sizeof(T)); }
-  template <class U> bool operator==(const CacheAllocator<U>&) const noexcept { return true; }
-};
-template <class T> using CacheVector = std::vector<T, CacheAllocator<T>>;
+// A wrap writes its cache once, and 4 KB page faults would dominate: huge pages.
+template <class T> using CacheVector = HugeVector<T>;
 }  // namespace detail
 
 class IterationCache {
