@@ -57,7 +57,6 @@ struct CellPass {
   const float *X, *Y, *Z;
   const std::int32_t* T;
   const std::uint32_t *nbOff, *nbItem;
-  std::size_t nbCount;
   const glm::vec3* B;
   float r2;
   std::uint8_t* guardFlags;
@@ -98,9 +97,17 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
     const std::uint32_t end = vMoved ? total : lastMoved;
     if (i + 1 >= end) continue;
     const std::uint32_t row0 = cp.nbOff[v], rowLen = cp.nbOff[v + 1] - row0;
-    const bool rowInRegs = rowLen <= 8 && std::size_t(row0) + 8 <= cp.nbCount;
-    const __m256i row = rowInRegs ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cp.nbItem + row0)) : _mm256_setzero_si256();
-    const __m256i rowValid = _mm256_cmpgt_epi32(_mm256_set1_epi32(std::int32_t(rowLen)), lanes);
+    // v's edges (valence <= 8) in broadcasts, -1 past its valence (no vertex index is negative):
+    // a group's edge lanes come from compares, so the group's mask keeps only the rare non-edge
+    // pairs within the radius (nearly all pairs within it are edges) and the loop leaves most
+    // groups on one well-predicted branch.
+    const bool rowInRegs = rowLen <= 8;
+    std::int32_t edgeOf[8];
+    for (std::uint32_t e = 0; e < 8; ++e) edgeOf[e] = rowInRegs && e < rowLen ? std::int32_t(cp.nbItem[row0 + e]) : -1;
+    const __m256i e0 = _mm256_set1_epi32(edgeOf[0]), e1 = _mm256_set1_epi32(edgeOf[1]), e2 = _mm256_set1_epi32(edgeOf[2]),
+                  e3 = _mm256_set1_epi32(edgeOf[3]), e4 = _mm256_set1_epi32(edgeOf[4]), e5 = _mm256_set1_epi32(edgeOf[5]),
+                  e6 = _mm256_set1_epi32(edgeOf[6]), e7 = _mm256_set1_epi32(edgeOf[7]);
+    const __m256i index = _mm256_set1_epi32(0x7fffffff);
     const __m256 vx = _mm256_set1_ps(gx[i]), vy = _mm256_set1_ps(gy[i]), vz = _mm256_set1_ps(gz[i]);
     const __m256i first = _mm256_set1_epi32(std::int32_t(i)), last = _mm256_set1_epi32(std::int32_t(end)),
                   anyV = _mm256_set1_epi32(vMoved ? -1 : 0);
@@ -111,8 +118,13 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
       const __m256 dn = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
       const __m256i j = _mm256_add_epi32(_mm256_set1_epi32(std::int32_t(c)), lanes);
       const __m256i tagU = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(tg + c));
-      const __m256i ok = _mm256_and_si256(_mm256_and_si256(_mm256_cmpgt_epi32(j, first), _mm256_cmpgt_epi32(last, j)),
-                                          _mm256_or_si256(anyV, _mm256_srai_epi32(tagU, 31)));
+      const __m256i us = _mm256_and_si256(tagU, index);
+      const __m256i edges = _mm256_or_si256(_mm256_or_si256(_mm256_or_si256(_mm256_cmpeq_epi32(us, e0), _mm256_cmpeq_epi32(us, e1)),
+                                                            _mm256_or_si256(_mm256_cmpeq_epi32(us, e2), _mm256_cmpeq_epi32(us, e3))),
+                                            _mm256_or_si256(_mm256_or_si256(_mm256_cmpeq_epi32(us, e4), _mm256_cmpeq_epi32(us, e5)),
+                                                            _mm256_or_si256(_mm256_cmpeq_epi32(us, e6), _mm256_cmpeq_epi32(us, e7))));
+      const __m256i ok = _mm256_andnot_si256(edges, _mm256_and_si256(_mm256_and_si256(_mm256_cmpgt_epi32(j, first), _mm256_cmpgt_epi32(last, j)),
+                                                                    _mm256_or_si256(anyV, _mm256_srai_epi32(tagU, 31))));
       unsigned mask = unsigned(_mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(dn, rr, _CMP_NGE_UQ), _mm256_castsi256_ps(ok))));
       if (mask == 0) continue;
       alignas(32) float dns[8];
@@ -121,12 +133,8 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
         const unsigned k = unsigned(std::countr_zero(mask));
         mask &= mask - 1;
         const std::uint32_t u = std::uint32_t(tg[c + k]) & 0x7fffffffu;
-        bool edge = false;
-        if (rowInRegs) {
-          edge = _mm256_movemask_epi8(_mm256_and_si256(_mm256_cmpeq_epi32(row, _mm256_set1_epi32(std::int32_t(u))), rowValid)) != 0;
-        } else {
-          for (std::uint32_t e = 0; e < rowLen && !edge; ++e) edge = cp.nbItem[row0 + e] == u;
-        }
+        bool edge = false;  // the compares above tested the edges of valence <= 8
+        for (std::uint32_t e = 0; !rowInRegs && e < rowLen && !edge; ++e) edge = cp.nbItem[row0 + e] == u;
         if (edge) continue;
         const glm::vec3 d0 = cp.B[u] - cp.B[v];
         if (dns[k] >= glm::dot(d0, d0)) continue;
@@ -208,7 +216,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
 #if defined(SURFWRAP_GUARD_AVX2)
   static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
   const bool useAvx2 = cpuHasAvx2 && !forceSse2.load(std::memory_order_relaxed);
-  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, nbCount, B, r2, guardFlags_.data()};
+  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, B, r2, guardFlags_.data()};
 #endif
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
