@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <bit>
+#include <cmath>
 #include <string>
 
 #include <tbb/parallel_for.h>
@@ -34,25 +35,87 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
   pointBlock_.resize(n);
   pointLocal_.resize(n);
   // Bounding box of the points' blocks (min/max are exact, so any split gives the same box).
-  struct Box {
-    glm::ivec3 lo{INT32_MAX}, hi{INT32_MIN};
+  // cellOf is monotone in each coordinate (a positive scale, floor, clamp), so the box of the
+  // blocks is the blocks of the coordinates' box: a min/max over the raw floats, three
+  // instructions per coordinate instead of a cell per point. NaN lands in cell kCellLo
+  // (floorToInt), so a NaN coordinate pulls that axis' low end there.
+  struct FloatBox {
+    float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    bool nan[3] = {false, false, false};
   };
-  const Box box = tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, n, 8192), Box{},
-      [&](const tbb::blocked_range<std::size_t>& r, Box b) {
-        for (std::size_t v = r.begin(); v < r.end(); ++v) {
-          const glm::ivec3 q = cellOf(points[v]);
-          const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
-          b.lo = glm::min(b.lo, bq);
-          b.hi = glm::max(b.hi, bq);
+  const FloatBox fbox = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 16384), FloatBox{},
+      [&](const tbb::blocked_range<std::size_t>& r, FloatBox b) {
+        const float* const f = &points[r.begin()].x;
+        const std::size_t m = (r.end() - r.begin()) * 3;  // coordinates x, y, z, x, y, ...
+        std::size_t k = 0;
+#if defined(__SSE2__)
+        // Twelve coordinates (four points) per step in three registers: lane i of register j
+        // holds axis (4 j + i) mod 3. minps/maxps return their second operand for a NaN first
+        // one, so NaNs never enter the box; cmpunord records them.
+        __m128 lo[3], hi[3], un[3];
+        for (int j = 0; j < 3; ++j) lo[j] = _mm_set1_ps(INFINITY), hi[j] = _mm_set1_ps(-INFINITY), un[j] = _mm_setzero_ps();
+        for (; k + 12 <= m; k += 12)
+          for (int j = 0; j < 3; ++j) {
+            const __m128 x = _mm_loadu_ps(f + k + 4 * std::size_t(j));
+            lo[j] = _mm_min_ps(x, lo[j]);
+            hi[j] = _mm_max_ps(x, hi[j]);
+            un[j] = _mm_or_ps(un[j], _mm_cmpunord_ps(x, x));
+          }
+        alignas(16) float l4[3][4], h4[3][4], u4[3][4];
+        for (int j = 0; j < 3; ++j) _mm_store_ps(l4[j], lo[j]), _mm_store_ps(h4[j], hi[j]), _mm_store_ps(u4[j], un[j]);
+        for (int j = 0; j < 3; ++j)
+          for (int i = 0; i < 4; ++i) {
+            const int a = (4 * j + i) % 3;
+            b.lo[a] = std::min(b.lo[a], l4[j][i]);
+            b.hi[a] = std::max(b.hi[a], h4[j][i]);
+            b.nan[a] = b.nan[a] || std::bit_cast<std::uint32_t>(u4[j][i]) != 0;
+          }
+#endif
+        for (; k < m; ++k) {
+          const int a = int(k % 3);
+          const float x = f[k];
+          if (std::isnan(x)) {
+            b.nan[a] = true;
+          } else {
+            b.lo[a] = std::min(b.lo[a], x);
+            b.hi[a] = std::max(b.hi[a], x);
+          }
         }
         return b;
       },
-      [](Box a, const Box& b) {
-        a.lo = glm::min(a.lo, b.lo);
-        a.hi = glm::max(a.hi, b.hi);
+      [](FloatBox a, const FloatBox& b) {
+        for (int k = 0; k < 3; ++k)
+          a.lo[k] = std::min(a.lo[k], b.lo[k]), a.hi[k] = std::max(a.hi[k], b.hi[k]), a.nan[k] = a.nan[k] || b.nan[k];
         return a;
       });
+  struct Box {
+    glm::ivec3 lo{INT32_MAX}, hi{INT32_MIN};
+  } box;
+  if (std::isfinite(inv_) && inv_ > 0.0f) {
+    for (int k = 0; k < 3; ++k) {
+      // An axis with no number at all (every point NaN): hi = -inf, whose cell is kCellLo too.
+      box.lo[k] = (fbox.nan[k] ? int(kCellLo) : floorToInt(fbox.lo[k] * inv_)) >> 2;  // floorToInt(NaN)
+      box.hi[k] = floorToInt(fbox.hi[k] * inv_) >> 2;
+    }
+  } else {  // a scale that is not monotone (0 * inf = NaN): the box of every point's block
+    box = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 8192), Box{},
+        [&](const tbb::blocked_range<std::size_t>& r, Box b) {
+          for (std::size_t v = r.begin(); v < r.end(); ++v) {
+            const glm::ivec3 q = cellOf(points[v]);
+            const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
+            b.lo = glm::min(b.lo, bq);
+            b.hi = glm::max(b.hi, bq);
+          }
+          return b;
+        },
+        [](Box a, const Box& b) {
+          a.lo = glm::min(a.lo, b.lo);
+          a.hi = glm::max(a.hi, b.hi);
+          return a;
+        });
+  }
   bool dense = false;
   if (n > 0) {
     // Each dim is at most 2^21 (cells are clamped, see floorToInt), so the product (up to 2^63)

@@ -8,6 +8,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -381,6 +382,36 @@ TEST(SpatialHashTest, HugeFiniteCoordinatesAreSafe) {
   auto q = pointsOnSpheres(20000, 8);
   for (auto& v : q) v.x += 1e12f;
   ASSERT_NO_THROW(checkHash(q, 1.0f, false));
+}
+
+TEST(SpatialHashTest, NanAndInfiniteCoordinatesAreSafe) {
+  // The blocks' box comes from a min/max over the raw coordinates, where a NaN coordinate
+  // means the lowest cell: the box must still hold every point's block (no out-of-bounds
+  // access under ASan) and every close pair of the finite points must still be met.
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  auto withOdd = [&](std::vector<glm::vec3> p, const std::vector<glm::vec3>& odd) {
+    const auto ref = referencePairs(p, 1.0f);  // the finite points come first, indices unchanged
+    p.insert(p.end(), odd.begin(), odd.end());
+    SpatialHash h;
+    h.build(p, 1.0f);
+    EXPECT_TRUE(forwardPairs(h, p, 1.0f) == ref);
+    std::size_t seen = 0;
+    SpatialHash::Cursor cur;
+    for (std::size_t v = 0; v < p.size(); v += 7) h.forEachNearWithPosition(cur, p[v], [&](std::uint32_t, const glm::vec3&) { ++seen; });
+    EXPECT_GT(seen, 0u);
+  };
+  const auto base = pointsOnSpheres(20000, 9);
+  withOdd(base, {{nan, 60.0f, 70.0f}, {50.0f, nan, 70.0f}, {50.0f, 60.0f, nan}, {nan, nan, nan}});
+  withOdd(base, {{inf, 60.0f, 70.0f}, {-inf, 60.0f, 70.0f}, {50.0f, -inf, inf}, {nan, -inf, inf}});
+  // Every point NaN in z (an axis without a number): all in the lowest z cell.
+  auto flat = pointsOnSpheres(20000, 10);
+  std::vector<glm::vec3> flatNan;
+  for (const auto& q : flat) flatNan.push_back({q.x, q.y, nan});
+  SpatialHash h;
+  ASSERT_NO_THROW(h.build(flatNan, 1.0f));
+  std::size_t met = 0;
+  h.forEachCellForward(0, h.blockCount(), [&](std::uint32_t, const SpatialHash::SlotRange*, int, std::uint32_t total) { met += total; });
+  EXPECT_GE(met, flatNan.size());
 }
 
 TEST(SpatialHashTest, TooManyPointsIsValueError) {
