@@ -633,7 +633,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
       alignas(16) float counts[kChunk], rows[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
       alignas(16) std::uint32_t word[kChunk], bit[kChunk];
       alignas(32) float dist[kChunk];
-      std::uint8_t act[kChunk], inside[kChunk], moved[kChunk];
+      static_assert(kChunk <= 64);  // a bit per lane in insideBits and movedBits
+      std::uint8_t act[kChunk];
+      std::uint64_t insideBits = 0, movedBits = 0;  // bit l: lane l of the chunk
       for (std::size_t b = blocks.begin(); b < blocks.end(); ++b) {
         const std::size_t blockEnd = std::min(nv, (b + 1) * kBlock);
         double motionSum = 0.0, motionMax = 0.0;  // of the moved vertices (addChunkMotion's order)
@@ -642,25 +644,31 @@ StepStats Deformer::pass(const PassOptions& opt) {
         for (std::size_t c0 = b * kBlock; c0 < blockEnd; c0 += kChunk) {
           const std::size_t n = std::min(kChunk, blockEnd - c0);
           const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
+          // A whole chunk's lanes read the positions and normals in place; a short last one
+          // copies them, padded with zeros. Lanes of fixed vertices compute what the loops below
+          // ignore.
+          const bool whole = n == kChunk;
+          const glm::vec4* const lanesP = whole ? lP4 + c0 : p0s;
+          const glm::vec4* const lanesM = whole ? lM + c0 : ms;
           // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
           for (std::size_t l = 0; l < padded; ++l) {
             const std::size_t v = c0 + l;
-            if (l >= n || lS[v] == VertexState::Fixed) {  // lanes without a free vertex compute zeros
+            if (l >= n || lS[v] == VertexState::Fixed) {
               if (l < n) {  // fixed vertices do not move (until permeability frees them)
                 lNP[v] = lP[v];
                 lNP4[v] = lP4[v];
                 lNS[v] = VertexState::Fixed;
                 lF[v] = 0;
               }
-              store4(p0s[l], zero), store4(ms[l], zero), store4(sums[l], zero);
+              if (!whole) store4(p0s[l], zero), store4(ms[l], zero);
+              store4(sums[l], zero);
               counts[l] = 1.0f;
               rows[l] = 0.0f;
               act[l] = 0;
               continue;
             }
             act[l] = 1;
-            store4(p0s[l], load4(lP4[v]));
-            store4(ms[l], load4(lM[v]));
+            if (!whole) store4(p0s[l], load4(lP4[v])), store4(ms[l], load4(lM[v]));
             // Open borders (draping) centre along the border only, so they do not shrink inward.
             const bool border = lB[v];
             const std::uint32_t* it = border ? lbdItem + lbdOff[v] : lnbItem + lnbOff[v];
@@ -678,22 +686,25 @@ StepStats Deformer::pass(const PassOptions& opt) {
             store4(sums[l], sum);
           }
           // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
-  #if defined(SURFWRAP_LANES_AVX2)
+#if defined(SURFWRAP_LANES_AVX2)
           if (avx2Lanes())
-            lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
-                                  rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+            lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
+                                  counts, rows, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           else
-  #endif
-            lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, p0s, ms, sums, counts,
-                                 rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+#endif
+            lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
+                                 counts, rows, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
           // states, flags and stores.
           for (std::size_t l = 0; l < n; ++l) {
-            if (!act[l]) continue;
+            if (!act[l]) {
+              dist[l] = 0.0f;  // a fixed vertex's lane computed from its position
+              continue;
+            }
             const std::size_t v = c0 + l;
             bool target = lsolid;  // Solid Volume Boundary: outside counts as target
-            if (inside[l]) target = (lbricks[word[l]] >> bit[l]) & 1u;
-            bool hasMoved = moved[l];
+            if ((insideBits >> l) & 1u) target = (lbricks[word[l]] >> bit[l]) & 1u;
+            bool hasMoved = (movedBits >> l) & 1u;
             if (target && lsnapping) {  // snapping moves q along k: the per-vertex tail
               finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], lS[v], lP[v]);
               hasMoved = lF[v] & kMoved;
@@ -709,7 +720,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
             }
             movedCount += hasMoved;
           }
-          // Lanes of fixed vertices and past the end computed zeros, unmoved vertices have d = 0.
+          // Fixed vertices and lanes past the end count 0, unmoved vertices have d = 0.
           addChunkMotion(dist, padded, motionSum, motionMax);
         }
         if (acc) acc[b].motion = motionSum, acc[b].maxMotion = motionMax, acc[b].moved = movedCount;

@@ -47,12 +47,12 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 // Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (row = all
 // bits where eq. 3.3 applies), the new position q (x, y, z, 0), the unit normal w, the capped
 // motion rz, the nearest voxel's word and bit in the target bit mask (valid where inside; the
-// caller guarantees the mask has fewer than 2^32 words), inside, moved and the motion |q - p0|
-// (as vertexMotion, for the step's statistics).
+// caller guarantees the mask has fewer than 2^32 words), inside and moved (bits l.. of the
+// chunk's masks) and the motion |q - p0| (as vertexMotion, for the step's statistics).
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
                       const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy,
-                      float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint8_t* inside,
-                      std::uint8_t* moved, float* dist) {
+                      float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint64_t& inside,
+                      std::uint64_t& moved, float* dist) {
   const glm::vec4* rp[W];
   const glm::vec4* rm[W];
   const glm::vec4* rs[W];
@@ -95,11 +95,9 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
   const F in = andv(andv(andv(cmpge(tx, zero), cmplt(tx, K.hiX1)), andv(cmpge(ty, zero), cmplt(ty, K.hiY1))),
                     andv(cmpge(tz, zero), cmplt(tz, K.hiZ1)));
   brickIndex(cvtt(andv(tx, in)), cvtt(andv(ty, in)), cvtt(andv(tz, in)), K.brickX, K.brickY, word + l, bit + l);
-  const unsigned inMask = movemask(in), movedMask = ~sameBitsMask(qx, qy, qz, p0x, p0y, p0z);
-  for (int k = 0; k < W; ++k) {
-    inside[l + k] = (inMask >> k) & 1u;
-    moved[l + k] = (movedMask >> k) & 1u;
-  }
+  constexpr unsigned lanes = (1u << W) - 1u;
+  inside |= std::uint64_t(movemask(in)) << l;
+  moved |= std::uint64_t(~sameBitsMask(qx, qy, qz, p0x, p0y, p0z) & lanes) << l;
   storev(wx + l, nx), storev(wy + l, ny), storev(wz + l, nz), storev(rzs + l, rz);
   transposeOut(qx, qy, qz, qs + l);
   const F dx = sub(qx, p0x), dy = sub(qy, p0y), dz = sub(qz, p0z);
@@ -116,8 +114,9 @@ inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std
                       DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
                       const glm::vec4* ms, const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs,
                       float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit,
-                      std::uint8_t* inside, std::uint8_t* moved, float* dist) {
+                      std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
+  inside = moved = 0;
   for (std::size_t l = 0; l < count; l += W)
     stepLanes(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }
