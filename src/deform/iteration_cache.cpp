@@ -145,10 +145,20 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
   std::uint8_t* const end = out + limit;
   bool coding = true;
+  // predicts(stamp, step, keyframeStep) for every vertex of the step: the stamp is step - 1,
+  // and step - 1 is a delta after the keyframe (the same for all of them).
+  const bool chain = step >= 1 && step - 1 > keyframeStep && step - 1 < kNoStamp;
+  const std::uint32_t previous = std::uint32_t(step - 1);
+#if defined(__SSE2__)
+  const __m128i chainMask = _mm_set1_epi32(chain ? -1 : 0), previousV = _mm_set1_epi32(std::int32_t(previous));
+#endif
   std::uint32_t prev = moved[k0] - 1u;  // wraps for vertex 0: the skip is still 0
   for (std::size_t k = k0; k < k1;) {
     const std::uint32_t start = moved[k];
     std::size_t len = 1;
+    // The list ascends strictly, so entry k + len + 8 = start + len + 8 means the 8 before it
+    // are consecutive too: long runs (every vertex moved) are measured 8 entries at a time.
+    while (k + len + 8 < k1 && moved[k + len + 8] == start + std::uint32_t(len + 8)) len += 8;
     while (k + len < k1 && moved[k + len] == start + std::uint32_t(len)) ++len;
     if (coding) {
       out = putVarint(out, start - prev - 1u);
@@ -161,7 +171,8 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       const __m128i q = loadVec3Bits(positions[v]);
       const __m128i change = _mm_sub_epi32(q, loadVec3Bits(tailPos[v]));
       const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&tailPred[v]));
-      const __m128i pred = predicts(tailPred[v].stamp, step, keyframeStep) ? old : _mm_setzero_si128();
+      const __m128i pred =
+          _mm_and_si128(_mm_and_si128(old, chainMask), _mm_cmpeq_epi32(_mm_shuffle_epi32(old, 0xFF), previousV));
       if (coding) {
         const __m128i r = _mm_sub_epi32(change, pred);
         alignas(16) std::uint32_t z[4];
@@ -174,7 +185,7 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
                        _mm_or_si128(_mm_and_si128(change, _mm_setr_epi32(-1, -1, -1, 0)), _mm_setr_epi32(0, 0, 0, std::int32_t(std::uint32_t(step)))));
 #else
       const IterationCache::Predictor old = tailPred[v];
-      const glm::ivec3 pred = predicts(old.stamp, step, keyframeStep) ? old.change : glm::ivec3(0);
+      const glm::ivec3 pred = chain && old.stamp == previous ? old.change : glm::ivec3(0);
       const glm::vec3 q = positions[v];
       glm::ivec3 change;
       for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(tailPos[v][a]));
@@ -248,9 +259,9 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   start.push_back(m);
   glm::vec3* tp = tail_.positions.data();
   Predictor* tq = tail_.pred.data();
-  // One pass encodes each chunk into scratch (at most kMaxCodedBytesPerEntry bytes per entry
-  // before it turns raw) and advances the tail; the second copies the chunks into place. The
-  // same bytes for any thread count.
+  // One parallel pass encodes each chunk into scratch (at most kMaxCodedBytesPerEntry bytes per
+  // entry before it turns raw) and advances the tail; the second copies the chunks into place.
+  // The same bytes for any thread count.
   encodeScratch_.resize(kMaxCodedBytesPerEntry * m + kMaxOvershoot * nc);
   std::vector<std::uint64_t> offset(nc + 1, 0);
   std::vector<std::uint8_t> raw(nc);
@@ -268,17 +279,18 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   d.code.resize(offset[nc] + kCodePadding);
   std::memset(d.code.data() + offset[nc], 0, kCodePadding);
   d.chunks.resize(nc);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c < r.end(); ++c) {
-      const std::size_t n = start[c + 1] - start[c];
-      d.chunks[c] = {moved[start[c]], std::uint32_t(n) | (raw[c] ? kRawChunk : 0u), offset[c]};
-      if (raw[c])
-        writeRawChunk(start[c], start[c + 1], positions, moved, d.code.data() + offset[c]);
-      else
-        std::memcpy(d.code.data() + offset[c], encodeScratch_.data() + kMaxCodedBytesPerEntry * start[c] + kMaxOvershoot * c,
-                    offset[c + 1] - offset[c]);
-    }
-  });
+  // On one thread: the copy is what first touches the delta's fresh pages, and on this VM two
+  // threads faulting in the same address space at once took 1-3x the time of one (the
+  // keyframe copy likewise).
+  for (std::size_t c = 0; c < nc; ++c) {
+    const std::size_t n = start[c + 1] - start[c];
+    d.chunks[c] = {moved[start[c]], std::uint32_t(n) | (raw[c] ? kRawChunk : 0u), offset[c]};
+    if (raw[c])
+      writeRawChunk(start[c], start[c + 1], positions, moved, d.code.data() + offset[c]);
+    else
+      std::memcpy(d.code.data() + offset[c], encodeScratch_.data() + kMaxCodedBytesPerEntry * start[c] + kMaxOvershoot * c,
+                  offset[c + 1] - offset[c]);
+  }
 }
 
 void IterationCache::append(std::span<const glm::vec3> positions, std::span<const VertexState> states,
@@ -292,9 +304,13 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
   for (const auto list : {moved, restated}) {
     std::atomic<bool> bad{false};
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, list.size(), 65536), [&](const tbb::blocked_range<std::size_t>& r) {
-      bool ok = true;
-      for (std::size_t k = r.begin(); k < r.end(); ++k) ok &= list[k] < vertexCount_ && (k == 0 || list[k] > list[k - 1]);
-      if (!ok) bad.store(true, std::memory_order_relaxed);
+      // Branch-free 32-bit compares (the compiler vectorises them): in range, above the entry
+      // before (reset() keeps vertexCount_ below 2^32).
+      const std::uint32_t n32 = std::uint32_t(vertexCount_);
+      std::uint32_t wrong = r.begin() == 0 && list[0] >= n32;
+      for (std::size_t k = std::max<std::size_t>(r.begin(), 1); k < r.end(); ++k)
+        wrong |= std::uint32_t(list[k] >= n32) | std::uint32_t(list[k] <= list[k - 1]);
+      if (wrong) bad.store(true, std::memory_order_relaxed);
     });
     if (bad.load())
       throw ValueError(std::string(list.data() == moved.data() ? "moved" : "restated") +
@@ -305,7 +321,10 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
     keyframes_.emplace_back(step, positions, states);
     deltas_.emplace_back();
-    for (auto v : moved) tail_.positions[v] = positions[v];  // stamps <= the keyframe predict nothing
+    glm::vec3* const tp = tail_.positions.data();  // stamps <= the keyframe predict nothing
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, moved.size(), 65536), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t k = r.begin(); k < r.end(); ++k) tp[moved[k]] = positions[moved[k]];
+    });
     entriesSinceKeyframe_ = 0;
   } else {
     Delta d;
