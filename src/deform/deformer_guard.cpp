@@ -89,6 +89,10 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
   std::uint32_t lastMoved = total;
   while (lastMoved > 0 && tg[lastMoved - 1] >= 0) --lastMoved;
   if (lastMoved == 0) return;
+  // The own points' rows of the edge list (their offsets were prefetched a block ahead, see
+  // round 1): fetched before the gather's copies are used, so the misses overlap.
+  for (std::uint32_t i = 0; i < nOwn; ++i)
+    __builtin_prefetch(cp.nbItem + cp.nbOff[std::uint32_t(tg[i]) & 0x7fffffffu]);
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   const __m256 rr = _mm256_set1_ps(cp.r2);
   for (std::uint32_t i = 0; i < nOwn; ++i) {
@@ -334,6 +338,11 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
         std::uint8_t expected = 0;
         if (hit && vMoved && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(v);
       }
+    },
+    // The next block's points' offsets in the edge list: in the hash's spatial order they
+    // mostly miss the cache, and a block ahead the misses overlap with this block's tests.
+    [&](std::uint32_t s0, std::uint32_t s1) {
+      for (std::uint32_t sl = s0; sl < s1; ++sl) __builtin_prefetch(nbOff + (std::uint32_t(T[sl]) & 0x7fffffffu));
     });
   });
   std::size_t total = 0;

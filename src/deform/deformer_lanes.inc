@@ -8,27 +8,33 @@
 // set1, set1i, zerov, loadv, storev, cvtt, brickIndex, movemask, sameBitsMask, transposeIn,
 // transposeOut.
 
-// Face normals of triangles [t, t + W): glm::cross(b - a, c - a) / |.| (0 if degenerate).
-inline void faceNormalsLanes(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t) {
-  const glm::vec4* ra[W];
-  const glm::vec4* rb[W];
-  const glm::vec4* rc[W];
-  for (int k = 0; k < W; ++k) ra[k] = &P[T[t + k].x], rb[k] = &P[T[t + k].y], rc[k] = &P[T[t + k].z];
-  F ax, ay, az, bx, by, bz, cx, cy, cz;
-  transposeIn(ra, ax, ay, az);
-  transposeIn(rb, bx, by, bz);
-  transposeIn(rc, cx, cy, cz);
-  const F e1x = sub(bx, ax), e1y = sub(by, ay), e1z = sub(bz, az);
-  const F e2x = sub(cx, ax), e2y = sub(cy, ay), e2z = sub(cz, az);
-  F nx = sub(mul(e1y, e2z), mul(e2y, e1z));
-  F ny = sub(mul(e1z, e2x), mul(e2z, e1x));
-  F nz = sub(mul(e1x, e2y), mul(e2x, e1y));
-  const F len = sqrtv(add(add(mul(nx, nx), mul(ny, ny)), mul(nz, nz)));
-  const F ok = cmpgt(len, zerov());
-  nx = andv(div(nx, len), ok);
-  ny = andv(div(ny, len), ok);
-  nz = andv(div(nz, len), ok);
-  transposeOut(nx, ny, nz, FN + t);
+// Face normals of triangles [t, t + G W): glm::cross(b - a, c - a) / |.| (0 if degenerate).
+// G groups of W side by side: one group's square root and divisions are a chain too long for
+// the core to overlap with the next group's work; G independent chains in one body do overlap.
+template <int G> inline void faceNormalsLanes(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t) {
+  F nx[G], ny[G], nz[G], len[G];
+  for (int g = 0; g < G; ++g) {
+    const std::size_t t0 = t + std::size_t(g * W);
+    const glm::vec4* ra[W];
+    const glm::vec4* rb[W];
+    const glm::vec4* rc[W];
+    for (int k = 0; k < W; ++k) ra[k] = &P[T[t0 + k].x], rb[k] = &P[T[t0 + k].y], rc[k] = &P[T[t0 + k].z];
+    F ax, ay, az, bx, by, bz, cx, cy, cz;
+    transposeIn(ra, ax, ay, az);
+    transposeIn(rb, bx, by, bz);
+    transposeIn(rc, cx, cy, cz);
+    const F e1x = sub(bx, ax), e1y = sub(by, ay), e1z = sub(bz, az);
+    const F e2x = sub(cx, ax), e2y = sub(cy, ay), e2z = sub(cz, az);
+    nx[g] = sub(mul(e1y, e2z), mul(e2y, e1z));
+    ny[g] = sub(mul(e1z, e2x), mul(e2z, e1x));
+    nz[g] = sub(mul(e1x, e2y), mul(e2x, e1y));
+    len[g] = sqrtv(add(add(mul(nx[g], nx[g]), mul(ny[g], ny[g])), mul(nz[g], nz[g])));
+  }
+  for (int g = 0; g < G; ++g) {
+    const F ok = cmpgt(len[g], zerov());
+    transposeOut(andv(div(nx[g], len[g]), ok), andv(div(ny[g], len[g]), ok), andv(div(nz[g], len[g]), ok),
+                 FN + t + std::size_t(g * W));
+  }
 }
 
 struct StepLaneConstants {
@@ -49,64 +55,81 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 // motion rz, the nearest voxel's word and bit in the target bit mask (valid where inside; the
 // caller guarantees the mask has fewer than 2^32 words), inside and moved (bits l.. of the
 // chunk's masks) and the motion |q - p0| (as vertexMotion, for the step's statistics).
+template <int G>
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
                       const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy,
                       float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint64_t& inside,
                       std::uint64_t& moved, float* dist) {
-  const glm::vec4* rp[W];
-  const glm::vec4* rm[W];
-  const glm::vec4* rs[W];
-  for (int k = 0; k < W; ++k) rp[k] = p0s + l + k, rm[k] = ms + l + k, rs[k] = sums + l + k;
-  F p0x, p0y, p0z, m0x, m0y, m0z, s0x, s0y, s0z;
-  transposeIn(rp, p0x, p0y, p0z);
-  transposeIn(rm, m0x, m0y, m0z);
-  transposeIn(rs, s0x, s0y, s0z);
-  const F zero = zerov(), hasRow = loadv(rows + l), cnt = loadv(counts + l);
-  // w = m / |m| (0 where m = 0); r = (1-c) 0.5 s w + c (p_g - p)   (eqs. 3.2-3.4)
-  const F mlen = sqrtv(add(add(mul(m0x, m0x), mul(m0y, m0y)), mul(m0z, m0z)));
-  const F hasNormal = cmpgt(mlen, zero);
-  const F nx = andv(div(m0x, mlen), hasNormal), ny = andv(div(m0y, mlen), hasNormal), nz = andv(div(m0z, mlen), hasNormal);
-  F rx = mul(K.proj, nx), ry = mul(K.proj, ny), rz = mul(K.proj, nz);
-  const F lx = sub(div(s0x, cnt), p0x), ly = sub(div(s0y, cnt), p0y), lz = sub(div(s0z, cnt), p0z);
-  rx = selectv(hasRow, add(rx, mul(K.c, lx)), rx);
-  ry = selectv(hasRow, add(ry, mul(K.c, ly)), ry);
-  rz = selectv(hasRow, add(rz, mul(K.c, lz)), rz);
-  switch (K.constraint) {
-    case DeformationConstraint::None: rz = mul(rz, K.zScale); break;
-    case DeformationConstraint::NoTime: rz = zero; break;
-    case DeformationConstraint::TimeOnly: rx = ry = zero; break;
+  // G groups of W vertices in three phases, so the groups' chains of square roots and
+  // divisions overlap (as in faceNormalsLanes).
+  const F zero = zerov();
+  F p0x[G], p0y[G], p0z[G], m0x[G], m0y[G], m0z[G], s0x[G], s0y[G], s0z[G], mlen[G];
+  for (int g = 0; g < G; ++g) {
+    const std::size_t lg = l + std::size_t(g * W);
+    const glm::vec4* rp[W];
+    const glm::vec4* rm[W];
+    const glm::vec4* rs[W];
+    for (int k = 0; k < W; ++k) rp[k] = p0s + lg + k, rm[k] = ms + lg + k, rs[k] = sums + lg + k;
+    transposeIn(rp, p0x[g], p0y[g], p0z[g]);
+    transposeIn(rm, m0x[g], m0y[g], m0z[g]);
+    transposeIn(rs, s0x[g], s0y[g], s0z[g]);
+    mlen[g] = sqrtv(add(add(mul(m0x[g], m0x[g]), mul(m0y[g], m0y[g])), mul(m0z[g], m0z[g])));
   }
-  // eq. 3.5: at most one voxel per iteration
-  const F rlen = sqrtv(add(add(mul(rx, rx), mul(ry, ry)), mul(rz, rz)));
-  const F tooFar = cmpgt(rlen, set1(1.0f));
-  rx = selectv(tooFar, div(rx, rlen), rx);
-  ry = selectv(tooFar, div(ry, rlen), ry);
-  rz = selectv(tooFar, div(rz, rlen), rz);
-  F qx = add(p0x, rx), qy = add(p0y, ry), qz = add(p0z, rz);
-  if (!K.solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
-    qx = minv(K.hiX, maxv(zero, qx));
-    qy = minv(K.hiY, maxv(zero, qy));
-    qz = minv(K.hiZ, maxv(zero, qz));
+  F nx[G], ny[G], nz[G], rx[G], ry[G], rz[G], rlen[G];
+  for (int g = 0; g < G; ++g) {
+    const std::size_t lg = l + std::size_t(g * W);
+    const F hasRow = loadv(rows + lg), cnt = loadv(counts + lg);
+    // w = m / |m| (0 where m = 0); r = (1-c) 0.5 s w + c (p_g - p)   (eqs. 3.2-3.4)
+    const F hasNormal = cmpgt(mlen[g], zero);
+    nx[g] = andv(div(m0x[g], mlen[g]), hasNormal), ny[g] = andv(div(m0y[g], mlen[g]), hasNormal),
+    nz[g] = andv(div(m0z[g], mlen[g]), hasNormal);
+    rx[g] = mul(K.proj, nx[g]), ry[g] = mul(K.proj, ny[g]), rz[g] = mul(K.proj, nz[g]);
+    const F lx = sub(div(s0x[g], cnt), p0x[g]), ly = sub(div(s0y[g], cnt), p0y[g]), lz = sub(div(s0z[g], cnt), p0z[g]);
+    rx[g] = selectv(hasRow, add(rx[g], mul(K.c, lx)), rx[g]);
+    ry[g] = selectv(hasRow, add(ry[g], mul(K.c, ly)), ry[g]);
+    rz[g] = selectv(hasRow, add(rz[g], mul(K.c, lz)), rz[g]);
+    switch (K.constraint) {
+      case DeformationConstraint::None: rz[g] = mul(rz[g], K.zScale); break;
+      case DeformationConstraint::NoTime: rz[g] = zero; break;
+      case DeformationConstraint::TimeOnly: rx[g] = ry[g] = zero; break;
+    }
+    rlen[g] = sqrtv(add(add(mul(rx[g], rx[g]), mul(ry[g], ry[g])), mul(rz[g], rz[g])));
   }
-  // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0 and
-  // floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
-  const F half = set1(0.5f);
-  const F tx = add(qx, half), ty = add(qy, half), tz = add(qz, half);
-  const F in = andv(andv(andv(cmpge(tx, zero), cmplt(tx, K.hiX1)), andv(cmpge(ty, zero), cmplt(ty, K.hiY1))),
-                    andv(cmpge(tz, zero), cmplt(tz, K.hiZ1)));
-  brickIndex(cvtt(andv(tx, in)), cvtt(andv(ty, in)), cvtt(andv(tz, in)), K.brickX, K.brickY, word + l, bit + l);
-  constexpr unsigned lanes = (1u << W) - 1u;
-  inside |= std::uint64_t(movemask(in)) << l;
-  moved |= std::uint64_t(~sameBitsMask(qx, qy, qz, p0x, p0y, p0z) & lanes) << l;
-  storev(wx + l, nx), storev(wy + l, ny), storev(wz + l, nz), storev(rzs + l, rz);
-  transposeOut(qx, qy, qz, qs + l);
-  const F dx = sub(qx, p0x), dy = sub(qy, p0y), dz = sub(qz, p0z);
-  storev(dist + l, sqrtv(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))));
+  for (int g = 0; g < G; ++g) {
+    const std::size_t lg = l + std::size_t(g * W);
+    // eq. 3.5: at most one voxel per iteration
+    const F tooFar = cmpgt(rlen[g], set1(1.0f));
+    const F cx = selectv(tooFar, div(rx[g], rlen[g]), rx[g]);
+    const F cy = selectv(tooFar, div(ry[g], rlen[g]), ry[g]);
+    const F cz = selectv(tooFar, div(rz[g], rlen[g]), rz[g]);
+    F qx = add(p0x[g], cx), qy = add(p0y[g], cy), qz = add(p0z[g], cz);
+    if (!K.solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
+      qx = minv(K.hiX, maxv(zero, qx));
+      qy = minv(K.hiY, maxv(zero, qy));
+      qz = minv(K.hiZ, maxv(zero, qz));
+    }
+    // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0
+    // and floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
+    const F half = set1(0.5f);
+    const F tx = add(qx, half), ty = add(qy, half), tz = add(qz, half);
+    const F in = andv(andv(andv(cmpge(tx, zero), cmplt(tx, K.hiX1)), andv(cmpge(ty, zero), cmplt(ty, K.hiY1))),
+                      andv(cmpge(tz, zero), cmplt(tz, K.hiZ1)));
+    brickIndex(cvtt(andv(tx, in)), cvtt(andv(ty, in)), cvtt(andv(tz, in)), K.brickX, K.brickY, word + lg, bit + lg);
+    constexpr unsigned lanes = (1u << W) - 1u;
+    inside |= std::uint64_t(movemask(in)) << lg;
+    moved |= std::uint64_t(~sameBitsMask(qx, qy, qz, p0x[g], p0y[g], p0z[g]) & lanes) << lg;
+    storev(wx + lg, nx[g]), storev(wy + lg, ny[g]), storev(wz + lg, nz[g]), storev(rzs + lg, cz);
+    transposeOut(qx, qy, qz, qs + lg);
+    const F dx = sub(qx, p0x[g]), dy = sub(qy, p0y[g]), dz = sub(qz, p0z[g]);
+    storev(dist + lg, sqrtv(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))));
+  }
 }
 
 // Whole loops, so the wide code never runs outside a function compiled for its width.
 inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t, std::size_t end) {
-  for (; t + W <= end; t += W) faceNormalsLanes(T, P, FN, t);
+  constexpr int kGroups = 2;
+  for (; t + kGroups * W <= end; t += kGroups * W) faceNormalsLanes<kGroups>(T, P, FN, t);
+  for (; t + W <= end; t += W) faceNormalsLanes<1>(T, P, FN, t);
   return t;
 }
 // Vertices [0, count) of a chunk (count a multiple of W), as stepLanes.
@@ -117,6 +140,9 @@ inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std
                       std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
   inside = moved = 0;
-  for (std::size_t l = 0; l < count; l += W)
-    stepLanes(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+  constexpr int kGroups = 4;
+  std::size_t l = 0;
+  for (; l + kGroups * W <= count; l += kGroups * W)
+    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+  for (; l < count; l += W) stepLanes<1>(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }

@@ -81,10 +81,18 @@ public:
   /// (both among the own slots) or as (own slot, later slot of the ranges) from exactly one of
   /// its two cells. Branch-free per cell: a table gives each cell's 10 row pieces (absent
   /// blocks read an empty block).
+  /// `ahead(slotBegin, slotEnd)`, if given, is called with the slots of the block after the
+  /// current one before the current block's cells (to prefetch what the cells will read).
   template <class F> void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
+    forEachCellForward(blockBegin, blockEnd, f, [](std::uint32_t, std::uint32_t) {});
+  }
+  template <class F, class A>
+  void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f, A&& ahead) const {
     static const ForwardTable table;
     static const std::uint32_t noBlock[65] = {};
+    if (blockBegin < blockEnd) ahead(cellStart_[blockBegin * 64], cellStart_[blockBegin * 64 + 64]);
     for (std::size_t b = blockBegin; b < blockEnd; ++b) {
+      if (b + 1 < blockEnd) ahead(cellStart_[(b + 1) * 64], cellStart_[(b + 1) * 64 + 64]);
       const glm::ivec3 bc = blockCoord_[b];
       const std::uint32_t* base[19];  // blocks at offsets (x, y, z) in {-1,0,1}^2 x {0,1}
       for (int z = 0; z < 2; ++z)
