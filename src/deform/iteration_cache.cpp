@@ -15,6 +15,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#define SURFWRAP_CACHE_AVX2 1
+#endif
 #include <new>
 
 namespace surfwrap {
@@ -134,12 +138,93 @@ inline void storeVec3Bits(glm::vec3& p, __m128i x) {
 }
 #endif
 
+#if defined(SURFWRAP_CACHE_AVX2)
+std::atomic<bool> scalarEncoder{false};
+
+// Eight entries of one run (vertices v, v + 1, ..., v + 7) at once, the same bytes as eight
+// calls of the per-entry code in encodeChunk: the bit changes, residuals, zigzags and byte
+// counts in AVX2 lanes, then per entry the tag and the low bytes (putResiduals' layout). The
+// lanes hold the entries in the order 0 2 4 6 1 3 5 7, the order a 4 x 4 transpose of the
+// predictor records gives. The tail advances as in the per-entry code. Writes at most 8 x 13
+// bytes at out.
+__attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* positions, glm::vec3* tailPos,
+                                                          IterationCache::Predictor* tailPred, std::uint32_t v,
+                                                          bool chain, std::uint32_t previous, std::uint32_t step,
+                                                          std::uint8_t* out) {
+  static_assert(sizeof(glm::vec3) == 12 && sizeof(IterationCache::Predictor) == 16);
+  // x, y, z of eight vec3 (three 8-float loads a, b, c), in lane order 0 2 4 6 1 3 5 7: two
+  // blends put each coordinate's values in distinct lanes, one permute orders them.
+  auto split = [](const float* f, __m256i& x, __m256i& y, __m256i& z, __m256i raw[3]) __attribute__((target("avx2"))) {
+    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f)),
+                  b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f + 8)),
+                  c = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f + 16));
+    raw[0] = a, raw[1] = b, raw[2] = c;
+    x = _mm256_permutevar8x32_epi32(_mm256_blend_epi32(_mm256_blend_epi32(a, b, 0x92), c, 0x24), _mm256_setr_epi32(0, 6, 4, 2, 3, 1, 7, 5));
+    y = _mm256_permutevar8x32_epi32(_mm256_blend_epi32(_mm256_blend_epi32(a, b, 0x24), c, 0x49), _mm256_setr_epi32(1, 7, 5, 3, 4, 2, 0, 6));
+    z = _mm256_permutevar8x32_epi32(_mm256_blend_epi32(_mm256_blend_epi32(a, b, 0x49), c, 0x92), _mm256_setr_epi32(2, 0, 6, 4, 5, 3, 1, 7));
+  };
+  __m256i qx, qy, qz, tx, ty, tz, qraw[3], traw[3];
+  split(&positions[v].x, qx, qy, qz, qraw);
+  split(&tailPos[v].x, tx, ty, tz, traw);
+  const __m256i cx = _mm256_sub_epi32(qx, tx), cy = _mm256_sub_epi32(qy, ty), cz = _mm256_sub_epi32(qz, tz);
+  // Predictor records (change, stamp) of the eight: a 4 x 4 transpose per 128-bit half.
+  __m256i p[4];
+  for (int k = 0; k < 4; ++k) {
+    const __m128i* r = reinterpret_cast<const __m128i*>(&tailPred[v + std::uint32_t(2 * k)]);
+    p[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r));  // records 2k (low half), 2k + 1
+  }
+  const __m256i a0 = _mm256_unpacklo_epi32(p[0], p[1]), a1 = _mm256_unpackhi_epi32(p[0], p[1]);
+  const __m256i a2 = _mm256_unpacklo_epi32(p[2], p[3]), a3 = _mm256_unpackhi_epi32(p[2], p[3]);
+  const __m256i ox = _mm256_unpacklo_epi64(a0, a2), oy = _mm256_unpackhi_epi64(a0, a2);
+  const __m256i oz = _mm256_unpacklo_epi64(a1, a3), os = _mm256_unpackhi_epi64(a1, a3);
+  const __m256i use = _mm256_and_si256(_mm256_set1_epi32(chain ? -1 : 0), _mm256_cmpeq_epi32(os, _mm256_set1_epi32(std::int32_t(previous))));
+  const __m256i sign = _mm256_set1_epi32(std::int32_t(0x80000000u));
+  const __m256i t1 = _mm256_set1_epi32(std::int32_t(0x800000FFu)), t2 = _mm256_set1_epi32(std::int32_t(0x8000FFFFu)),
+                t3 = _mm256_set1_epi32(std::int32_t(0x80FFFFFFu));
+  auto code = [&](__m256i change, __m256i old, __m256i& zig) __attribute__((target("avx2"))) {
+    const __m256i r = _mm256_sub_epi32(change, _mm256_and_si256(old, use));
+    zig = _mm256_xor_si256(_mm256_slli_epi32(r, 1), _mm256_srai_epi32(r, 31));
+    const __m256i u = _mm256_xor_si256(zig, sign);  // unsigned order as signed
+    return _mm256_sub_epi32(_mm256_setzero_si256(), _mm256_add_epi32(_mm256_add_epi32(_mm256_cmpgt_epi32(u, t1), _mm256_cmpgt_epi32(u, t2)),
+                                                                      _mm256_cmpgt_epi32(u, t3)));  // byte count - 1
+  };
+  __m256i zx, zy, zz;
+  const __m256i nx = code(cx, ox, zx), ny = code(cy, oy, zy), nz = code(cz, oz, zz);
+  const __m256i tag = _mm256_or_si256(_mm256_or_si256(nx, _mm256_slli_epi32(ny, 2)), _mm256_slli_epi32(nz, 4));
+  alignas(32) std::uint32_t zs[3][8], tags[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(zs[0]), zx);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(zs[1]), zy);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(zs[2]), zz);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(tags), tag);
+  static constexpr int kLane[8] = {0, 4, 1, 5, 2, 6, 3, 7};  // entry k sits in lane kLane[k]
+  for (int k = 0; k < 8; ++k) {
+    const int j = kLane[k];
+    const std::uint32_t t = tags[j];
+    *out++ = std::uint8_t(t);
+    std::memcpy(out, &zs[0][j], 4), out += (t & 3u) + 1;
+    std::memcpy(out, &zs[1][j], 4), out += ((t >> 2) & 3u) + 1;
+    std::memcpy(out, &zs[2][j], 4), out += (t >> 4) + 1;
+  }
+  // The tail: the new positions as they came, and the records (change, step).
+  for (int k = 0; k < 3; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(&tailPos[v].x) + k, qraw[k]);
+  const __m256i st = _mm256_set1_epi32(std::int32_t(step));
+  const __m256i b0 = _mm256_unpacklo_epi32(cx, cy), b1 = _mm256_unpacklo_epi32(cz, st);
+  const __m256i b2 = _mm256_unpackhi_epi32(cx, cy), b3 = _mm256_unpackhi_epi32(cz, st);
+  __m256i* const w = reinterpret_cast<__m256i*>(&tailPred[v]);
+  _mm256_storeu_si256(w + 0, _mm256_unpacklo_epi64(b0, b1));  // records 0, 1
+  _mm256_storeu_si256(w + 1, _mm256_unpackhi_epi64(b0, b1));  // 2, 3
+  _mm256_storeu_si256(w + 2, _mm256_unpacklo_epi64(b2, b3));  // 4, 5
+  _mm256_storeu_si256(w + 3, _mm256_unpackhi_epi64(b2, b3));  // 6, 7
+  return out;
+}
+#endif
+
 // One chunk of moved entries [k0, k1): runs of consecutive indices (varint skip, varint
 // length - 1), then per vertex the three zigzags of (bit change - predicted change) as
 // putResiduals writes them, from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
 // encoding stops there and returns nullptr. Either way the tail (positions, change, stamp)
 // advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
-constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 13;  // a run header and its store's slack, an entry
+constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 8 * 13;  // a run header and its store's slack, eight entries
 std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
                           std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
@@ -164,7 +249,16 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       out = putVarint(out, start - prev - 1u);
       out = putVarint(out, std::uint32_t(len - 1));
     }
-    for (std::uint32_t v = start; v < start + std::uint32_t(len); ++v) {
+    std::uint32_t v = start;
+#if defined(SURFWRAP_CACHE_AVX2)
+    static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
+    if (cpuHasAvx2 && !scalarEncoder.load(std::memory_order_relaxed))
+      for (; coding && v + 8 <= start + std::uint32_t(len); v += 8) {
+        out = encodeEight(positions.data(), tailPos, tailPred, v, chain, previous, std::uint32_t(step), out);
+        coding = out <= end;  // out only grows: the same decision as after each entry
+      }
+#endif
+    for (; v < start + std::uint32_t(len); ++v) {
 #if defined(__SSE2__)
       // The three bit changes, their residuals and zigzags in SSE lanes; the predictor record
       // (change, stamp) is one 16-byte store.
@@ -212,6 +306,14 @@ IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec3> p, 
   data.resize(p.size() * sizeof(glm::vec3) + st.size());
   if (!p.empty()) std::memcpy(data.data(), p.data(), p.size() * sizeof(glm::vec3));
   if (!st.empty()) std::memcpy(data.data() + p.size() * sizeof(glm::vec3), st.data(), st.size());
+}
+
+void detail::forceScalarCacheEncoderForTesting(bool force) {
+#if defined(SURFWRAP_CACHE_AVX2)
+  scalarEncoder.store(force, std::memory_order_relaxed);
+#else
+  (void)force;
+#endif
 }
 
 void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const VertexState> states) {

@@ -161,6 +161,46 @@ TEST(IterationCacheTest, IrregularAndSmoothMotionInTheSameStepRebuildExactly) {
   }
 }
 
+TEST(IterationCacheTest, EightWideAndOneByOneEncodersWriteTheSameBytes) {
+  // Where AVX2 is available the encoder codes runs eight entries at a time: the same bytes as
+  // the per-entry code (the size after every append, every state rebuilt), over runs of every
+  // length and alignment, predictor hits and misses, raw chunks and keyframes.
+  const std::size_t nv = 20011;
+  auto run = [&](bool oneByOne) {
+    detail::forceScalarCacheEncoderForTesting(oneByOne);
+    std::mt19937 rng(23);
+    std::vector<glm::vec3> pos(nv);
+    for (std::size_t v = 0; v < nv; ++v) pos[v] = glm::vec3(float(v % 150) * 0.9f, float(v / 150) * 0.4f, 3.0f);
+    std::vector<VertexState> st(nv, VertexState::Free);
+    std::vector<std::uint32_t> moved, restated, all(nv);
+    for (std::uint32_t v = 0; v < nv; ++v) all[v] = v;
+    IterationCache cache(3.0);
+    cache.reset(pos, st);
+    std::vector<std::size_t> sizes;
+    std::vector<std::vector<glm::vec3>> truth{pos};
+    for (int s = 1; s <= 24; ++s) {
+      if (s % 3 == 0) {  // everything moves smoothly: long runs, predicted
+        for (std::size_t v = 0; v < nv; ++v) pos[v] += glm::vec3(0.01f, -0.02f * float(v % 3), 0.005f);
+        cache.append(pos, st, all, {}, StepStats{});
+      } else {
+        stepOnce(rng, s, pos, st, moved, restated);
+        cache.append(pos, st, moved, restated, StepStats{});
+      }
+      sizes.push_back(cache.bytes());
+      truth.push_back(pos);
+    }
+    std::vector<glm::vec3> p;
+    for (std::size_t s = 0; s < truth.size(); ++s) {
+      cache.positionsAt(s, p);
+      EXPECT_TRUE(sameBits(p, truth[s])) << "step " << s << (oneByOne ? ", one by one" : ", eight wide");
+    }
+    detail::forceScalarCacheEncoderForTesting(false);
+    return sizes;
+  };
+  const auto wide = run(false), single = run(true);
+  EXPECT_EQ(wide, single);
+}
+
 TEST(IterationCacheTest, RejectsUnsortedOrOutOfRangeMovedLists) {
   std::vector<glm::vec3> pos(10, glm::vec3(1.0f));
   std::vector<VertexState> st(10, VertexState::Free);

@@ -30,6 +30,9 @@ namespace surfwrap {
 namespace detail {
 // A wrap writes its cache once, and 4 KB page faults would dominate: huge pages.
 template <class T> using CacheVector = HugeVector<T>;
+/// Tests only: the encoder codes one entry at a time even where AVX2 codes eight (both must
+/// write the same bytes). Set it between appends.
+void forceScalarCacheEncoderForTesting(bool force);
 }  // namespace detail
 
 class IterationCache {
