@@ -64,6 +64,13 @@ Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, De
                        ") voxels, more than a million voxels outside the volume (wrong coordinates or units?)");
   }
   topo_ = MeshTopology::build(mesh_);  // validates the triangles
+  // Per vertex the length of the row eq. 3.3 averages (open borders: the border row), as the
+  // float the batched step divides by (0 = no row).
+  centringCount_.resize(mesh_.positions.size());
+  for (std::size_t v = 0; v < centringCount_.size(); ++v) {
+    hasBorder_ = hasBorder_ || topo_.isBorder[v];
+    centringCount_[v] = float(topo_.isBorder[v] ? topo_.borderNeighbours.row(v).size() : topo_.vertexNeighbours.row(v).size());
+  }
   guardRadius_ = 1.1 * meanEdgeLength(mesh_, topo_);
   positions_ = mesh_.positions;
   states_.assign(positions_.size(), VertexState::Free);
@@ -627,10 +634,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
       const std::uint32_t* const lbdItem = bdItem;
       const std::uint64_t* const lbricks = bricks;
       const float lc = c;
-      const bool lsolid = solid, lsnapping = snapping;
+      const float* const lCount = centringCount_.data();
+      const bool lsolid = solid, lsnapping = snapping, lHasBorder = hasBorder_;
       // Per vertex of the chunk: inputs (x, y, z, 0), then results.
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
-      alignas(16) float counts[kChunk], rows[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
+      alignas(16) float counts[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
       alignas(16) std::uint32_t word[kChunk], bit[kChunk];
       alignas(32) float dist[kChunk];
       static_assert(kChunk <= 64);  // a bit per lane in insideBits and movedBits
@@ -650,6 +658,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
           const bool whole = n == kChunk;
           const glm::vec4* const lanesP = whole ? lP4 + c0 : p0s;
           const glm::vec4* const lanesM = whole ? lM + c0 : ms;
+          const float* const lanesCount = whole ? lCount + c0 : counts;
           // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
           for (std::size_t l = 0; l < padded; ++l) {
             const std::size_t v = c0 + l;
@@ -660,28 +669,21 @@ StepStats Deformer::pass(const PassOptions& opt) {
                 lNS[v] = VertexState::Fixed;
                 lF[v] = 0;
               }
-              if (!whole) store4(p0s[l], zero), store4(ms[l], zero);
+              if (!whole) store4(p0s[l], zero), store4(ms[l], zero), counts[l] = 0.0f;
               store4(sums[l], zero);
-              counts[l] = 1.0f;
-              rows[l] = 0.0f;
               act[l] = 0;
               continue;
             }
             act[l] = 1;
-            if (!whole) store4(p0s[l], load4(lP4[v])), store4(ms[l], load4(lM[v]));
-            // Open borders (draping) centre along the border only, so they do not shrink inward.
-            const bool border = lB[v];
-            const std::uint32_t* it = border ? lbdItem + lbdOff[v] : lnbItem + lnbOff[v];
-            const std::uint32_t* const end = border ? lbdItem + lbdOff[v + 1] : lnbItem + lnbOff[v + 1];
+            if (!whole) store4(p0s[l], load4(lP4[v])), store4(ms[l], load4(lM[v])), counts[l] = lCount[v];
             __m128 sum = zero;
-            if (it != end && lc > 0.0f) {
-              counts[l] = float(end - it);
+            if (lc > 0.0f) {
+              // Open borders (draping) centre along the border only, so they do not shrink inward.
+              const std::uint32_t* it = lnbItem + lnbOff[v];
+              const std::uint32_t* end = lnbItem + lnbOff[v + 1];
+              if (lHasBorder && lB[v]) it = lbdItem + lbdOff[v], end = lbdItem + lbdOff[v + 1];
               for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(lP4[it[0]])), load4(lP4[it[1]]));
               if (it != end) sum = _mm_add_ps(sum, load4(lP4[*it]));
-              rows[l] = std::bit_cast<float>(0xFFFFFFFFu);
-            } else {
-              counts[l] = 1.0f;
-              rows[l] = 0.0f;
             }
             store4(sums[l], sum);
           }
@@ -689,11 +691,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
 #if defined(SURFWRAP_LANES_AVX2)
           if (avx2Lanes())
             lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                  counts, rows, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                  lanesCount, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           else
 #endif
             lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                 counts, rows, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                 lanesCount, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
           // states, flags and stores.
           for (std::size_t l = 0; l < n; ++l) {

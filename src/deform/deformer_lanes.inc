@@ -38,7 +38,7 @@ template <int G> inline void faceNormalsLanes(const glm::uvec3* T, const glm::ve
 }
 
 struct StepLaneConstants {
-  F proj, c, zScale, hiX, hiY, hiZ, hiX1, hiY1, hiZ1;
+  F proj, c, centre, zScale, hiX, hiY, hiZ, hiX1, hiY1, hiZ1;  // centre: all bits where c > 0
   I brickX, brickY;  // the target bit mask's bricks per row and per slice (Deformer::brickWord)
   DeformationConstraint constraint;
   bool solid;
@@ -46,18 +46,18 @@ struct StepLaneConstants {
 
 inline StepLaneConstants stepLaneConstants(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX,
                                            std::uint32_t brickY, DeformationConstraint constraint, bool solid) {
-  return {set1(projection), set1(c), set1(zScale), set1(hi.x), set1(hi.y), set1(hi.z), set1(hi.x + 1.0f),
+  return {set1(projection), set1(c), set1(c > 0.0f ? std::bit_cast<float>(0xFFFFFFFFu) : 0.0f), set1(zScale), set1(hi.x), set1(hi.y), set1(hi.z), set1(hi.x + 1.0f),
           set1(hi.y + 1.0f), set1(hi.z + 1.0f), set1i(brickX), set1i(brickY), constraint, solid};
 }
 
-// Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (row = all
-// bits where eq. 3.3 applies), the new position q (x, y, z, 0), the unit normal w, the capped
+// Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (eq. 3.3
+// applies where the count is > 0 and c > 0; elsewhere the sum is 0), the new position q (x, y, z, 0), the unit normal w, the capped
 // motion rz, the nearest voxel's word and bit in the target bit mask (valid where inside; the
 // caller guarantees the mask has fewer than 2^32 words), inside and moved (bits l.. of the
 // chunk's masks) and the motion |q - p0| (as vertexMotion, for the step's statistics).
 template <int G>
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
-                      const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs, float* wx, float* wy,
+                      const glm::vec4* sums, const float* counts, glm::vec4* qs, float* wx, float* wy,
                       float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint64_t& inside,
                       std::uint64_t& moved, float* dist) {
   // G groups of W vertices in three phases, so the groups' chains of square roots and
@@ -78,7 +78,7 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
   F nx[G], ny[G], nz[G], rx[G], ry[G], rz[G], rlen[G];
   for (int g = 0; g < G; ++g) {
     const std::size_t lg = l + std::size_t(g * W);
-    const F hasRow = loadv(rows + lg), cnt = loadv(counts + lg);
+    const F cnt = loadv(counts + lg), hasRow = andv(cmpgt(cnt, zero), K.centre);
     // w = m / |m| (0 where m = 0); r = (1-c) 0.5 s w + c (p_g - p)   (eqs. 3.2-3.4)
     const F hasNormal = cmpgt(mlen[g], zero);
     nx[g] = andv(div(m0x[g], mlen[g]), hasNormal), ny[g] = andv(div(m0y[g], mlen[g]), hasNormal),
@@ -135,7 +135,7 @@ inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec
 // Vertices [0, count) of a chunk (count a multiple of W), as stepLanes.
 inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
                       DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
-                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, const float* rows, glm::vec4* qs,
+                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, glm::vec4* qs,
                       float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit,
                       std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
@@ -143,6 +143,6 @@ inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std
   constexpr int kGroups = 4;
   std::size_t l = 0;
   for (; l + kGroups * W <= count; l += kGroups * W)
-    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
-  for (; l < count; l += W) stepLanes<1>(K, l, p0s, ms, sums, counts, rows, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+  for (; l < count; l += W) stepLanes<1>(K, l, p0s, ms, sums, counts, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }

@@ -118,6 +118,8 @@ private:
   std::vector<std::uint64_t> targetBricks_;
   glm::i64vec3 brickDims_{0};
   std::vector<std::uint32_t> moved_, restated_;
+  std::vector<float> centringCount_;  // per vertex: the row length eq. 3.3 divides by (0 = none)
+  bool hasBorder_ = false;            // an open border anywhere (draping)
 
   // Scratch, reused between steps. Normals and a copy of the positions are kept as (x, y, z, 0):
   // one 16-byte SSE load per neighbour instead of a 12-byte vector assembled from two loads.
