@@ -109,11 +109,14 @@ struct VtkSinc {
 // guard when on), plus storing the result in the iteration cache. Measured like the VTK
 // filter's marginal iteration: the wall time of kRunSteps consecutive iterations divided by
 // kRunSteps (so keyframes and the cache's first-touch page faults are amortised as in a real
-// wrap), best of 3 runs from the same state. Every run starts from the same warm state (one
+// wrap), best of kRuns runs from the same state. Every run starts from the same warm state (one
 // step after the basis, normals known); the cache is reset before each run, and its memory
 // always comes fresh from the kernel (mmap), so no run reuses another's pages. The torus
 // target is 10 voxels away, so every vertex moves in every timed step.
 constexpr int kRunSteps = 10;
+// Best of 5 runs (ours and VTK alike): on this shared VM one run in three or four can be slowed
+// by the host, and the best of 3 still moved the ratio by +-10%.
+constexpr int kRuns = 5;
 
 struct RunTimes {
   double total = 1e300, step = 1e300, append = 1e300;  // seconds per iteration, best run
@@ -151,7 +154,7 @@ RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
 
 // One benchmark iteration = 3 runs of ours, then VTK, so both sides see the same load; repeat
 // with --benchmark_repetitions and take medians. VTK's marginal iteration is the least-squares
-// slope of its best-of-3 Update() times against 1, 11, 21 and 31 iterations, the 12 Updates
+// slope of its best-of-kRuns Update() times against 1, 11, 21 and 31 iterations, the 12 Updates
 // interleaved: one hiccup moves a slope through four points less than it moved a difference of
 // two timings (T(1) alone varied from 111 to 189 ms between runs here).
 constexpr int kVtkCounts[4] = {1, 11, 21, 31};
@@ -161,9 +164,9 @@ void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   RunTimes ours;
   double best[4] = {1e300, 1e300, 1e300, 1e300};
   for (auto _ : state) {
-    ours = timeRuns(t, DeformParams{}, 3);
+    ours = timeRuns(t, DeformParams{}, kRuns);
     VtkSinc vtk(t.basis);
-    for (int r = 0; r < 3; ++r)
+    for (int r = 0; r < kRuns; ++r)
       for (int k = 0; k < 4; ++k) best[k] = std::min(best[k], vtk.seconds(kVtkCounts[k]));
     state.SetIterationTime(ours.total);
   }
@@ -191,8 +194,8 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   on.preventIntersections = true;
   RunTimes plain, guarded;
   for (auto _ : state) {
-    plain = timeRuns(t, off, 3);
-    guarded = timeRuns(t, on, 3);
+    plain = timeRuns(t, off, kRuns);
+    guarded = timeRuns(t, on, kRuns);
     state.SetIterationTime(guarded.total);
   }
   const double nv = double(t.basis.positions.size());
