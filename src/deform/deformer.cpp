@@ -262,123 +262,6 @@ void detail::forceSseLanesForTesting(bool force) {
 #endif
 }
 
-namespace {
-#if defined(__SSE2__)
-// What the batched step's first loop reads and, for fixed vertices, writes.
-struct GatherInputs {
-  const glm::vec3* P;
-  const glm::vec4 *P4, *M;
-  const VertexState* S;
-  const std::uint8_t* B;
-  const std::uint32_t *nbOff, *nbItem, *bdOff, *bdItem;
-  const float* count;
-  glm::vec3* NP;
-  glm::vec4* NP4;
-  VertexState* NS;
-  std::uint8_t* F;
-  bool centre, hasBorder;
-};
-
-// The batched step's first loop over a chunk: fixed vertices keep their position and state;
-// the others' neighbour sums (eq. 3.3, in row order from 0 as in vertexStep) and, for a short
-// chunk, copies of their position, normal and count (zeros past its end). Out of line: inside
-// the step's big loop body the compiler kept its pointers on the stack.
-__attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c0, std::size_t n, std::size_t padded,
-                                           bool whole, glm::vec4* p0s, glm::vec4* ms, float* counts, glm::vec4* sums,
-                                           std::uint8_t* act) {
-  // Locals: the byte stores below may alias `in`, which would reload every pointer after each.
-  const __m128 zero = _mm_setzero_ps();
-  const glm::vec3* const P = in.P;
-  const glm::vec4* const P4 = in.P4;
-  const glm::vec4* const M = in.M;
-  const VertexState* const S = in.S;
-  const std::uint8_t* const B = in.B;
-  const std::uint32_t *const nbOff = in.nbOff, *const nbItem = in.nbItem, *const bdOff = in.bdOff, *const bdItem = in.bdItem;
-  const float* const count = in.count;
-  glm::vec3* const NP = in.NP;
-  glm::vec4* const NP4 = in.NP4;
-  VertexState* const NS = in.NS;
-  std::uint8_t* const F = in.F;
-  const bool centre = in.centre, hasBorder = in.hasBorder;
-  for (std::size_t l = 0; l < padded; ++l) {
-    const std::size_t v = c0 + l;
-    if (l >= n || S[v] == VertexState::Fixed) {
-      if (l < n) {  // fixed vertices do not move (until permeability frees them)
-        NP[v] = P[v];
-        NP4[v] = P4[v];
-        NS[v] = VertexState::Fixed;
-        F[v] = 0;
-      }
-      if (!whole) store4(p0s[l], zero), store4(ms[l], zero), counts[l] = 0.0f;
-      store4(sums[l], zero);
-      act[l] = 0;
-      continue;
-    }
-    act[l] = 1;
-    if (!whole) store4(p0s[l], load4(P4[v])), store4(ms[l], load4(M[v])), counts[l] = count[v];
-    __m128 sum = zero;
-    if (centre) {
-      // Open borders (draping) centre along the border only, so they do not shrink inward.
-      const std::uint32_t* it = nbItem + nbOff[v];
-      const std::uint32_t* end = nbItem + nbOff[v + 1];
-      if (hasBorder && B[v]) it = bdItem + bdOff[v], end = bdItem + bdOff[v + 1];
-      for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(P4[it[0]])), load4(P4[it[1]]));
-      if (it != end) sum = _mm_add_ps(sum, load4(P4[*it]));
-    }
-    store4(sums[l], sum);
-  }
-}
-
-// What the batched step's third loop reads and writes.
-struct StoreInputs {
-  const std::uint64_t* bricks;
-  const VertexState* S;
-  glm::vec3* NP;
-  glm::vec4* NP4;
-  VertexState* NS;
-  std::uint8_t* F;
-  bool solid;
-};
-
-// The batched step's third loop over a chunk without snapping: the voxel test at the new
-// position (nearest voxel, either target range), states, flags and stores; zero motion for the
-// fixed vertices' lanes. Returns how many moved. Out of line, as gatherChunk.
-__attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::size_t c0, std::size_t n,
-                                                 const std::uint8_t* act, std::uint64_t insideBits,
-                                                 std::uint64_t movedBits, const std::uint32_t* word,
-                                                 const std::uint32_t* bit, const glm::vec4* qs, float* dist) {
-  // Locals: the byte stores below may alias `out`, which would reload every pointer after each.
-  const std::uint64_t* const bricks = out.bricks;
-  const VertexState* const S = out.S;
-  glm::vec3* const NP = out.NP;
-  glm::vec4* const NP4 = out.NP4;
-  VertexState* const NS = out.NS;
-  std::uint8_t* const F = out.F;
-  const bool solid = out.solid;
-  std::size_t movedCount = 0;
-  for (std::size_t l = 0; l < n; ++l) {
-    if (!act[l]) {
-      dist[l] = 0.0f;  // a fixed vertex's lane computed from its position
-      continue;
-    }
-    const std::size_t v = c0 + l;
-    bool target = solid;  // Solid Volume Boundary: outside counts as target
-    if ((insideBits >> l) & 1u) target = (bricks[word[l]] >> bit[l]) & 1u;
-    const bool hasMoved = (movedBits >> l) & 1u;
-    const __m128 q = load4(qs[l]);
-    store4(NP4[v], q);
-    _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
-    _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
-    const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
-    NS[v] = ns;
-    F[v] = std::uint8_t((hasMoved ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
-    movedCount += hasMoved;
-  }
-  return movedCount;
-}
-#endif
-}  // namespace
-
 void Deformer::ensurePositions4() {
   if (positions4Valid_) return;
   positions4_.resize(positions_.size());
@@ -472,6 +355,135 @@ inline void addChunkMotion(const float* d, std::size_t n, double& sum, double& m
   sum += (s[0] + s[1]) + (s[2] + s[3]);
   max = std::max(max, double(chunkMax));
 }
+}  // namespace
+
+namespace {
+#if defined(__SSE2__)
+// What the batched step's first loop reads and, for fixed vertices, writes.
+struct GatherInputs {
+  const glm::vec3* P;
+  const glm::vec4 *P4, *M;
+  const VertexState* S;
+  const std::uint8_t* B;
+  const std::uint32_t *nbOff, *nbItem, *bdOff, *bdItem;
+  const float* count;
+  glm::vec3* NP;
+  glm::vec4* NP4;
+  VertexState* NS;
+  std::uint8_t* F;
+  bool centre, hasBorder;
+};
+
+// The batched step's first loop over a chunk: fixed vertices keep their position and state;
+// the others' neighbour sums (eq. 3.3, in row order from 0 as in vertexStep) and, for a short
+// chunk, copies of their position, normal and count (zeros past its end). Out of line: inside
+// the step's big loop body the compiler kept its pointers on the stack.
+__attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c0, std::size_t n, std::size_t padded,
+                                           bool whole, glm::vec4* p0s, glm::vec4* ms, float* counts, glm::vec4* sums,
+                                           std::uint8_t* act) {
+  // Locals: the byte stores below may alias `in`, which would reload every pointer after each.
+  const __m128 zero = _mm_setzero_ps();
+  const glm::vec3* const P = in.P;
+  const glm::vec4* const P4 = in.P4;
+  const glm::vec4* const M = in.M;
+  const VertexState* const S = in.S;
+  const std::uint8_t* const B = in.B;
+  const std::uint32_t *const nbOff = in.nbOff, *const nbItem = in.nbItem, *const bdOff = in.bdOff, *const bdItem = in.bdItem;
+  const float* const count = in.count;
+  glm::vec3* const NP = in.NP;
+  glm::vec4* const NP4 = in.NP4;
+  VertexState* const NS = in.NS;
+  std::uint8_t* const F = in.F;
+  const bool centre = in.centre, hasBorder = in.hasBorder;
+  for (std::size_t l = 0; l < padded; ++l) {
+    const std::size_t v = c0 + l;
+    if (l >= n || S[v] == VertexState::Fixed) {
+      if (l < n) {  // fixed vertices do not move (until permeability frees them)
+        NP[v] = P[v];
+        NP4[v] = P4[v];
+        NS[v] = VertexState::Fixed;
+        F[v] = 0;
+      }
+      if (!whole) store4(p0s[l], zero), store4(ms[l], zero), counts[l] = 0.0f;
+      store4(sums[l], zero);
+      act[l] = 0;
+      continue;
+    }
+    act[l] = 1;
+    if (!whole) store4(p0s[l], load4(P4[v])), store4(ms[l], load4(M[v])), counts[l] = count[v];
+    __m128 sum = zero;
+    if (centre) {
+      // Open borders (draping) centre along the border only, so they do not shrink inward.
+      const std::uint32_t* it = nbItem + nbOff[v];
+      const std::uint32_t* end = nbItem + nbOff[v + 1];
+      if (hasBorder && B[v]) it = bdItem + bdOff[v], end = bdItem + bdOff[v + 1];
+      for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(P4[it[0]])), load4(P4[it[1]]));
+      if (it != end) sum = _mm_add_ps(sum, load4(P4[*it]));
+    }
+    store4(sums[l], sum);
+  }
+}
+
+// What the batched step's third loop reads and writes.
+struct StoreInputs {
+  const std::uint64_t* bricks;
+  const glm::vec3* P;
+  const VertexState* S;
+  glm::vec3* NP;
+  glm::vec4* NP4;
+  VertexState* NS;
+  std::uint8_t* F;
+  bool solid;
+};
+
+// The batched step's third loop over a chunk: the voxel test at the new position (nearest
+// voxel, either target range), states, flags and stores, and each vertex's motion (zero for the
+// fixed vertices' lanes). With snapping, `snapTail(v, l)` finishes a vertex on a target voxel
+// (snapping moves q along k) and says whether it moved. Returns how many moved. Out of line, as
+// gatherChunk.
+template <bool kSnapping, class SnapTail>
+__attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::size_t c0, std::size_t n,
+                                                 const std::uint8_t* act, std::uint64_t insideBits,
+                                                 std::uint64_t movedBits, const std::uint32_t* word,
+                                                 const std::uint32_t* bit, const glm::vec4* qs, float* dist,
+                                                 SnapTail&& snapTail) {
+  // Locals: the byte stores below may alias `out`, which would reload every pointer after each.
+  const std::uint64_t* const bricks = out.bricks;
+  const glm::vec3* const P = out.P;
+  const VertexState* const S = out.S;
+  glm::vec3* const NP = out.NP;
+  glm::vec4* const NP4 = out.NP4;
+  VertexState* const NS = out.NS;
+  std::uint8_t* const F = out.F;
+  const bool solid = out.solid;
+  std::size_t movedCount = 0;
+  for (std::size_t l = 0; l < n; ++l) {
+    if (!act[l]) {
+      dist[l] = 0.0f;  // a fixed vertex's lane computed from its position
+      continue;
+    }
+    const std::size_t v = c0 + l;
+    bool target = solid;  // Solid Volume Boundary: outside counts as target
+    if ((insideBits >> l) & 1u) target = (bricks[word[l]] >> bit[l]) & 1u;
+    if (kSnapping && target) {
+      const bool hasMoved = snapTail(v, l);
+      dist[l] = hasMoved ? vertexMotion(NP[v], P[v]) : 0.0f;
+      movedCount += hasMoved;
+      continue;
+    }
+    const bool hasMoved = (movedBits >> l) & 1u;
+    const __m128 q = load4(qs[l]);
+    store4(NP4[v], q);
+    _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
+    _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
+    const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
+    NS[v] = ns;
+    F[v] = std::uint8_t((hasMoved ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
+    movedCount += hasMoved;
+  }
+  return movedCount;
+}
+#endif
 }  // namespace
 
 glm::vec4 Deformer::meanOfFaceNormals(std::size_t v) const {
@@ -739,15 +751,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
       const glm::vec4* const lP4 = P4;
       const glm::vec4* const lM = M;
       const VertexState* const lS = S;
-      glm::vec3* const lNP = NP;
-      glm::vec4* const lNP4 = NP4;
-      VertexState* const lNS = NS;
       std::uint8_t* const lF = F;
-      const std::uint64_t* const lbricks = bricks;
       const float* const lCount = centringCount_.data();
       const GatherInputs gin{P, P4, M, S, B, nbOff, nbItem, bdOff, bdItem, lCount, NP, NP4, NS, F, c > 0.0f, hasBorder_};
-      const StoreInputs sin{bricks, S, NP, NP4, NS, F, solid};
-      const bool lsolid = solid, lsnapping = snapping;
+      const StoreInputs sin{bricks, P, S, NP, NP4, NS, F, solid};
+      const bool lsnapping = snapping;
       // Per vertex of the chunk: inputs (x, y, z, 0), then results.
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
       alignas(16) float counts[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
@@ -784,33 +792,17 @@ StepStats Deformer::pass(const PassOptions& opt) {
                                  lanesCount, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
           // states, flags and stores.
-          if (!lsnapping)
-            movedCount += storeChunk(sin, c0, n, act, insideBits, movedBits, word, bit, qs, dist);
-          else  // snapping moves q along k: the per-vertex tail for target vertices
-            for (std::size_t l = 0; l < n; ++l) {
-              if (!act[l]) {
-                dist[l] = 0.0f;  // a fixed vertex's lane computed from its position
-                continue;
-              }
-              const std::size_t v = c0 + l;
-              bool target = lsolid;  // Solid Volume Boundary: outside counts as target
-              if ((insideBits >> l) & 1u) target = (lbricks[word[l]] >> bit[l]) & 1u;
-              bool hasMoved = (movedBits >> l) & 1u;
-              if (target && lsnapping) {  // snapping moves q along k: the per-vertex tail
-                finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]), rzs[l], lS[v], lP[v]);
-                hasMoved = lF[v] & kMoved;
-                dist[l] = hasMoved ? vertexMotion(lNP[v], lP[v]) : 0.0f;
-              } else {
-                const __m128 q = load4(qs[l]);
-                store4(lNP4[v], q);
-                _mm_storel_pi(reinterpret_cast<__m64*>(&lNP[v].x), q);
-                _mm_store_ss(&lNP[v].z, _mm_movehl_ps(q, q));
-                const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
-                lNS[v] = ns;
-                lF[v] = std::uint8_t((hasMoved ? kMoved : 0u) | (ns != lS[v] ? kStateChanged : 0u));
-              }
-              movedCount += hasMoved;
-            }
+          if (!lsnapping) {
+            movedCount += storeChunk<false>(sin, c0, n, act, insideBits, movedBits, word, bit, qs, dist,
+                                            [](std::size_t, std::size_t) { return false; });
+          } else {
+            movedCount += storeChunk<true>(sin, c0, n, act, insideBits, movedBits, word, bit, qs, dist,
+                                           [&](std::size_t v, std::size_t l) {
+                                             finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]),
+                                                          rzs[l], lS[v], lP[v]);
+                                             return (lF[v] & kMoved) != 0;
+                                           });
+          }
           // Fixed vertices and lanes past the end count 0, unmoved vertices have d = 0.
           addChunkMotion(dist, padded, motionSum, motionMax);
         }
