@@ -90,11 +90,11 @@ public:
   void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f, A&& ahead) const {
     static const ForwardTable table;
     static const std::uint32_t noBlock[65] = {};
-    if (blockBegin < blockEnd) ahead(cellStart_[blockBegin * 64], cellStart_[blockBegin * 64 + 64]);
-    for (std::size_t b = blockBegin; b < blockEnd; ++b) {
-      if (b + 1 < blockEnd) ahead(cellStart_[(b + 1) * 64], cellStart_[(b + 1) * 64 + 64]);
+    // The cell offsets of a block's 18 forward and side neighbours (offsets (x, y, z) in
+    // {-1,0,1}^2 x {0,1}; 18 = none). Looked up a block ahead and prefetched: the neighbours in
+    // y and z are far from the block in memory, and their look-ups missed the cache.
+    auto neighbours = [&](std::size_t b, const std::uint32_t** base) {
       const glm::ivec3 bc = blockCoord_[b];
-      const std::uint32_t* base[19];  // blocks at offsets (x, y, z) in {-1,0,1}^2 x {0,1}
       for (int z = 0; z < 2; ++z)
         for (int y = 0; y < 3; ++y)
           for (int x = 0; x < 3; ++x) {
@@ -102,6 +102,20 @@ public:
             base[(z * 3 + y) * 3 + x] = blk >= 0 ? cellStart_.data() + std::size_t(blk) * 64 : noBlock;
           }
       base[18] = noBlock;
+    };
+    const std::uint32_t* base[19];
+    const std::uint32_t* next[19];
+    if (blockBegin < blockEnd) {
+      ahead(cellStart_[blockBegin * 64], cellStart_[blockBegin * 64 + 64]);
+      neighbours(blockBegin, base);
+    }
+    for (std::size_t b = blockBegin; b < blockEnd; ++b) {
+      if (b + 1 < blockEnd) {
+        ahead(cellStart_[(b + 1) * 64], cellStart_[(b + 1) * 64 + 64]);
+        neighbours(b + 1, next);
+        for (int k = 0; k < 18; ++k)
+          for (int line = 0; line < 65; line += 16) __builtin_prefetch(next[k] + line);
+      }
       for (std::uint64_t m = cellMask_[b]; m != 0; m &= m - 1) {
         const int l = std::countr_zero(m);
         SlotRange ranges[ForwardTable::kPieces];
@@ -116,8 +130,10 @@ public:
         }
         f(cellStart_[b * 64 + std::size_t(l) + 1] - cellStart_[b * 64 + std::size_t(l)], ranges, count, total);
       }
+      if (b + 1 < blockEnd) std::copy(next, next + 19, base);
     }
   }
+
 
 private:
   template <class F> void forEachSlot(Cursor& cur, const glm::vec3& p, F&& fn) const {
