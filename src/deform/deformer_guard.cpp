@@ -214,7 +214,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   const std::int32_t* const T = hash.tags();
   const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
-  const std::size_t nbCount = topo_.vertexNeighbours.items.size();
+  [[maybe_unused]] const std::size_t nbCount = topo_.vertexNeighbours.items.size();
   const glm::vec3* const B = before.data();
   tbb::enumerable_thread_specific<Buffer> buffers;
 #if defined(SURFWRAP_GUARD_AVX2)
