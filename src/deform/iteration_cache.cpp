@@ -120,11 +120,16 @@ std::uint32_t readVarint(const std::uint8_t*& p) {
   }
 }
 
-// The predictor of vertex v's bit change in `step`: its change in step - 1, if it moved then
-// and that step was a stored delta (after the keyframe), else zero.
-bool predicts(std::uint32_t stamp, std::size_t step, std::size_t keyframeStep) {
-  return stamp != kNoStamp && std::size_t(stamp) + 1 == step && std::size_t(stamp) > keyframeStep;
-}
+// The predictor of a vertex's bit change in `step`: its change in step - 1, if it moved then
+// (its stamp is step - 1) and that step was a stored delta (after the keyframe), else zero. The
+// second condition is the same for every vertex of the step, so it is decided once per step.
+struct PredictRule {
+  bool chain;              // step - 1 is a delta after the keyframe (and a stamp value)
+  std::uint32_t previous;  // step - 1
+  PredictRule(std::size_t step, std::size_t keyframeStep)
+      : chain(step >= 1 && step - 1 > keyframeStep && step - 1 < kNoStamp), previous(std::uint32_t(step - 1)) {}
+  bool operator()(std::uint32_t stamp) const { return chain && stamp == previous; }
+};
 
 #if defined(__SSE2__)
 // A vec3's float bits in lanes 0-2 (lane 3 = 0), from 12 bytes (no read past the vector).
@@ -149,7 +154,7 @@ std::atomic<bool> scalarEncoder{false};
 // bytes at out.
 __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* positions, glm::vec3* tailPos,
                                                           IterationCache::Predictor* tailPred, std::uint32_t v,
-                                                          bool chain, std::uint32_t previous, std::uint32_t step,
+                                                          const PredictRule& rule, std::uint32_t step,
                                                           std::uint8_t* out) {
   static_assert(sizeof(glm::vec3) == 12 && sizeof(IterationCache::Predictor) == 16);
   // x, y, z of eight vec3 (three 8-float loads a, b, c), in lane order 0 2 4 6 1 3 5 7: two
@@ -177,7 +182,8 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* posit
   const __m256i a2 = _mm256_unpacklo_epi32(p[2], p[3]), a3 = _mm256_unpackhi_epi32(p[2], p[3]);
   const __m256i ox = _mm256_unpacklo_epi64(a0, a2), oy = _mm256_unpackhi_epi64(a0, a2);
   const __m256i oz = _mm256_unpacklo_epi64(a1, a3), os = _mm256_unpackhi_epi64(a1, a3);
-  const __m256i use = _mm256_and_si256(_mm256_set1_epi32(chain ? -1 : 0), _mm256_cmpeq_epi32(os, _mm256_set1_epi32(std::int32_t(previous))));
+  const __m256i use = _mm256_and_si256(_mm256_set1_epi32(rule.chain ? -1 : 0),
+                                       _mm256_cmpeq_epi32(os, _mm256_set1_epi32(std::int32_t(rule.previous))));
   const __m256i sign = _mm256_set1_epi32(std::int32_t(0x80000000u));
   const __m256i t1 = _mm256_set1_epi32(std::int32_t(0x800000FFu)), t2 = _mm256_set1_epi32(std::int32_t(0x8000FFFFu)),
                 t3 = _mm256_set1_epi32(std::int32_t(0x80FFFFFFu));
@@ -230,12 +236,9 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
   std::uint8_t* const end = out + limit;
   bool coding = true;
-  // predicts(stamp, step, keyframeStep) for every vertex of the step: the stamp is step - 1,
-  // and step - 1 is a delta after the keyframe (the same for all of them).
-  const bool chain = step >= 1 && step - 1 > keyframeStep && step - 1 < kNoStamp;
-  const std::uint32_t previous = std::uint32_t(step - 1);
+  const PredictRule rule(step, keyframeStep);
 #if defined(__SSE2__)
-  const __m128i chainMask = _mm_set1_epi32(chain ? -1 : 0), previousV = _mm_set1_epi32(std::int32_t(previous));
+  const __m128i chainMask = _mm_set1_epi32(rule.chain ? -1 : 0), previousV = _mm_set1_epi32(std::int32_t(rule.previous));
 #endif
   std::uint32_t prev = moved[k0] - 1u;  // wraps for vertex 0: the skip is still 0
   for (std::size_t k = k0; k < k1;) {
@@ -254,7 +257,7 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
     static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
     if (cpuHasAvx2 && !scalarEncoder.load(std::memory_order_relaxed))
       for (; coding && v + 8 <= start + std::uint32_t(len); v += 8) {
-        out = encodeEight(positions.data(), tailPos, tailPred, v, chain, previous, std::uint32_t(step), out);
+        out = encodeEight(positions.data(), tailPos, tailPred, v, rule, std::uint32_t(step), out);
         coding = out <= end;  // out only grows: the same decision as after each entry
       }
 #endif
@@ -279,7 +282,7 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
                        _mm_or_si128(_mm_and_si128(change, _mm_setr_epi32(-1, -1, -1, 0)), _mm_setr_epi32(0, 0, 0, std::int32_t(std::uint32_t(step)))));
 #else
       const IterationCache::Predictor old = tailPred[v];
-      const glm::ivec3 pred = chain && old.stamp == previous ? old.change : glm::ivec3(0);
+      const glm::ivec3 pred = rule(old.stamp) ? old.change : glm::ivec3(0);
       const glm::vec3 q = positions[v];
       glm::ivec3 change;
       for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(tailPos[v][a]));
@@ -490,6 +493,7 @@ void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions,
     const std::uint32_t lo = std::uint32_t(rr.begin() << kBlockShift), hi = std::uint32_t(std::min(vertexCount_, rr.end() << kBlockShift));
     for (std::size_t s = kf.step + 1; s <= step; ++s) {
       const Delta& d = deltas_[s];
+      const PredictRule rule(s, kf.step);
       auto c = std::lower_bound(d.chunks.begin(), d.chunks.end(), lo,
                                 [](const Chunk& ch, std::uint32_t x) { return ch.firstVertex < x; });
       for (; c != d.chunks.end() && c->firstVertex < hi; ++c) {
@@ -515,7 +519,7 @@ void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions,
           const std::uint32_t len = readVarint(p) + 1u;
           for (std::uint32_t v = first; v < first + len; ++v) {
             const Predictor old = tq[v];
-            const glm::ivec3 pred = predicts(old.stamp, s, kf.step) ? old.change : glm::ivec3(0);
+            const glm::ivec3 pred = rule(old.stamp) ? old.change : glm::ivec3(0);
             glm::ivec3 change;
             std::uint32_t z[3];
             getResiduals(p, z);
