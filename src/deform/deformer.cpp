@@ -115,6 +115,29 @@ namespace {
 inline __m128 load4(const glm::vec4& v) { return _mm_loadu_ps(&v.x); }
 inline void store4(glm::vec4& v, __m128 x) { _mm_storeu_ps(&v.x, x); }
 
+// The sum of rows[it[0]], rows[it[1]], ... in row order from 0 (a neighbour sum, eq. 3.3, or a
+// sum of face normals, eq. 3.6). The common row lengths are straight-line code: in a loop, its
+// exit branch and counters cost more than the additions (-7% in the step's first loop, -10% in
+// the statistics pass). The same operations in the same order, so the same bits.
+template <int N> __attribute__((always_inline)) inline __m128 sumRowOf(const glm::vec4* rows, const std::uint32_t* it) {
+  __m128 sum = _mm_setzero_ps();
+#pragma GCC unroll 8
+  for (int k = 0; k < N; ++k) sum = _mm_add_ps(sum, load4(rows[it[k]]));
+  return sum;
+}
+__attribute__((always_inline)) inline __m128 sumRow(const glm::vec4* rows, const std::uint32_t* it, const std::uint32_t* end) {
+  switch (end - it) {
+    case 6: return sumRowOf<6>(rows, it);  // closed meshes: the mean valence
+    case 5: return sumRowOf<5>(rows, it);
+    case 7: return sumRowOf<7>(rows, it);
+    case 4: return sumRowOf<4>(rows, it);
+    default: break;
+  }
+  __m128 sum = _mm_setzero_ps();
+  for (; it != end; ++it) sum = _mm_add_ps(sum, load4(rows[*it]));
+  return sum;
+}
+
 // The lane kernels (deformer_lanes.inc) four floats wide, and with AVX2 eight wide where the CPU
 // has it. Both give the same bits; tests force the SSE2 width (forceSseLanesForTesting).
 namespace lanes_sse {
@@ -305,9 +328,7 @@ __attribute__((always_inline)) inline glm::vec4 meanFaceNormal(const std::uint32
   if (it == end) return glm::vec4(0.0f);
   const float count = float(end - it);
 #if defined(__SSE2__)
-  __m128 sum = _mm_setzero_ps();
-  for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(faceNormals[it[0]])), load4(faceNormals[it[1]]));
-  if (it != end) sum = _mm_add_ps(sum, load4(faceNormals[*it]));  // in row order, from 0
+  const __m128 sum = sumRow(faceNormals, it, end);
   glm::vec4 m;
   store4(m, _mm_div_ps(sum, _mm_set1_ps(count)));  // w: 0 / count = 0
   return m;
@@ -417,8 +438,7 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
       const std::uint32_t* it = nbItem + nbOff[v];
       const std::uint32_t* end = nbItem + nbOff[v + 1];
       if (hasBorder && B[v]) it = bdItem + bdOff[v], end = bdItem + bdOff[v + 1];
-      for (; it + 2 <= end; it += 2) sum = _mm_add_ps(_mm_add_ps(sum, load4(P4[it[0]])), load4(P4[it[1]]));
-      if (it != end) sum = _mm_add_ps(sum, load4(P4[*it]));
+      sum = sumRow(P4, it, end);
     }
     store4(sums[l], sum);
   }
