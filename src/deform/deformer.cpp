@@ -192,6 +192,16 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   _MM_TRANSPOSE4_PS(x, y, z, w);
   store4(out[0], x), store4(out[1], y), store4(out[2], z), store4(out[3], w);
 }
+// Four vec3 from x, y, z: three 16-byte stores [x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3].
+inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
+  const __m128 xyLo = _mm_unpacklo_ps(x, y), xyHi = _mm_unpackhi_ps(x, y);  // x0 y0 x1 y1, x2 y2 x3 y3
+  const __m128 a = _mm_shuffle_ps(xyLo, _mm_shuffle_ps(z, x, _MM_SHUFFLE(1, 1, 0, 0)), _MM_SHUFFLE(2, 0, 1, 0));
+  const __m128 b = _mm_shuffle_ps(_mm_shuffle_ps(y, z, _MM_SHUFFLE(1, 1, 1, 1)), xyHi, _MM_SHUFFLE(1, 0, 2, 0));
+  const __m128 c = _mm_shuffle_ps(_mm_shuffle_ps(z, xyHi, _MM_SHUFFLE(3, 2, 2, 2)), _mm_shuffle_ps(xyHi, z, _MM_SHUFFLE(3, 3, 3, 3)),
+                                  _MM_SHUFFLE(2, 0, 2, 0));
+  float* const f = &out[0].x;
+  _mm_storeu_ps(f, a), _mm_storeu_ps(f + 4, b), _mm_storeu_ps(f + 8, c);
+}
 #include "deformer_lanes.inc"
 }  // namespace lanes_sse
 
@@ -258,6 +268,19 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   _mm_storeu_ps(&out[2].x, _mm256_castps256_ps128(r2)), _mm_storeu_ps(&out[3].x, _mm256_castps256_ps128(r3));
   _mm_storeu_ps(&out[4].x, _mm256_extractf128_ps(r0, 1)), _mm_storeu_ps(&out[5].x, _mm256_extractf128_ps(r1, 1));
   _mm_storeu_ps(&out[6].x, _mm256_extractf128_ps(r2, 1)), _mm_storeu_ps(&out[7].x, _mm256_extractf128_ps(r3, 1));
+}
+// Eight vec3 from x, y, z: three 32-byte stores. Coordinate c of vertex k goes to float 3k + c,
+// i.e. register (3k + c) / 8, lane (3k + c) % 8: one permute per coordinate puts each value in
+// its lane, two blends per register pick the coordinates (the inverse of the cache encoder's
+// split).
+inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
+  const __m256 xp = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+  const __m256 yp = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
+  const __m256 zp = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+  float* const f = &out[0].x;
+  _mm256_storeu_ps(f, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x92), zp, 0x24));
+  _mm256_storeu_ps(f + 8, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x24), zp, 0x49));
+  _mm256_storeu_ps(f + 16, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x49), zp, 0x92));
 }
 #include "deformer_lanes.inc"
 }  // namespace lanes_avx2
@@ -395,13 +418,14 @@ struct GatherInputs {
   bool centre, hasBorder;
 };
 
-// The batched step's first loop over a chunk: fixed vertices keep their position and state;
-// the others' neighbour sums (eq. 3.3, in row order from 0 as in vertexStep) and, for a short
-// chunk, copies of their position, normal and count (zeros past its end). Out of line: inside
-// the step's big loop body the compiler kept its pointers on the stack.
+// The batched step's first loop over a chunk: fixed vertices keep their state (and, in a short
+// chunk, their position; the lanes store a whole chunk's); the others' neighbour sums (eq. 3.3,
+// in row order from 0 as in vertexStep) and, for a short chunk, copies of their position, normal
+// and count (zeros past its end). act: all bits for the free vertices, 0 for the others. Out of
+// line: inside the step's big loop body the compiler kept its pointers on the stack.
 __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c0, std::size_t n, std::size_t padded,
                                            bool whole, glm::vec4* p0s, glm::vec4* ms, float* counts, glm::vec4* sums,
-                                           std::uint8_t* act) {
+                                           std::uint32_t* act) {
   // Locals: the byte stores below may alias `in`, which would reload every pointer after each.
   const __m128 zero = _mm_setzero_ps();
   const glm::vec3* const P = in.P;
@@ -420,8 +444,7 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
     const std::size_t v = c0 + l;
     if (l >= n || S[v] == VertexState::Fixed) {
       if (l < n) {  // fixed vertices do not move (until permeability frees them)
-        NP[v] = P[v];
-        NP4[v] = P4[v];
+        if (!whole) NP[v] = P[v], NP4[v] = P4[v];
         NS[v] = VertexState::Fixed;
         F[v] = 0;
       }
@@ -430,7 +453,7 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
       act[l] = 0;
       continue;
     }
-    act[l] = 1;
+    act[l] = ~0u;
     if (!whole) store4(p0s[l], load4(P4[v])), store4(ms[l], load4(M[v])), counts[l] = count[v];
     __m128 sum = zero;
     if (centre) {
@@ -457,13 +480,13 @@ struct StoreInputs {
 };
 
 // The batched step's third loop over a chunk: the voxel test at the new position (nearest
-// voxel, either target range), states, flags and stores, and each vertex's motion (zero for the
-// fixed vertices' lanes). With snapping, `snapTail(v, l)` finishes a vertex on a target voxel
-// (snapping moves q along k) and says whether it moved. Returns how many moved. Out of line, as
-// gatherChunk.
+// voxel, either target range), states, flags and, unless the lanes stored them (`stored`, a whole
+// chunk), the positions, and each vertex's motion (zero for the fixed vertices' lanes). With
+// snapping, `snapTail(v, l)` finishes a vertex on a target voxel (snapping moves q along k) and
+// says whether it moved. Returns how many moved. Out of line, as gatherChunk.
 template <bool kSnapping, class SnapTail>
-__attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::size_t c0, std::size_t n,
-                                                 const std::uint8_t* act, std::uint64_t insideBits,
+__attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::size_t c0, std::size_t n, bool stored,
+                                                 const std::uint32_t* act, std::uint64_t insideBits,
                                                  std::uint64_t movedBits, const std::uint32_t* word,
                                                  const std::uint32_t* bit, const glm::vec4* qs, float* dist,
                                                  SnapTail&& snapTail) {
@@ -492,10 +515,12 @@ __attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::si
       continue;
     }
     const bool hasMoved = (movedBits >> l) & 1u;
-    const __m128 q = load4(qs[l]);
-    store4(NP4[v], q);
-    _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
-    _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
+    if (!stored) {
+      const __m128 q = load4(qs[l]);
+      store4(NP4[v], q);
+      _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
+      _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
+    }
     const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
     NS[v] = ns;
     F[v] = std::uint8_t((hasMoved ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
@@ -782,7 +807,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
       alignas(16) std::uint32_t word[kChunk], bit[kChunk];
       alignas(32) float dist[kChunk];
       static_assert(kChunk <= 64);  // a bit per lane in insideBits and movedBits
-      std::uint8_t act[kChunk];
+      alignas(32) std::uint32_t act[kChunk];
+      glm::vec3* const lNP = NP;
+      glm::vec4* const lNP4 = NP4;
       std::uint64_t insideBits = 0, movedBits = 0;  // bit l: lane l of the chunk
       for (std::size_t b = blocks.begin(); b < blocks.end(); ++b) {
         const std::size_t blockEnd = std::min(nv, (b + 1) * kBlock);
@@ -793,32 +820,34 @@ StepStats Deformer::pass(const PassOptions& opt) {
           const std::size_t n = std::min(kChunk, blockEnd - c0);
           const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
           // A whole chunk's lanes read the positions and normals in place; a short last one
-          // copies them, padded with zeros. Lanes of fixed vertices compute what the loops below
-          // ignore.
+          // copies them, padded with zeros, and its results go through qs. The lanes of fixed
+          // vertices keep their position.
           const bool whole = n == kChunk;
           const glm::vec4* const lanesP = whole ? lP4 + c0 : p0s;
           const glm::vec4* const lanesM = whole ? lM + c0 : ms;
           const float* const lanesCount = whole ? lCount + c0 : counts;
+          glm::vec4* const lanesQ = whole ? lNP4 + c0 : qs;
+          glm::vec3* const lanesQ3 = whole ? lNP + c0 : nullptr;
           // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
           gatherChunk(gin, c0, n, padded, whole, p0s, ms, counts, sums, act);
           // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
 #if defined(SURFWRAP_LANES_AVX2)
           if (avx2Lanes())
             lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                  lanesCount, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                  lanesCount, act, lanesQ, lanesQ3, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           else
 #endif
             lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                 lanesCount, qs, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                 lanesCount, act, lanesQ, lanesQ3, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
           // states, flags and stores.
           if (!lsnapping) {
-            movedCount += storeChunk<false>(sin, c0, n, act, insideBits, movedBits, word, bit, qs, dist,
+            movedCount += storeChunk<false>(sin, c0, n, whole, act, insideBits, movedBits, word, bit, qs, dist,
                                             [](std::size_t, std::size_t) { return false; });
           } else {
-            movedCount += storeChunk<true>(sin, c0, n, act, insideBits, movedBits, word, bit, qs, dist,
+            movedCount += storeChunk<true>(sin, c0, n, whole, act, insideBits, movedBits, word, bit, qs, dist,
                                            [&](std::size_t v, std::size_t l) {
-                                             finishVertex(v, glm::vec3(qs[l]), true, glm::vec3(wx[l], wy[l], wz[l]),
+                                             finishVertex(v, glm::vec3(lanesQ[l]), true, glm::vec3(wx[l], wy[l], wz[l]),
                                                           rzs[l], lS[v], lP[v]);
                                              return (lF[v] & kMoved) != 0;
                                            });

@@ -6,7 +6,7 @@
 //
 // Needs: W, F, I, add, sub, mul, div, sqrtv, andv, selectv, cmpgt, cmpge, cmplt, minv, maxv,
 // set1, set1i, zerov, loadv, storev, cvtt, brickIndex, movemask, sameBitsMask, transposeIn,
-// transposeOut.
+// transposeOut, transposeOut3.
 
 // Face normals of triangles [t, t + G W): glm::cross(b - a, c - a) / |.| (0 if degenerate).
 // G groups of W side by side: one group's square root and divisions are a chain too long for
@@ -51,15 +51,17 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 }
 
 // Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (eq. 3.3
-// applies where the count is > 0 and c > 0; elsewhere the sum is 0), the new position q (x, y, z, 0), the unit normal w, the capped
-// motion rz, the nearest voxel's word and bit in the target bit mask (valid where inside; the
-// caller guarantees the mask has fewer than 2^32 words), inside and moved (bits l.. of the
-// chunk's masks) and the motion |q - p0| (as vertexMotion, for the step's statistics).
+// applies where the count is > 0 and c > 0; elsewhere the sum is 0), the new position q (x, y, z,
+// 0) into qs and, if q3 is not null, into q3 as vec3; where `active` is 0 (a fixed vertex) q is
+// p0. Also the unit normal w, the capped motion rz, the nearest voxel's word and bit in the target
+// bit mask (valid where inside; the caller guarantees the mask has fewer than 2^32 words), inside
+// and moved (bits l.. of the chunk's masks) and the motion |q - p0| (as vertexMotion, for the
+// step's statistics).
 template <int G>
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
-                      const glm::vec4* sums, const float* counts, glm::vec4* qs, float* wx, float* wy,
-                      float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit, std::uint64_t& inside,
-                      std::uint64_t& moved, float* dist) {
+                      const glm::vec4* sums, const float* counts, const std::uint32_t* active, glm::vec4* qs,
+                      glm::vec3* q3, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
+                      std::uint32_t* bit, std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   // G groups of W vertices in three phases, so the groups' chains of square roots and
   // divisions overlap (as in faceNormalsLanes).
   const F zero = zerov();
@@ -108,6 +110,8 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
       qy = minv(K.hiY, maxv(zero, qy));
       qz = minv(K.hiZ, maxv(zero, qz));
     }
+    const F on = loadv(reinterpret_cast<const float*>(active + lg));  // all bits or none
+    qx = selectv(on, qx, p0x[g]), qy = selectv(on, qy, p0y[g]), qz = selectv(on, qz, p0z[g]);
     // Voxel test: the nearest voxel is floor(q + 1/2); for t = q + 1/2, floor(t) < 0 <=> t < 0
     // and floor(t) > hi <=> t >= hi + 1 (hi is a whole number), and inside, floor = truncation.
     const F half = set1(0.5f);
@@ -120,6 +124,7 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
     moved |= std::uint64_t(~sameBitsMask(qx, qy, qz, p0x[g], p0y[g], p0z[g]) & lanes) << lg;
     storev(wx + lg, nx[g]), storev(wy + lg, ny[g]), storev(wz + lg, nz[g]), storev(rzs + lg, cz);
     transposeOut(qx, qy, qz, qs + lg);
+    if (q3) transposeOut3(qx, qy, qz, q3 + lg);
     const F dx = sub(qx, p0x[g]), dy = sub(qy, p0y[g]), dz = sub(qz, p0z[g]);
     storev(dist + lg, sqrtv(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))));
   }
@@ -135,14 +140,15 @@ inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec
 // Vertices [0, count) of a chunk (count a multiple of W), as stepLanes.
 inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
                       DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
-                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, glm::vec4* qs,
-                      float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word, std::uint32_t* bit,
-                      std::uint64_t& inside, std::uint64_t& moved, float* dist) {
+                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, const std::uint32_t* active,
+                      glm::vec4* qs, glm::vec3* q3, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
+                      std::uint32_t* bit, std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
   inside = moved = 0;
   constexpr int kGroups = 4;
   std::size_t l = 0;
   for (; l + kGroups * W <= count; l += kGroups * W)
-    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
-  for (; l < count; l += W) stepLanes<1>(K, l, p0s, ms, sums, counts, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, active, qs, q3, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+  for (; l < count; l += W)
+    stepLanes<1>(K, l, p0s, ms, sums, counts, active, qs, q3, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }
