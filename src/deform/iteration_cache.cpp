@@ -146,12 +146,33 @@ inline void storeVec3Bits(glm::vec3& p, __m128i x) {
 #if defined(SURFWRAP_CACHE_AVX2)
 std::atomic<bool> scalarEncoder{false};
 
+// For each tag (byte counts - 1 of the three values, 2 bits each): the byte shuffle that packs a
+// record (tag, z0, z1, z2 as little-endian 32-bit values) into putResiduals' layout, and the
+// packed length.
+struct PackShuffle {
+  alignas(16) std::uint8_t mask[64][16];
+  std::uint8_t length[64];
+};
+constexpr PackShuffle makePackShuffle() {
+  PackShuffle p{};
+  for (unsigned t = 0; t < 64; ++t) {
+    unsigned o = 0;
+    p.mask[t][o++] = 0;  // the tag
+    for (unsigned a = 0; a < 3; ++a)
+      for (unsigned b = 0; b <= ((t >> (2 * a)) & 3u); ++b) p.mask[t][o++] = std::uint8_t(4 * (a + 1) + b);
+    p.length[t] = std::uint8_t(o);
+    for (; o < 16; ++o) p.mask[t][o] = 0x80;  // zero
+  }
+  return p;
+}
+constexpr PackShuffle kPackShuffle = makePackShuffle();
+
 // Eight entries of one run (vertices v, v + 1, ..., v + 7) at once, the same bytes as eight
 // calls of the per-entry code in encodeChunk: the bit changes, residuals, zigzags and byte
 // counts in AVX2 lanes, then per entry the tag and the low bytes (putResiduals' layout). The
 // lanes hold the entries in the order 0 2 4 6 1 3 5 7, the order a 4 x 4 transpose of the
-// predictor records gives. The tail advances as in the per-entry code. Writes at most 8 x 13
-// bytes at out.
+// predictor records gives. The tail advances as in the per-entry code. Writes at most
+// 7 x 13 + 16 bytes at out (each entry's store is 16 bytes).
 __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* positions, glm::vec3* tailPos,
                                                           IterationCache::Predictor* tailPred, std::uint32_t v,
                                                           const PredictRule& rule, std::uint32_t step,
@@ -197,19 +218,23 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* posit
   __m256i zx, zy, zz;
   const __m256i nx = code(cx, ox, zx), ny = code(cy, oy, zy), nz = code(cz, oz, zz);
   const __m256i tag = _mm256_or_si256(_mm256_or_si256(nx, _mm256_slli_epi32(ny, 2)), _mm256_slli_epi32(nz, 4));
-  alignas(32) std::uint32_t zs[3][8], tags[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(zs[0]), zx);
-  _mm256_store_si256(reinterpret_cast<__m256i*>(zs[1]), zy);
-  _mm256_store_si256(reinterpret_cast<__m256i*>(zs[2]), zz);
-  _mm256_store_si256(reinterpret_cast<__m256i*>(tags), tag);
-  static constexpr int kLane[8] = {0, 4, 1, 5, 2, 6, 3, 7};  // entry k sits in lane kLane[k]
-  for (int k = 0; k < 8; ++k) {
-    const int j = kLane[k];
-    const std::uint32_t t = tags[j];
-    *out++ = std::uint8_t(t);
-    std::memcpy(out, &zs[0][j], 4), out += (t & 3u) + 1;
-    std::memcpy(out, &zs[1][j], 4), out += ((t >> 2) & 3u) + 1;
-    std::memcpy(out, &zs[2][j], 4), out += (t >> 4) + 1;
+  // Per entry a 16-byte record (tag, z0, z1, z2) as 32-bit values: a 4 x 4 transpose in each
+  // 128-bit half puts entries 0 and 1 in r[0], 2 and 3 in r[1], ... (low half first). One byte
+  // shuffle per entry then keeps the tag and each value's low bytes: one 16-byte store, where
+  // byte-by-byte stores cost most of the encoder's instructions.
+  const __m256i e0 = _mm256_unpacklo_epi32(tag, zx), e1 = _mm256_unpacklo_epi32(zy, zz);
+  const __m256i e2 = _mm256_unpackhi_epi32(tag, zx), e3 = _mm256_unpackhi_epi32(zy, zz);
+  const __m256i r[4] = {_mm256_unpacklo_epi64(e0, e1), _mm256_unpackhi_epi64(e0, e1), _mm256_unpacklo_epi64(e2, e3),
+                        _mm256_unpackhi_epi64(e2, e3)};
+  auto put = [&](__m128i record) __attribute__((target("avx2"))) {
+    const unsigned t = unsigned(_mm_cvtsi128_si32(record)) & 63u;
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out),
+                     _mm_shuffle_epi8(record, _mm_load_si128(reinterpret_cast<const __m128i*>(kPackShuffle.mask[t]))));
+    out += kPackShuffle.length[t];
+  };
+  for (int k = 0; k < 4; ++k) {
+    put(_mm256_castsi256_si128(r[k]));
+    put(_mm256_extracti128_si256(r[k], 1));
   }
   // The tail: the new positions as they came, and the records (change, step).
   for (int k = 0; k < 3; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(&tailPos[v].x) + k, qraw[k]);
@@ -230,7 +255,7 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* posit
 // putResiduals writes them, from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
 // encoding stops there and returns nullptr. Either way the tail (positions, change, stamp)
 // advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
-constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 8 * 13;  // a run header and its store's slack, eight entries
+constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 7 * 13 + 16;  // a run header and its store's slack, eight entries
 std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
                           std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
