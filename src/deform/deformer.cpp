@@ -852,8 +852,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
                                              return (lF[v] & kMoved) != 0;
                                            });
           }
-          // Fixed vertices and lanes past the end count 0, unmoved vertices have d = 0.
-          addChunkMotion(dist, padded, motionSum, motionMax);
+          // Fixed vertices and lanes past the end count 0, unmoved vertices have d = 0. (With
+          // Prevent Intersections the statistics pass sums the motion after the guard.)
+          if (acc) addChunkMotion(dist, padded, motionSum, motionMax);
         }
         if (acc) acc[b].motion = motionSum, acc[b].maxMotion = motionMax, acc[b].moved = movedCount;
       }
