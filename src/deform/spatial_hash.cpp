@@ -7,6 +7,9 @@
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#endif
 
 #include "surfwrap/core/error.h"
 
@@ -22,6 +25,40 @@ template <class F> void parallelParts(std::size_t parts, F&& f) {
     for (std::size_t k = r.begin(); k < r.end(); ++k) f(k);
   });
 }
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define SURFWRAP_HASH_AVX2 1
+// Eight points' dense-grid block index and cell within the block, as the per-point code of
+// build() computes them (cellOf: the same multiply, clamp, truncation and floor fix-up, lane
+// for lane): AVX2 lanes instead of ~40 scalar instructions per point.
+__attribute__((target("avx2"))) void denseCellsOfEight(const glm::vec3* p, float inv, float clampLo, float clampHi,
+                                                       glm::ivec3 lo, glm::ivec3 dims, std::uint32_t* at, std::uint32_t* local) {
+  // x, y, z of eight vec3 from three 8-float loads: float 3k + c is coordinate c of point k.
+  const float* const f = &p[0].x;
+  const __m256 a = _mm256_loadu_ps(f), b = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16);
+  const __m256 x = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x92), c, 0x24), _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+  const __m256 y = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x24), c, 0x49), _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6));
+  const __m256 z = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x49), c, 0x92), _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+  const __m256 scale = _mm256_set1_ps(inv), cellLo = _mm256_set1_ps(clampLo), cellHi = _mm256_set1_ps(clampHi);
+  auto cell = [&](__m256 v) __attribute__((target("avx2"))) {  // floorToInt(v * inv)
+    // max returns its second operand when one is NaN: NaN -> kCellLo, as maxss does.
+    const __m256 t = _mm256_min_ps(_mm256_max_ps(_mm256_mul_ps(v, scale), cellLo), cellHi);
+    const __m256i i = _mm256_cvttps_epi32(t);
+    return _mm256_add_epi32(i, _mm256_castps_si256(_mm256_cmp_ps(_mm256_cvtepi32_ps(i), t, _CMP_GT_OQ)));  // - (float(i) > t)
+  };
+  const __m256i qx = cell(x), qy = cell(y), qz = cell(z);
+  const __m256i dx = _mm256_sub_epi32(_mm256_srai_epi32(qx, 2), _mm256_set1_epi32(lo.x)),
+                dy = _mm256_sub_epi32(_mm256_srai_epi32(qy, 2), _mm256_set1_epi32(lo.y)),
+                dz = _mm256_sub_epi32(_mm256_srai_epi32(qz, 2), _mm256_set1_epi32(lo.z));
+  const __m256i index = _mm256_add_epi32(
+      dx, _mm256_mullo_epi32(_mm256_set1_epi32(dims.x), _mm256_add_epi32(dy, _mm256_mullo_epi32(_mm256_set1_epi32(dims.y), dz))));
+  const __m256i three = _mm256_set1_epi32(3);
+  const __m256i l = _mm256_or_si256(_mm256_or_si256(_mm256_and_si256(qx, three), _mm256_slli_epi32(_mm256_and_si256(qy, three), 2)),
+                                    _mm256_slli_epi32(_mm256_and_si256(qz, three), 4));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(at), index);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(local), l);
+}
+#endif
 
 }  // namespace
 
@@ -138,8 +175,30 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
   }
   if (!dense) dense_.clear();
   pointKey_.resize(dense ? 0 : n);
+#if defined(SURFWRAP_HASH_AVX2)
+  static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
+#endif
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t v = r.begin(); v < r.end(); ++v) {
+    std::size_t v = r.begin();
+#if defined(SURFWRAP_HASH_AVX2)
+    if (dense && cpuHasAvx2) {
+      for (; v + 8 <= r.end(); v += 8) {
+        alignas(32) std::uint32_t at[8], local[8];
+        denseCellsOfEight(&points[v], inv_, kCellLo, kCellHi, denseLo_, denseDims_, at, local);
+        for (int k = 0; k < 8; ++k) {
+          const std::size_t u = v + std::size_t(k);
+          pointBlock_[u] = at[k];
+          std::atomic_ref<std::int32_t> first(dense_[at[k]]);  // as below
+          std::int32_t cur = first.load(std::memory_order_relaxed);
+          while ((cur < 0 || cur > std::int32_t(u)) &&
+                 !first.compare_exchange_weak(cur, std::int32_t(u), std::memory_order_relaxed)) {
+          }
+          pointLocal_[u] = std::uint8_t(local[k]);
+        }
+      }
+    }
+#endif
+    for (; v < r.end(); ++v) {
       const glm::ivec3 q = cellOf(points[v]);
       const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
       if (dense) {

@@ -359,6 +359,15 @@ TEST(SpatialHashTest, ParallelBuildMatchesSerialReferenceDenseGrid) {
   checkHash(pointsOnSpheres(kManyPoints, 5), 1.0f, true);
 }
 
+TEST(SpatialHashTest, DenseGridCellsOfNegativeAndFractionalCoordinates) {
+  // The dense grid's cells are computed eight points at a time (AVX2) where the CPU has it:
+  // floor, not truncation, below zero, and cells of a size that is not a power of two. The slot
+  // order is checked against std::floor per point.
+  auto p = pointsOnSpheres(kManyPoints, 7);
+  for (auto& q : p) q -= glm::vec3(100.3f, 110.7f, 95.1f);  // about half of each axis below 0
+  checkHash(p, 0.73f, true);
+}
+
 TEST(SpatialHashTest, ParallelBuildMatchesSerialReferenceHashTable) {
   // A far cluster (1e5 cells away) makes the blocks' box too large for the dense grid.
   auto p = pointsOnSpheres(kManyPoints, 6);
