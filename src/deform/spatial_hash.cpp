@@ -178,6 +178,15 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
 #if defined(SURFWRAP_HASH_AVX2)
   static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
 #endif
+  // Point v lies in dense block `at`: the block's first point is an atomic minimum (within a
+  // range v rises, so after the first point of a block only loads).
+  auto denseBlock = [&](std::size_t v, std::uint32_t at) {
+    pointBlock_[v] = at;
+    std::atomic_ref<std::int32_t> first(dense_[at]);
+    std::int32_t cur = first.load(std::memory_order_relaxed);
+    while ((cur < 0 || cur > std::int32_t(v)) && !first.compare_exchange_weak(cur, std::int32_t(v), std::memory_order_relaxed)) {
+    }
+  };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     std::size_t v = r.begin();
 #if defined(SURFWRAP_HASH_AVX2)
@@ -185,15 +194,9 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
       for (; v + 8 <= r.end(); v += 8) {
         alignas(32) std::uint32_t at[8], local[8];
         denseCellsOfEight(&points[v], inv_, kCellLo, kCellHi, denseLo_, denseDims_, at, local);
-        for (int k = 0; k < 8; ++k) {
-          const std::size_t u = v + std::size_t(k);
-          pointBlock_[u] = at[k];
-          std::atomic_ref<std::int32_t> first(dense_[at[k]]);  // as below
-          std::int32_t cur = first.load(std::memory_order_relaxed);
-          while ((cur < 0 || cur > std::int32_t(u)) &&
-                 !first.compare_exchange_weak(cur, std::int32_t(u), std::memory_order_relaxed)) {
-          }
-          pointLocal_[u] = std::uint8_t(local[k]);
+        for (std::size_t k = 0; k < 8; ++k) {
+          denseBlock(v + k, at[k]);
+          pointLocal_[v + k] = std::uint8_t(local[k]);
         }
       }
     }
@@ -203,14 +206,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
       const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
       if (dense) {
         const glm::ivec3 d = bq - denseLo_;
-        const std::uint32_t at = std::uint32_t(d.x) + std::uint32_t(denseDims_.x) * (std::uint32_t(d.y) + std::uint32_t(denseDims_.y) * std::uint32_t(d.z));
-        pointBlock_[v] = at;
-        // The block's first point: an atomic minimum (within a range v rises, so after the
-        // first point of a block only loads).
-        std::atomic_ref<std::int32_t> first(dense_[at]);
-        std::int32_t cur = first.load(std::memory_order_relaxed);
-        while ((cur < 0 || cur > std::int32_t(v)) && !first.compare_exchange_weak(cur, std::int32_t(v), std::memory_order_relaxed)) {
-        }
+        denseBlock(v, std::uint32_t(d.x) + std::uint32_t(denseDims_.x) * (std::uint32_t(d.y) + std::uint32_t(denseDims_.y) * std::uint32_t(d.z)));
       } else {
         pointKey_[v] = pack(bq);
       }
