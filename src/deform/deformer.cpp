@@ -72,8 +72,9 @@ Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, De
     centringCount_[v] = float(topo_.isBorder[v] ? topo_.borderNeighbours.row(v).size() : topo_.vertexNeighbours.row(v).size());
   }
   guardRadius_ = 1.1 * meanEdgeLength(mesh_, topo_);
-  positions_ = mesh_.positions;
-  states_.assign(positions_.size(), VertexState::Free);
+  positions_.resize(mesh_.positions.size());
+  for (std::size_t v = 0; v < positions_.size(); ++v) positions_[v] = glm::vec4(mesh_.positions[v], 0.0f);
+  states_.assign(mesh_.positions.size(), VertexState::Free);
   buildTargetBricks();
 }
 
@@ -101,12 +102,25 @@ void Deformer::setState(std::span<const glm::vec3> positions, std::span<const Ve
   if (positions.size() != mesh_.positions.size() || states.size() != mesh_.positions.size())
     throw ValueError("mesh state has " + std::to_string(positions.size()) + " vertices, the mesh " +
                      std::to_string(mesh_.positions.size()));
-  positions_.assign(positions.begin(), positions.end());
+  for (std::size_t v = 0; v < positions.size(); ++v) positions_[v] = glm::vec4(positions[v], 0.0f);
   states_.assign(states.begin(), states.end());
   normalsValid_ = false;
-  positions4Valid_ = false;
+  positions3Valid_ = false;
   moved_.clear();
   restated_.clear();
+}
+
+const std::vector<glm::vec3>& Deformer::positions() const {
+  std::lock_guard<std::mutex> lock(positions3Mutex_);
+  if (!positions3Valid_) {
+    const std::size_t nv = positions_.size();
+    positions3_.resize(nv);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t v = r.begin(); v < r.end(); ++v) positions3_[v] = glm::vec3(positions_[v]);
+    });
+    positions3Valid_ = true;
+  }
+  return positions3_;
 }
 
 namespace {
@@ -182,8 +196,9 @@ inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
                                   _mm_cmpeq_epi32(_mm_castps_si128(az), _mm_castps_si128(bz)));
   return unsigned(_mm_movemask_ps(_mm_castsi128_ps(e)));
 }
-inline void transposeIn(const glm::vec4* const* r, F& x, F& y, F& z) {
-  __m128 a = load4(*r[0]), b = load4(*r[1]), c = load4(*r[2]), d = load4(*r[3]);
+// x, y, z of four rows (x, y, z, w) at r[0..3].
+inline void transposeIn(const float* const* r, F& x, F& y, F& z) {
+  __m128 a = _mm_loadu_ps(r[0]), b = _mm_loadu_ps(r[1]), c = _mm_loadu_ps(r[2]), d = _mm_loadu_ps(r[3]);
   _MM_TRANSPOSE4_PS(a, b, c, d);
   x = a, y = b, z = c;
 }
@@ -191,16 +206,6 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   __m128 w = _mm_setzero_ps();
   _MM_TRANSPOSE4_PS(x, y, z, w);
   store4(out[0], x), store4(out[1], y), store4(out[2], z), store4(out[3], w);
-}
-// Four vec3 from x, y, z: three 16-byte stores [x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3].
-inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
-  const __m128 xyLo = _mm_unpacklo_ps(x, y), xyHi = _mm_unpackhi_ps(x, y);  // x0 y0 x1 y1, x2 y2 x3 y3
-  const __m128 a = _mm_shuffle_ps(xyLo, _mm_shuffle_ps(z, x, _MM_SHUFFLE(1, 1, 0, 0)), _MM_SHUFFLE(2, 0, 1, 0));
-  const __m128 b = _mm_shuffle_ps(_mm_shuffle_ps(y, z, _MM_SHUFFLE(1, 1, 1, 1)), xyHi, _MM_SHUFFLE(1, 0, 2, 0));
-  const __m128 c = _mm_shuffle_ps(_mm_shuffle_ps(z, xyHi, _MM_SHUFFLE(3, 2, 2, 2)), _mm_shuffle_ps(xyHi, z, _MM_SHUFFLE(3, 3, 3, 3)),
-                                  _MM_SHUFFLE(2, 0, 2, 0));
-  float* const f = &out[0].x;
-  _mm_storeu_ps(f, a), _mm_storeu_ps(f + 4, b), _mm_storeu_ps(f + 8, c);
 }
 #include "deformer_lanes.inc"
 }  // namespace lanes_sse
@@ -249,8 +254,8 @@ inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
   return unsigned(_mm256_movemask_ps(_mm256_castsi256_ps(e)));
 }
 // Rows k and k + 4 share a 256-bit register; the 4 x 4 transpose then runs in both halves.
-inline void transposeIn(const glm::vec4* const* r, F& x, F& y, F& z) {
-  auto pair = [&](int k) { return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&r[k]->x)), _mm_loadu_ps(&r[k + 4]->x), 1); };
+inline void transposeIn(const float* const* r, F& x, F& y, F& z) {
+  auto pair = [&](int k) { return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(r[k])), _mm_loadu_ps(r[k + 4]), 1); };
   const __m256 a0 = pair(0), a1 = pair(1), a2 = pair(2), a3 = pair(3);
   const __m256 t0 = _mm256_unpacklo_ps(a0, a1), t1 = _mm256_unpacklo_ps(a2, a3);
   const __m256 t2 = _mm256_unpackhi_ps(a0, a1), t3 = _mm256_unpackhi_ps(a2, a3);
@@ -268,19 +273,6 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   _mm_storeu_ps(&out[2].x, _mm256_castps256_ps128(r2)), _mm_storeu_ps(&out[3].x, _mm256_castps256_ps128(r3));
   _mm_storeu_ps(&out[4].x, _mm256_extractf128_ps(r0, 1)), _mm_storeu_ps(&out[5].x, _mm256_extractf128_ps(r1, 1));
   _mm_storeu_ps(&out[6].x, _mm256_extractf128_ps(r2, 1)), _mm_storeu_ps(&out[7].x, _mm256_extractf128_ps(r3, 1));
-}
-// Eight vec3 from x, y, z: three 32-byte stores. Coordinate c of vertex k goes to float 3k + c,
-// i.e. register (3k + c) / 8, lane (3k + c) % 8: one permute per coordinate puts each value in
-// its lane, two blends per register pick the coordinates (the inverse of the cache encoder's
-// split).
-inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
-  const __m256 xp = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
-  const __m256 yp = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
-  const __m256 zp = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
-  float* const f = &out[0].x;
-  _mm256_storeu_ps(f, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x92), zp, 0x24));
-  _mm256_storeu_ps(f + 8, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x24), zp, 0x49));
-  _mm256_storeu_ps(f + 16, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x49), zp, 0x92));
 }
 #include "deformer_lanes.inc"
 }  // namespace lanes_avx2
@@ -308,19 +300,12 @@ void detail::forceSseLanesForTesting(bool force) {
 #endif
 }
 
-void Deformer::ensurePositions4() {
-  if (positions4Valid_) return;
-  positions4_.resize(positions_.size());
-  parallelVertices(positions_.size(), [&](std::size_t v) { positions4_[v] = glm::vec4(positions_[v], 0.0f); });
-  positions4Valid_ = true;
-}
-
-void Deformer::computeFaceNormals(const detail::HugeVector<glm::vec4>& positions) {
+void Deformer::computeFaceNormals(const glm::vec4* positions) {
   // Unit face normals; a vertex's plain mean of them is its m (eq. 3.6), w = m / |m|.
   const std::size_t nt = mesh_.triangles.size();
   faceNormals_.resize(nt);
   const glm::uvec3* const T = mesh_.triangles.data();
-  const glm::vec4* const P = positions.data();
+  const glm::vec4* const P = positions;
   glm::vec4* const FN = faceNormals_.data();
   auto one = [&](std::size_t t) {
     const glm::vec3 a(P[T[t].x]);
@@ -405,14 +390,12 @@ namespace {
 #if defined(__SSE2__)
 // What the batched step's first loop reads and, for fixed vertices, writes.
 struct GatherInputs {
-  const glm::vec3* P;
-  const glm::vec4 *P4, *M;
+  const glm::vec4 *P, *M;
   const VertexState* S;
   const std::uint8_t* B;
   const std::uint32_t *nbOff, *nbItem, *bdOff, *bdItem;
   const float* count;
-  glm::vec3* NP;
-  glm::vec4* NP4;
+  glm::vec4* NP;
   VertexState* NS;
   std::uint8_t* F;
   bool centre, hasBorder;
@@ -428,15 +411,13 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
                                            std::uint32_t* act) {
   // Locals: the byte stores below may alias `in`, which would reload every pointer after each.
   const __m128 zero = _mm_setzero_ps();
-  const glm::vec3* const P = in.P;
-  const glm::vec4* const P4 = in.P4;
+  const glm::vec4* const P = in.P;
   const glm::vec4* const M = in.M;
   const VertexState* const S = in.S;
   const std::uint8_t* const B = in.B;
   const std::uint32_t *const nbOff = in.nbOff, *const nbItem = in.nbItem, *const bdOff = in.bdOff, *const bdItem = in.bdItem;
   const float* const count = in.count;
-  glm::vec3* const NP = in.NP;
-  glm::vec4* const NP4 = in.NP4;
+  glm::vec4* const NP = in.NP;
   VertexState* const NS = in.NS;
   std::uint8_t* const F = in.F;
   const bool centre = in.centre, hasBorder = in.hasBorder;
@@ -444,7 +425,7 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
     const std::size_t v = c0 + l;
     if (l >= n || S[v] == VertexState::Fixed) {
       if (l < n) {  // fixed vertices do not move (until permeability frees them)
-        if (!whole) NP[v] = P[v], NP4[v] = P4[v];
+        if (!whole) NP[v] = P[v];
         NS[v] = VertexState::Fixed;
         F[v] = 0;
       }
@@ -454,14 +435,14 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
       continue;
     }
     act[l] = ~0u;
-    if (!whole) store4(p0s[l], load4(P4[v])), store4(ms[l], load4(M[v])), counts[l] = count[v];
+    if (!whole) store4(p0s[l], load4(P[v])), store4(ms[l], load4(M[v])), counts[l] = count[v];
     __m128 sum = zero;
     if (centre) {
       // Open borders (draping) centre along the border only, so they do not shrink inward.
       const std::uint32_t* it = nbItem + nbOff[v];
       const std::uint32_t* end = nbItem + nbOff[v + 1];
       if (hasBorder && B[v]) it = bdItem + bdOff[v], end = bdItem + bdOff[v + 1];
-      sum = sumRow(P4, it, end);
+      sum = sumRow(P, it, end);
     }
     store4(sums[l], sum);
   }
@@ -470,10 +451,9 @@ __attribute__((noinline)) void gatherChunk(const GatherInputs& in, std::size_t c
 // What the batched step's third loop reads and writes.
 struct StoreInputs {
   const std::uint64_t* bricks;
-  const glm::vec3* P;
+  const glm::vec4* P;
   const VertexState* S;
-  glm::vec3* NP;
-  glm::vec4* NP4;
+  glm::vec4* NP;
   VertexState* NS;
   std::uint8_t* F;
   bool solid;
@@ -492,10 +472,9 @@ __attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::si
                                                  SnapTail&& snapTail) {
   // Locals: the byte stores below may alias `out`, which would reload every pointer after each.
   const std::uint64_t* const bricks = out.bricks;
-  const glm::vec3* const P = out.P;
+  const glm::vec4* const P = out.P;
   const VertexState* const S = out.S;
-  glm::vec3* const NP = out.NP;
-  glm::vec4* const NP4 = out.NP4;
+  glm::vec4* const NP = out.NP;
   VertexState* const NS = out.NS;
   std::uint8_t* const F = out.F;
   const bool solid = out.solid;
@@ -510,17 +489,12 @@ __attribute__((noinline)) std::size_t storeChunk(const StoreInputs& out, std::si
     if ((insideBits >> l) & 1u) target = (bricks[word[l]] >> bit[l]) & 1u;
     if (kSnapping && target) {
       const bool hasMoved = snapTail(v, l);
-      dist[l] = hasMoved ? vertexMotion(NP[v], P[v]) : 0.0f;
+      dist[l] = hasMoved ? vertexMotion(glm::vec3(NP[v]), glm::vec3(P[v])) : 0.0f;
       movedCount += hasMoved;
       continue;
     }
     const bool hasMoved = (movedBits >> l) & 1u;
-    if (!stored) {
-      const __m128 q = load4(qs[l]);
-      store4(NP4[v], q);
-      _mm_storel_pi(reinterpret_cast<__m64*>(&NP[v].x), q);
-      _mm_store_ss(&NP[v].z, _mm_movehl_ps(q, q));
-    }
+    if (!stored) store4(NP[v], load4(qs[l]));
     const VertexState ns = target ? VertexState::Fixed : VertexState::Free;
     NS[v] = ns;
     F[v] = std::uint8_t((hasMoved ? kMoved : 0u) | (ns != S[v] ? kStateChanged : 0u));
@@ -535,16 +509,16 @@ glm::vec4 Deformer::meanOfFaceNormals(std::size_t v) const {
   return meanFaceNormal(topo_.vertexTriangles.offsets.data(), topo_.vertexTriangles.items.data(), faceNormals_.data(), v);
 }
 
-void Deformer::computeMeanNormals(const detail::HugeVector<glm::vec4>& positions, detail::HugeVector<glm::vec4>& out) {
+void Deformer::computeMeanNormals(const glm::vec4* positions, detail::HugeVector<glm::vec4>& out) {
   computeFaceNormals(positions);
-  out.resize(positions.size());
-  parallelVertices(positions.size(), [&](std::size_t v) { out[v] = meanOfFaceNormals(v); });
+  const std::size_t nv = mesh_.positions.size();
+  out.resize(nv);
+  parallelVertices(nv, [&](std::size_t v) { out[v] = meanOfFaceNormals(v); });
 }
 
 void Deformer::ensureNormals() {
   if (normalsValid_) return;
-  ensurePositions4();
-  computeMeanNormals(positions4_, meanNormals_);
+  computeMeanNormals(positions_.data(), meanNormals_);
   normalsValid_ = true;
 }
 
@@ -590,7 +564,7 @@ StepStats Deformer::step() {
 
 StepStats Deformer::tighten(int passes) {
   if (passes < 1 || passes > 100000) throw ValueError("tighten passes must be in 1..100000");
-  const std::vector<glm::vec3> before = positions_;
+  const std::vector<glm::vec3> before = positions();
   const std::vector<VertexState> beforeStates = states_;
   StepStats total;
   double motionSum = 0.0;
@@ -599,32 +573,34 @@ StepStats Deformer::tighten(int passes) {
   moved_.clear();
   restated_.clear();
   std::size_t fixed = 0;
-  for (std::size_t v = 0; v < positions_.size(); ++v) {
-    const double d = glm::length(glm::dvec3(positions_[v]) - glm::dvec3(before[v]));
+  const std::size_t nv = mesh_.positions.size();
+  for (std::size_t v = 0; v < nv; ++v) {
+    const glm::vec3 p(positions_[v]);
+    const double d = glm::length(glm::dvec3(p) - glm::dvec3(before[v]));
     motionSum += d;
     total.maxMotion = std::max(total.maxMotion, d);
-    const bool moved = !sameBits(positions_[v], before[v]);
+    const bool moved = !sameBits(p, before[v]);
     total.moved += moved;
     fixed += states_[v] == VertexState::Fixed;
     if (moved) moved_.push_back(std::uint32_t(v));
     if (states_[v] != beforeStates[v]) restated_.push_back(std::uint32_t(v));
   }
-  total.meanMotion = motionSum / double(positions_.size());
-  total.fixedFraction = double(fixed) / double(positions_.size());
+  total.meanMotion = motionSum / double(nv);
+  total.fixedFraction = double(fixed) / double(nv);
   return total;
 }
 
-const glm::vec3* Deformer::relaxTangentially(int substeps) {
-  const std::size_t nv = positions_.size();
-  const glm::vec3* src = positions_.data();
+const glm::vec4* Deformer::relaxTangentially(int substeps) {
+  const std::size_t nv = mesh_.positions.size();
+  const glm::vec4* src = positions_.data();
   if (substeps <= 0) return src;
   relaxed_[0].resize(nv);
   relaxed_[1].resize(nv);
   for (int it = 0; it < substeps; ++it) {
-    glm::vec3* const dst = relaxed_[it % 2].data();
+    glm::vec4* const dst = relaxed_[it % 2].data();
     parallelVertices(nv, [&](std::size_t v) {
-      const glm::vec3 p = src[v];
-      dst[v] = p;
+      const glm::vec3 p(src[v]);
+      dst[v] = src[v];
       // Fixed vertices stay; open borders keep their border-only centring.
       if (states_[v] == VertexState::Fixed || topo_.isBorder[v]) return;
       const auto row = topo_.vertexNeighbours.row(v);
@@ -633,9 +609,9 @@ const glm::vec3* Deformer::relaxTangentially(int substeps) {
       if (row.empty() || !(mlen > 0.0f)) return;
       const glm::vec3 w = m / mlen;
       glm::vec3 sum(0.0f);
-      for (auto u : row) sum += src[u];
+      for (auto u : row) sum += glm::vec3(src[u]);
       const glm::vec3 lap = sum / float(row.size()) - p;
-      dst[v] = p + 0.5f * (lap - glm::dot(lap, w) * w);
+      dst[v] = glm::vec4(p + 0.5f * (lap - glm::dot(lap, w) * w), 0.0f);
     });
     src = dst;
   }
@@ -644,10 +620,8 @@ const glm::vec3* Deformer::relaxTangentially(int substeps) {
 
 StepStats Deformer::pass(const PassOptions& opt) {
   ensureNormals();
-  ensurePositions4();
-  const std::size_t nv = positions_.size();
+  const std::size_t nv = mesh_.positions.size();
   nextPositions_.resize(nv);
-  nextPositions4_.resize(nv);
   nextStates_.resize(nv);
   movedFlags_.resize(nv);
   const float c = float(opt.centring);
@@ -666,18 +640,16 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // faster than one umbrella step per iteration spreads them out again, so at fine cells they
   // pile up at a shrinking box edge and its flanks run past it (the cell-2 salt dome folded
   // there from step 530). The motion of the step is still measured from M_i.
-  const glm::vec3* const R = relaxTangentially(canFold ? params_.tangentialSubsteps : 0);
+  const glm::vec4* const R = relaxTangentially(canFold ? params_.tangentialSubsteps : 0);
   const bool relaxed = R != positions_.data();
 
   // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
   // members the compiler would reload every vector's data pointer after each of them.
-  const glm::vec3* const P = positions_.data();
+  const glm::vec4* const P = positions_.data();
   const VertexState* const S = states_.data();
   const glm::vec4* const M = meanNormals_.data();
-  [[maybe_unused]] const glm::vec4* const P4 = positions4_.data();  // the batched path only
-  glm::vec4* const NP4 = nextPositions4_.data();
   const std::uint8_t* const B = topo_.isBorder.data();
-  glm::vec3* const NP = nextPositions_.data();
+  glm::vec4* const NP = nextPositions_.data();
   VertexState* const NS = nextStates_.data();
   std::uint8_t* const F = movedFlags_.data();
   const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
@@ -702,23 +674,21 @@ StepStats Deformer::pass(const PassOptions& opt) {
     }
     if (!sameBits(q, p0)) flags |= kMoved;
     if (ns != st) flags |= kStateChanged;
-    NP[v] = q;
-    NP4[v] = glm::vec4(q, 0.0f);
+    NP[v] = glm::vec4(q, 0.0f);
     NS[v] = ns;
     F[v] = flags;
   };
   // The general per-vertex step (the fold guard's parts 1 and 2 and its relaxed start need it).
   auto vertexStep = [=, this](std::size_t v) __attribute__((always_inline)) {
-    const glm::vec3 p0 = P[v];
+    const glm::vec3 p0(P[v]);
     const VertexState st = S[v];
     if (st == VertexState::Fixed) {  // fixed vertices do not move (until permeability frees them)
-      NP[v] = p0;
-      NP4[v] = glm::vec4(p0, 0.0f);
+      NP[v] = P[v];
       NS[v] = st;
       F[v] = 0;
       return;
     }
-    const glm::vec3 p = R[v];  // = p0 unless the fold guard redistributed it
+    const glm::vec3 p(R[v]);  // = p0 unless the fold guard redistributed it
     const glm::vec3 m(M[v]);
     const float mlen = glm::length(m);
     const glm::vec3 w = mlen > 0.0f ? m / mlen : glm::vec3(0.0f);
@@ -734,13 +704,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
       // outruns it, the crease forms a sub-cell shock and folds (a CFL-like condition). Fine or
       // compressed patches therefore move slower; uncompressed coarse cells keep eq. 3.2.
       float sumLen = 0.0f;
-      for (auto u : row) sumLen += glm::length(R[u] - p);
+      for (auto u : row) sumLen += glm::length(glm::vec3(R[u]) - p);
       const float bound = forcingLimit * sumLen / float(row.size());
       if (std::abs(projection) > bound) r = (projection < 0.0f ? -bound : bound) * w;
     }
     if (!row.empty() && c > 0.0f) {
       glm::vec3 sum(0.0f);
-      for (auto u : row) sum += R[u];
+      for (auto u : row) sum += glm::vec3(R[u]);
       const glm::vec3 pg = sum / float(row.size());  // eq. 3.3: mean of the neighbours
       const glm::vec3 lap = pg - p;
       if (tangential > 0.0f && !border && mlen > 0.0f) {
@@ -792,14 +762,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& blocks) {
       // Locals: the captured pointers live in the caller's frame, which a byte store may alias,
       // so through the captures every one of them was reloaded after each flag store.
-      const glm::vec3* const lP = P;
-      const glm::vec4* const lP4 = P4;
+      const glm::vec4* const lP = P;
       const glm::vec4* const lM = M;
       const VertexState* const lS = S;
       std::uint8_t* const lF = F;
       const float* const lCount = centringCount_.data();
-      const GatherInputs gin{P, P4, M, S, B, nbOff, nbItem, bdOff, bdItem, lCount, NP, NP4, NS, F, c > 0.0f, hasBorder_};
-      const StoreInputs sin{bricks, P, S, NP, NP4, NS, F, solid};
+      const GatherInputs gin{P, M, S, B, nbOff, nbItem, bdOff, bdItem, lCount, NP, NS, F, c > 0.0f, hasBorder_};
+      const StoreInputs sin{bricks, P, S, NP, NS, F, solid};
       const bool lsnapping = snapping;
       // Per vertex of the chunk: inputs (x, y, z, 0), then results.
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
@@ -808,8 +777,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
       alignas(32) float dist[kChunk];
       static_assert(kChunk <= 64);  // a bit per lane in insideBits and movedBits
       alignas(32) std::uint32_t act[kChunk];
-      glm::vec3* const lNP = NP;
-      glm::vec4* const lNP4 = NP4;
+      glm::vec4* const lNP = NP;
       std::uint64_t insideBits = 0, movedBits = 0;  // bit l: lane l of the chunk
       for (std::size_t b = blocks.begin(); b < blocks.end(); ++b) {
         const std::size_t blockEnd = std::min(nv, (b + 1) * kBlock);
@@ -819,26 +787,25 @@ StepStats Deformer::pass(const PassOptions& opt) {
         for (std::size_t c0 = b * kBlock; c0 < blockEnd; c0 += kChunk) {
           const std::size_t n = std::min(kChunk, blockEnd - c0);
           const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
-          // A whole chunk's lanes read the positions and normals in place; a short last one
-          // copies them, padded with zeros, and its results go through qs. The lanes of fixed
-          // vertices keep their position.
+          // A whole chunk's lanes read the positions and normals in place and store the new
+          // positions in place; a short last one copies them, padded with zeros, and its results
+          // go through qs. The lanes of fixed vertices keep their position.
           const bool whole = n == kChunk;
-          const glm::vec4* const lanesP = whole ? lP4 + c0 : p0s;
+          const glm::vec4* const lanesP = whole ? lP + c0 : p0s;
           const glm::vec4* const lanesM = whole ? lM + c0 : ms;
           const float* const lanesCount = whole ? lCount + c0 : counts;
-          glm::vec4* const lanesQ = whole ? lNP4 + c0 : qs;
-          glm::vec3* const lanesQ3 = whole ? lNP + c0 : nullptr;
+          glm::vec4* const lanesQ = whole ? lNP + c0 : qs;
           // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
           gatherChunk(gin, c0, n, padded, whole, p0s, ms, counts, sums, act);
           // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
 #if defined(SURFWRAP_LANES_AVX2)
           if (avx2Lanes())
             lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                  lanesCount, act, lanesQ, lanesQ3, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                  lanesCount, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           else
 #endif
             lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                 lanesCount, act, lanesQ, lanesQ3, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                 lanesCount, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
           // states, flags and stores.
           if (!lsnapping) {
@@ -848,7 +815,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
             movedCount += storeChunk<true>(sin, c0, n, whole, act, insideBits, movedBits, word, bit, qs, dist,
                                            [&](std::size_t v, std::size_t l) {
                                              finishVertex(v, glm::vec3(lanesQ[l]), true, glm::vec3(wx[l], wy[l], wz[l]),
-                                                          rzs[l], lS[v], lP[v]);
+                                                          rzs[l], lS[v], glm::vec3(lP[v]));
                                              return (lF[v] & kMoved) != 0;
                                            });
           }
@@ -863,15 +830,15 @@ StepStats Deformer::pass(const PassOptions& opt) {
 #endif
     parallelVertices(nv, vertexStep);
 
-  // Both paths write both copies of the positions; the guard sends vertices back in both.
+  // Prevent Intersections sends vertices back to their positions in M_i.
   if (params_.preventIntersections)
-    guardIntersections(positions_, nextPositions_, nextStates_, states_, movedFlags_, nextPositions4_.data());
+    guardIntersections(positions_.data(), nextPositions_.data(), nextStates_, states_, movedFlags_);
 
   // Normals of the new state (permeability needs them now, the next step reuses them), fused
   // with permeability, the statistics and the counts of the changed lists: one pass over the
   // vertices instead of four. Fixed blocks combined in block order: the same bits for any
   // thread count.
-  computeFaceNormals(nextPositions4_);
+  computeFaceNormals(nextPositions_.data());
   nextMeanNormals_.resize(nv);
   const bool permeable = opt.permeability;
   const float t = float(params_.permeability);
@@ -880,8 +847,8 @@ StepStats Deformer::pass(const PassOptions& opt) {
     const std::uint32_t* const lvtOff = topo_.vertexTriangles.offsets.data();
     const std::uint32_t* const lvtItem = topo_.vertexTriangles.items.data();
     const glm::vec4* const lFN = faceNormals_.data();
-    const glm::vec3* const lP = P;
-    const glm::vec3* const lP1 = nextPositions_.data();
+    const glm::vec4* const lP = P;
+    const glm::vec4* const lP1 = nextPositions_.data();
     const VertexState* const lS = S;
     VertexState* const lNS = nextStates_.data();
     glm::vec4* const lNM = nextMeanNormals_.data();
@@ -909,7 +876,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
           const std::size_t l = (v - b * kBlock) % kMotionChunk;
           dist[l] = 0.0f;
           if (f & kMoved) {
-            dist[l] = vertexMotion(lP1[v], lP[v]);
+            dist[l] = vertexMotion(glm::vec3(lP1[v]), glm::vec3(lP[v]));
             ++a.moved;
           }
           if (l + 1 == kMotionChunk || v + 1 == e) {
@@ -956,10 +923,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
   });
 
   positions_.swap(nextPositions_);
+  positions3Valid_ = false;
   states_.swap(nextStates_);
   meanNormals_.swap(nextMeanNormals_);
-  positions4_.swap(nextPositions4_);
-  positions4Valid_ = true;
   normalsValid_ = true;
 
   StepStats s;

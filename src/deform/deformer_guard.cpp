@@ -57,7 +57,7 @@ struct CellPass {
   const float *X, *Y, *Z;
   const std::int32_t* T;
   const std::uint32_t *nbOff, *nbItem;
-  const glm::vec3* B;
+  const glm::vec4* B;  // positions before the step
   float r2;
   std::uint8_t* guardFlags;
 };
@@ -140,7 +140,7 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
         bool edge = false;  // the compares above tested the edges of valence <= 8
         for (std::uint32_t e = 0; !rowInRegs && e < rowLen && !edge; ++e) edge = cp.nbItem[row0 + e] == u;
         if (edge) continue;
-        const glm::vec3 d0 = cp.B[u] - cp.B[v];
+        const glm::vec3 d0 = glm::vec3(cp.B[u]) - glm::vec3(cp.B[v]);
         if (dns[k] >= glm::dot(d0, d0)) continue;
         hit = true;
         std::uint8_t expected = 0;
@@ -162,14 +162,12 @@ std::atomic<bool> forceSse2{false};
 
 void detail::forceGuardSse2ForTesting(bool force) { forceSse2.store(force, std::memory_order_relaxed); }
 
-std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
-                                         std::vector<VertexState>& afterStates,
-                                         const std::vector<VertexState>& beforeStates,
-                                         std::vector<std::uint8_t>& flags, glm::vec4* after4) {
+std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* after, std::vector<VertexState>& afterStates,
+                                         const std::vector<VertexState>& beforeStates, std::vector<std::uint8_t>& flags) {
   // thesis 3.6.3: a vertex that came closer than the guard radius to a vertex it shares
   // no edge with goes back to its previous position. "Came closer" (distance shrank) lets
   // pairs that start close, e.g. split corner vertices of a cell mesh, move apart freely.
-  const std::size_t nv = before.size();
+  const std::size_t nv = mesh_.positions.size();
   const float radius = float(guardRadius_);
   if (!(radius > 0.0f)) return 0;
   const float r2 = radius * radius;
@@ -181,7 +179,12 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   // are exact for any cell >= the radius), and each cell's fixed cost (its neighbourhood, the
   // gather) is shared by ~2.2x the points; 1.5 took the fewest instructions (-12% vs 1.0;
   // 1.25, 1.35 and 1.75 in between) with the same flagged set.
-  hash.build(after, kCellPerRadius * radius, flags, kMoved);
+  guardPoints_.resize(nv);  // the hash indexes (x, y, z)
+  glm::vec3* const points = guardPoints_.data();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t v = r.begin(); v < r.end(); ++v) points[v] = glm::vec3(after[v]);
+  });
+  hash.build(std::span<const glm::vec3>(points, nv), kCellPerRadius * radius, flags, kMoved);
   guardFlags_.assign(nv, 0);
   auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
@@ -215,7 +218,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
   const std::uint32_t* const nbOff = topo_.vertexNeighbours.offsets.data();
   const std::uint32_t* const nbItem = topo_.vertexNeighbours.items.data();
   [[maybe_unused]] const std::size_t nbCount = topo_.vertexNeighbours.items.size();
-  const glm::vec3* const B = before.data();
+  const glm::vec4* const B = before;
   tbb::enumerable_thread_specific<Buffer> buffers;
 #if defined(SURFWRAP_GUARD_AVX2)
   static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
@@ -295,7 +298,7 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
         auto candidate = [&](std::uint32_t j, float dn) {
           const std::uint32_t u = std::uint32_t(tg[j]) & 0x7fffffffu;
           if (isEdge(u)) return;
-          const glm::vec3 d0 = B[u] - B[v];
+          const glm::vec3 d0 = glm::vec3(B[u]) - glm::vec3(B[v]);
           if (dn >= glm::dot(d0, d0)) return;
           hit = true;
           std::uint8_t expected = 0;
@@ -352,7 +355,6 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
     for (auto v : reverted) {
       flag(v).store(2, std::memory_order_relaxed);  // 2 = already sent back
       after[v] = before[v];
-      after4[v] = glm::vec4(before[v], 0.0f);  // the padded copy the normals read
       afterStates[v] = beforeStates[v] == VertexState::Fixed ? VertexState::Fixed : VertexState::Free;
       flags[v] = std::uint8_t((flags[v] & ~(kMoved | kSnapped | kStateChanged)) | kReverted);
       if (afterStates[v] != beforeStates[v]) flags[v] |= kStateChanged;
@@ -364,12 +366,13 @@ std::size_t Deformer::guardIntersections(const std::vector<glm::vec3>& before, s
       std::vector<std::uint32_t>& mine = found.local();
       for (std::size_t k = r.begin(); k < r.end(); ++k) {
         const std::uint32_t v = reverted[k];
-        hash.forEachNear(before[v], [&](std::uint32_t u) {
+        const glm::vec3 b(before[v]);
+        hash.forEachNear(b, [&](std::uint32_t u) {
           if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
-          const glm::vec3 d = after[u] - before[v];
+          const glm::vec3 d = glm::vec3(after[u]) - b;
           const float dn = glm::dot(d, d);
           if (dn >= r2) return;
-          const glm::vec3 d0 = before[u] - before[v];
+          const glm::vec3 d0 = glm::vec3(before[u]) - b;
           if (dn >= glm::dot(d0, d0) || adjacent(v, u)) return;
           std::uint8_t expected = 0;
           if (flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);

@@ -6,7 +6,7 @@
 //
 // Needs: W, F, I, add, sub, mul, div, sqrtv, andv, selectv, cmpgt, cmpge, cmplt, minv, maxv,
 // set1, set1i, zerov, loadv, storev, cvtt, brickIndex, movemask, sameBitsMask, transposeIn,
-// transposeOut, transposeOut3.
+// transposeOut.
 
 // Face normals of triangles [t, t + G W): glm::cross(b - a, c - a) / |.| (0 if degenerate).
 // G groups of W side by side: one group's square root and divisions are a chain too long for
@@ -15,10 +15,10 @@ template <int G> inline void faceNormalsLanes(const glm::uvec3* T, const glm::ve
   F nx[G], ny[G], nz[G], len[G];
   for (int g = 0; g < G; ++g) {
     const std::size_t t0 = t + std::size_t(g * W);
-    const glm::vec4* ra[W];
-    const glm::vec4* rb[W];
-    const glm::vec4* rc[W];
-    for (int k = 0; k < W; ++k) ra[k] = &P[T[t0 + k].x], rb[k] = &P[T[t0 + k].y], rc[k] = &P[T[t0 + k].z];
+    const float* ra[W];
+    const float* rb[W];
+    const float* rc[W];
+    for (int k = 0; k < W; ++k) ra[k] = &P[T[t0 + k].x].x, rb[k] = &P[T[t0 + k].y].x, rc[k] = &P[T[t0 + k].z].x;
     F ax, ay, az, bx, by, bz, cx, cy, cz;
     transposeIn(ra, ax, ay, az);
     transposeIn(rb, bx, by, bz);
@@ -52,15 +52,13 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 
 // Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (eq. 3.3
 // applies where the count is > 0 and c > 0; elsewhere the sum is 0), the new position q (x, y, z,
-// 0) into qs and, if q3 is not null, into q3 as vec3; where `active` is 0 (a fixed vertex) q is
-// p0. Also the unit normal w, the capped motion rz, the nearest voxel's word and bit in the target
+// 0) into qs; where `active` is 0 (a fixed vertex) q is p0. Also the unit normal w, the capped motion rz, the nearest voxel's word and bit in the target
 // bit mask (valid where inside; the caller guarantees the mask has fewer than 2^32 words), inside
 // and moved (bits l.. of the chunk's masks) and the motion |q - p0| (as vertexMotion, for the
 // step's statistics).
 template <int G>
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
-                      const glm::vec4* sums, const float* counts, const std::uint32_t* active, glm::vec4* qs,
-                      glm::vec3* q3, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
+                      const glm::vec4* sums, const float* counts, const std::uint32_t* active, glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
                       std::uint32_t* bit, std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   // G groups of W vertices in three phases, so the groups' chains of square roots and
   // divisions overlap (as in faceNormalsLanes).
@@ -68,10 +66,10 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
   F p0x[G], p0y[G], p0z[G], m0x[G], m0y[G], m0z[G], s0x[G], s0y[G], s0z[G], mlen[G];
   for (int g = 0; g < G; ++g) {
     const std::size_t lg = l + std::size_t(g * W);
-    const glm::vec4* rp[W];
-    const glm::vec4* rm[W];
-    const glm::vec4* rs[W];
-    for (int k = 0; k < W; ++k) rp[k] = p0s + lg + k, rm[k] = ms + lg + k, rs[k] = sums + lg + k;
+    const float* rp[W];
+    const float* rm[W];
+    const float* rs[W];
+    for (int k = 0; k < W; ++k) rp[k] = &p0s[lg + k].x, rm[k] = &ms[lg + k].x, rs[k] = &sums[lg + k].x;
     transposeIn(rp, p0x[g], p0y[g], p0z[g]);
     transposeIn(rm, m0x[g], m0y[g], m0z[g]);
     transposeIn(rs, s0x[g], s0y[g], s0z[g]);
@@ -124,7 +122,6 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
     moved |= std::uint64_t(~sameBitsMask(qx, qy, qz, p0x[g], p0y[g], p0z[g]) & lanes) << lg;
     storev(wx + lg, nx[g]), storev(wy + lg, ny[g]), storev(wz + lg, nz[g]), storev(rzs + lg, cz);
     transposeOut(qx, qy, qz, qs + lg);
-    if (q3) transposeOut3(qx, qy, qz, q3 + lg);
     const F dx = sub(qx, p0x[g]), dy = sub(qy, p0y[g]), dz = sub(qz, p0z[g]);
     storev(dist + lg, sqrtv(add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz))));
   }
@@ -141,14 +138,14 @@ inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec
 inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
                       DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
                       const glm::vec4* ms, const glm::vec4* sums, const float* counts, const std::uint32_t* active,
-                      glm::vec4* qs, glm::vec3* q3, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
+                      glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
                       std::uint32_t* bit, std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
   inside = moved = 0;
   constexpr int kGroups = 4;
   std::size_t l = 0;
   for (; l + kGroups * W <= count; l += kGroups * W)
-    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, active, qs, q3, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, active, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
   for (; l < count; l += W)
-    stepLanes<1>(K, l, p0s, ms, sums, counts, active, qs, q3, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+    stepLanes<1>(K, l, p0s, ms, sums, counts, active, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }

@@ -35,14 +35,14 @@ constexpr std::size_t kRawEntry = 2 + sizeof(glm::vec3);  // u16 offset in the b
 constexpr std::size_t kMaxCodedBytesPerEntry = 8;
 
 // Raw chunk: u16 offsets of the vertices within their block, then their positions.
-void writeRawChunk(std::size_t k0, std::size_t k1, std::span<const glm::vec3> positions,
+void writeRawChunk(std::size_t k0, std::size_t k1, std::span<const glm::vec4> positions,
                    std::span<const std::uint32_t> moved, std::uint8_t* out) {
   const std::size_t n = k1 - k0;
   for (std::size_t k = 0; k < n; ++k) {
     const std::uint16_t o = std::uint16_t(moved[k0 + k] & ((1u << kBlockShift) - 1u));
     std::memcpy(out + 2 * k, &o, 2);
   }
-  for (std::size_t k = 0; k < n; ++k) std::memcpy(out + 2 * n + sizeof(glm::vec3) * k, &positions[moved[k0 + k]], sizeof(glm::vec3));
+  for (std::size_t k = 0; k < n; ++k) std::memcpy(out + 2 * n + sizeof(glm::vec3) * k, &positions[moved[k0 + k]].x, sizeof(glm::vec3));
 }
 constexpr std::uint32_t kNoStamp = 0xFFFFFFFFu;     // "never moved since the keyframe"
 
@@ -131,18 +131,6 @@ struct PredictRule {
   bool operator()(std::uint32_t stamp) const { return chain && stamp == previous; }
 };
 
-#if defined(__SSE2__)
-// A vec3's float bits in lanes 0-2 (lane 3 = 0), from 12 bytes (no read past the vector).
-inline __m128i loadVec3Bits(const glm::vec3& p) {
-  static_assert(sizeof(glm::vec3) == 12);
-  return _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&p.x)), _mm_cvtsi32_si128(std::bit_cast<std::int32_t>(p.z)));
-}
-inline void storeVec3Bits(glm::vec3& p, __m128i x) {
-  _mm_storel_epi64(reinterpret_cast<__m128i*>(&p.x), x);
-  p.z = std::bit_cast<float>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(x, x)));
-}
-#endif
-
 #if defined(SURFWRAP_CACHE_AVX2)
 std::atomic<bool> scalarEncoder{false};
 
@@ -167,42 +155,41 @@ constexpr PackShuffle makePackShuffle() {
 }
 constexpr PackShuffle kPackShuffle = makePackShuffle();
 
+__attribute__((target("avx2"))) inline __m256i load(const void* records, int k) {
+  return _mm256_loadu_si256(static_cast<const __m256i*>(records) + k);
+}
+
 // Eight entries of one run (vertices v, v + 1, ..., v + 7) at once, the same bytes as eight
 // calls of the per-entry code in encodeChunk: the bit changes, residuals, zigzags and byte
 // counts in AVX2 lanes, then per entry the tag and the low bytes (putResiduals' layout). The
 // lanes hold the entries in the order 0 2 4 6 1 3 5 7, the order a 4 x 4 transpose of the
-// predictor records gives. The tail advances as in the per-entry code. Writes at most
+// records gives. The tail advances as in the per-entry code. Writes at most
 // 7 x 13 + 16 bytes at out (each entry's store is 16 bytes).
-__attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* positions, glm::vec3* tailPos,
+__attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec4* positions, glm::vec4* tailPos,
                                                           IterationCache::Predictor* tailPred, std::uint32_t v,
                                                           const PredictRule& rule, std::uint32_t step,
                                                           std::uint8_t* out) {
-  static_assert(sizeof(glm::vec3) == 12 && sizeof(IterationCache::Predictor) == 16);
-  // x, y, z of eight vec3 (three 8-float loads a, b, c), in lane order 0 2 4 6 1 3 5 7: two
-  // blends put each coordinate's values in distinct lanes, one permute orders them.
-  auto split = [](const float* f, __m256i& x, __m256i& y, __m256i& z, __m256i raw[3]) __attribute__((target("avx2"))) {
-    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f)),
-                  b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f + 8)),
-                  c = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(f + 16));
-    raw[0] = a, raw[1] = b, raw[2] = c;
-    x = _mm256_permutevar8x32_epi32(_mm256_blend_epi32(_mm256_blend_epi32(a, b, 0x92), c, 0x24), _mm256_setr_epi32(0, 6, 4, 2, 3, 1, 7, 5));
-    y = _mm256_permutevar8x32_epi32(_mm256_blend_epi32(_mm256_blend_epi32(a, b, 0x24), c, 0x49), _mm256_setr_epi32(1, 7, 5, 3, 4, 2, 0, 6));
-    z = _mm256_permutevar8x32_epi32(_mm256_blend_epi32(_mm256_blend_epi32(a, b, 0x49), c, 0x92), _mm256_setr_epi32(2, 0, 6, 4, 5, 3, 1, 7));
+  static_assert(sizeof(glm::vec4) == 16 && sizeof(IterationCache::Predictor) == 16);
+  // Eight 16-byte records (positions, the tail's positions, predictors): four 32-byte loads
+  // (records 2k and 2k + 1) and a 4 x 4 transpose per 128-bit half give the four fields in lane
+  // order 0 2 4 6 1 3 5 7.
+  // (Registers, no arrays: GCC kept an array of the loads on the stack in 16-byte halves, and
+  // its 32-byte reloads, which store forwarding cannot serve, made the encoder 4x slower.)
+  auto split = [](__m256i r0, __m256i r1, __m256i r2, __m256i r3, __m256i& a, __m256i& b, __m256i& c, __m256i& d)
+      __attribute__((target("avx2"))) {
+    const __m256i a0 = _mm256_unpacklo_epi32(r0, r1), a1 = _mm256_unpackhi_epi32(r0, r1);
+    const __m256i a2 = _mm256_unpacklo_epi32(r2, r3), a3 = _mm256_unpackhi_epi32(r2, r3);
+    a = _mm256_unpacklo_epi64(a0, a2), b = _mm256_unpackhi_epi64(a0, a2);
+    c = _mm256_unpacklo_epi64(a1, a3), d = _mm256_unpackhi_epi64(a1, a3);
   };
-  __m256i qx, qy, qz, tx, ty, tz, qraw[3], traw[3];
-  split(&positions[v].x, qx, qy, qz, qraw);
-  split(&tailPos[v].x, tx, ty, tz, traw);
+  const __m256i q0 = load(&positions[v], 0), q1 = load(&positions[v], 1), q2 = load(&positions[v], 2),
+                q3 = load(&positions[v], 3);
+  __m256i qx, qy, qz, qw, tx, ty, tz, tw, ox, oy, oz, os;
+  split(q0, q1, q2, q3, qx, qy, qz, qw);
+  split(load(&tailPos[v], 0), load(&tailPos[v], 1), load(&tailPos[v], 2), load(&tailPos[v], 3), tx, ty, tz, tw);
+  split(load(&tailPred[v], 0), load(&tailPred[v], 1), load(&tailPred[v], 2), load(&tailPred[v], 3), ox, oy, oz, os);
+  (void)qw, (void)tw;  // w is not coded
   const __m256i cx = _mm256_sub_epi32(qx, tx), cy = _mm256_sub_epi32(qy, ty), cz = _mm256_sub_epi32(qz, tz);
-  // Predictor records (change, stamp) of the eight: a 4 x 4 transpose per 128-bit half.
-  __m256i p[4];
-  for (int k = 0; k < 4; ++k) {
-    const __m128i* r = reinterpret_cast<const __m128i*>(&tailPred[v + std::uint32_t(2 * k)]);
-    p[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(r));  // records 2k (low half), 2k + 1
-  }
-  const __m256i a0 = _mm256_unpacklo_epi32(p[0], p[1]), a1 = _mm256_unpackhi_epi32(p[0], p[1]);
-  const __m256i a2 = _mm256_unpacklo_epi32(p[2], p[3]), a3 = _mm256_unpackhi_epi32(p[2], p[3]);
-  const __m256i ox = _mm256_unpacklo_epi64(a0, a2), oy = _mm256_unpackhi_epi64(a0, a2);
-  const __m256i oz = _mm256_unpacklo_epi64(a1, a3), os = _mm256_unpackhi_epi64(a1, a3);
   const __m256i use = _mm256_and_si256(_mm256_set1_epi32(rule.chain ? -1 : 0),
                                        _mm256_cmpeq_epi32(os, _mm256_set1_epi32(std::int32_t(rule.previous))));
   const __m256i sign = _mm256_set1_epi32(std::int32_t(0x80000000u));
@@ -237,7 +224,8 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* posit
     put(_mm256_extracti128_si256(r[k], 1));
   }
   // The tail: the new positions as they came, and the records (change, step).
-  for (int k = 0; k < 3; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(&tailPos[v].x) + k, qraw[k]);
+  __m256i* const tp = reinterpret_cast<__m256i*>(&tailPos[v]);
+  _mm256_storeu_si256(tp, q0), _mm256_storeu_si256(tp + 1, q1), _mm256_storeu_si256(tp + 2, q2), _mm256_storeu_si256(tp + 3, q3);
   const __m256i st = _mm256_set1_epi32(std::int32_t(step));
   const __m256i b0 = _mm256_unpacklo_epi32(cx, cy), b1 = _mm256_unpacklo_epi32(cz, st);
   const __m256i b2 = _mm256_unpackhi_epi32(cx, cy), b3 = _mm256_unpackhi_epi32(cz, st);
@@ -257,7 +245,7 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec3* posit
 // advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
 constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 7 * 13 + 16;  // a run header and its store's slack, eight entries
 std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
-                          std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, glm::vec3* tailPos,
+                          std::span<const glm::vec4> positions, std::span<const std::uint32_t> moved, glm::vec4* tailPos,
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
   std::uint8_t* const end = out + limit;
   bool coding = true;
@@ -290,8 +278,8 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
 #if defined(__SSE2__)
       // The three bit changes, their residuals and zigzags in SSE lanes; the predictor record
       // (change, stamp) is one 16-byte store.
-      const __m128i q = loadVec3Bits(positions[v]);
-      const __m128i change = _mm_sub_epi32(q, loadVec3Bits(tailPos[v]));
+      const __m128i q = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&positions[v]));  // lane 3 (w) is not coded
+      const __m128i change = _mm_sub_epi32(q, _mm_loadu_si128(reinterpret_cast<const __m128i*>(&tailPos[v])));
       const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&tailPred[v]));
       const __m128i pred =
           _mm_and_si128(_mm_and_si128(old, chainMask), _mm_cmpeq_epi32(_mm_shuffle_epi32(old, 0xFF), previousV));
@@ -302,13 +290,13 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
         out = putResiduals(out, z[0], z[1], z[2]);
         coding = out <= end;
       }
-      storeVec3Bits(tailPos[v], q);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(&tailPos[v]), q);
       _mm_storeu_si128(reinterpret_cast<__m128i*>(&tailPred[v]),
                        _mm_or_si128(_mm_and_si128(change, _mm_setr_epi32(-1, -1, -1, 0)), _mm_setr_epi32(0, 0, 0, std::int32_t(std::uint32_t(step)))));
 #else
       const IterationCache::Predictor old = tailPred[v];
       const glm::ivec3 pred = rule(old.stamp) ? old.change : glm::ivec3(0);
-      const glm::vec3 q = positions[v];
+      const glm::vec4 q = positions[v];
       glm::ivec3 change;
       for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(tailPos[v][a]));
       if (coding) {
@@ -328,13 +316,26 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
 }
 }  // namespace
 
-IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec3> p, std::span<const VertexState> st)
+IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec4> p, std::span<const VertexState> st)
     : step(s), vertices(p.size()) {
   static_assert(alignof(glm::vec3) <= 16 && sizeof(VertexState) == 1);
   data.resize(p.size() * sizeof(glm::vec3) + st.size());
-  if (!p.empty()) std::memcpy(data.data(), p.data(), p.size() * sizeof(glm::vec3));
+  // On one thread: this is what first touches the keyframe's fresh pages (see encode()).
+  glm::vec3* const out = reinterpret_cast<glm::vec3*>(data.data());
+  for (std::size_t v = 0; v < p.size(); ++v) out[v] = glm::vec3(p[v]);
   if (!st.empty()) std::memcpy(data.data() + p.size() * sizeof(glm::vec3), st.data(), st.size());
 }
+
+namespace {
+// (x, y, z, 0) copies of vec3 positions into out[shift..], for the vec3 entry points.
+void widen(std::span<const glm::vec3> p, detail::CacheVector<glm::vec4>& out, std::size_t shift = 0) {
+  out.resize(p.size() + shift);
+  glm::vec4* const o = out.data() + shift;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t v = r.begin(); v < r.end(); ++v) o[v] = glm::vec4(p[v], 0.0f);
+  });
+}
+}  // namespace
 
 void detail::forceScalarCacheEncoderForTesting(bool force) {
 #if defined(SURFWRAP_CACHE_AVX2)
@@ -348,10 +349,11 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   if (positions.size() != states.size()) throw ValueError("positions and states differ in size");
   if (positions.size() >= std::size_t(kNoStamp)) throw ValueError("too many vertices for the iteration cache");
   vertexCount_ = positions.size();
+  widen(positions, tail_.positions, Tail::kShift);
   keyframes_.clear();
   deltas_.clear();
   stats_.clear();
-  keyframes_.emplace_back(0, positions, states);
+  keyframes_.emplace_back(0, std::span<const glm::vec4>(tail_.pos(), vertexCount_), states);
   deltas_.emplace_back();
   stats_.push_back(StepStats{});
   std::size_t fixed = 0;
@@ -359,7 +361,6 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   stats_.back().fixedFraction = vertexCount_ ? double(fixed) / double(vertexCount_) : 0.0;
   entriesSinceKeyframe_ = 0;
   peakBytes_ = 0;
-  tail_.positions.assign(positions.begin(), positions.end());
   tail_.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
   // The encoder's scratch for the most a delta can need (every vertex moved), so its memory
   // is part of the fixed per-vertex cost from the start.
@@ -367,7 +368,7 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   recount();
 }
 
-void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positions,
+void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positions,
                             std::span<const std::uint32_t> moved, Delta& d) {
   const std::size_t m = moved.size();
   const std::size_t kfStep = keyframes_.back().step;
@@ -387,7 +388,7 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
   }
   const std::size_t nc = start.size();
   start.push_back(m);
-  glm::vec3* tp = tail_.positions.data();
+  glm::vec4* tp = tail_.pos();
   Predictor* tq = tail_.pred.data();
   // One parallel pass encodes each chunk into scratch (at most kMaxCodedBytesPerEntry bytes per
   // entry before it turns raw) and advances the tail; the second copies the chunks into place.
@@ -426,6 +427,15 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec3> positio
 void IterationCache::append(std::span<const glm::vec3> positions, std::span<const VertexState> states,
                             std::span<const std::uint32_t> moved, std::span<const std::uint32_t> restated,
                             const StepStats& stats) {
+  if (positions.size() != vertexCount_) throw ValueError("mesh state size differs from the cached mesh");
+  detail::CacheVector<glm::vec4> wide;
+  widen(positions, wide);
+  append(std::span<const glm::vec4>(wide), states, moved, restated, stats);
+}
+
+void IterationCache::append(std::span<const glm::vec4> positions, std::span<const VertexState> states,
+                            std::span<const std::uint32_t> moved, std::span<const std::uint32_t> restated,
+                            const StepStats& stats) {
   if (keyframes_.empty()) throw ValueError("iteration cache used before reset()");
   if (positions.size() != vertexCount_ || states.size() != vertexCount_)
     throw ValueError("mesh state size differs from the cached mesh");
@@ -451,7 +461,7 @@ void IterationCache::append(std::span<const glm::vec3> positions, std::span<cons
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
     keyframes_.emplace_back(step, positions, states);
     deltas_.emplace_back();
-    glm::vec3* const tp = tail_.positions.data();  // stamps <= the keyframe predict nothing
+    glm::vec4* const tp = tail_.pos();  // stamps <= the keyframe predict nothing
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, moved.size(), 65536), [&](const tbb::blocked_range<std::size_t>& r) {
       for (std::size_t k = r.begin(); k < r.end(); ++k) tp[moved[k]] = positions[moved[k]];
     });
@@ -477,7 +487,9 @@ void IterationCache::truncate(std::size_t last) {
   entriesSinceKeyframe_ = 0;
   for (std::size_t s = keyframes_.back().step + 1; s <= last; ++s)
     entriesSinceKeyframe_ += deltas_[s].movedCount + deltas_[s].restated.size();
-  decode(last, tail_.positions, tail_);  // the encoder continues from state `last`
+  std::vector<glm::vec3> p;
+  decode(last, p, tail_);  // the encoder continues from state `last`
+  widen(p, tail_.positions, Tail::kShift);
   recount();
 }
 
@@ -486,7 +498,7 @@ void IterationCache::recount() {
   for (const auto& k : keyframes_) b += k.data.size() + sizeof(Keyframe);
   for (const auto& d : deltas_) b += d.bytes() + kPerStepOverhead;
   // The encoder's copy of the last state and its predictor (per vertex, not per step).
-  b += vertexCount_ * (sizeof(glm::vec3) + sizeof(Predictor)) + encodeScratch_.capacity();
+  b += vertexCount_ * (sizeof(glm::vec4) + sizeof(Predictor)) + encodeScratch_.capacity();
   bytes_ = b;
   peakBytes_ = std::max(peakBytes_, bytes_);
 }

@@ -82,7 +82,7 @@ RunSummary WrapSession::run(Progress* progress) {
     for (int s = 1; s <= maxSteps; ++s) {
       reportProgress(progress, double(s - 1) / double(maxSteps), "wrapping");
       const StepStats st = d.step();
-      cache.append(d.positions(), d.states(), d.moved(), d.restated(), st);
+      cache.append(d.positions4(), d.states(), d.moved(), d.restated(), st);
       if (st.maxMotion <= d.params().convergence) {
         sum.converged = true;
         break;
@@ -127,7 +127,7 @@ std::size_t WrapSession::tighten(std::size_t fromStep, int passes) {
   d.setState(pos, st);
   const StepStats stats = d.tighten(passes);
   cache.truncate(fromStep);
-  cache.append(d.positions(), d.states(), d.moved(), d.restated(), stats);
+  cache.append(d.positions4(), d.states(), d.moved(), d.restated(), stats);
   return cache.size() - 1;
 }
 

@@ -134,13 +134,13 @@ RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
     d.setState(warmPos, warmStates);
     cache.reset(d.positions(), d.states());
     d.step();  // recomputes the normals that setState() dropped: not timed
-    cache.append(d.positions(), d.states(), d.moved(), d.restated(), StepStats{});
+    cache.append(d.positions4(), d.states(), d.moved(), d.restated(), StepStats{});
     double stepS = 0.0, appendS = 0.0;
     for (int k = 0; k < kRunSteps; ++k) {
       const auto t0 = std::chrono::steady_clock::now();
       best.last = d.step();
       const auto t1 = std::chrono::steady_clock::now();
-      cache.append(d.positions(), d.states(), d.moved(), d.restated(), best.last);
+      cache.append(d.positions4(), d.states(), d.moved(), d.restated(), best.last);
       const auto t2 = std::chrono::steady_clock::now();
       stepS += std::chrono::duration<double>(t1 - t0).count();
       appendS += std::chrono::duration<double>(t2 - t1).count();

@@ -6,6 +6,7 @@
 // on earlier calls, so a state restored with setState() steps exactly like the original.
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -61,7 +62,12 @@ public:
   /// no snapping, no permeability. moved()/restated() compare with the state before the first pass.
   StepStats tighten(int passes);
 
-  const std::vector<glm::vec3>& positions() const { return positions_; }
+  /// M_i's vertex positions. The step computes positions4(); this copy is converted from it on
+  /// the first call after a step or setState() (and then kept until the next one).
+  const std::vector<glm::vec3>& positions() const;
+  /// M_i's vertex positions as (x, y, z, 0): what the step computes, and what the iteration
+  /// cache reads (no conversion).
+  std::span<const glm::vec4> positions4() const { return {positions_.data(), positions_.size()}; }
   const std::vector<VertexState>& states() const { return states_; }
   /// Ascending indices of the vertices whose position (moved) or state (restated) changed
   /// in the last step()/tighten(): what the iteration cache stores.
@@ -82,17 +88,15 @@ private:
     bool permeability;
   };
   void ensureNormals();
-  void ensurePositions4();
-  void computeMeanNormals(const detail::HugeVector<glm::vec4>& positions, detail::HugeVector<glm::vec4>& out);
-  void computeFaceNormals(const detail::HugeVector<glm::vec4>& positions);
+  void computeMeanNormals(const glm::vec4* positions, detail::HugeVector<glm::vec4>& out);
+  void computeFaceNormals(const glm::vec4* positions);
   glm::vec4 meanOfFaceNormals(std::size_t v) const;  // of faceNormals_ (w = 0)
   StepStats pass(const PassOptions& opt);
   /// Fold guard part 3: positions_ after `substeps` in-plane smoothing sub-steps (positions_
   /// itself if 0); points into relaxed_, valid until the next call.
-  const glm::vec3* relaxTangentially(int substeps);
-  std::size_t guardIntersections(const std::vector<glm::vec3>& before, std::vector<glm::vec3>& after,
-                                 std::vector<VertexState>& afterStates, const std::vector<VertexState>& beforeStates,
-                                 std::vector<std::uint8_t>& movedFlags, glm::vec4* after4);
+  const glm::vec4* relaxTangentially(int substeps);
+  std::size_t guardIntersections(const glm::vec4* before, glm::vec4* after, std::vector<VertexState>& afterStates,
+                                 const std::vector<VertexState>& beforeStates, std::vector<std::uint8_t>& movedFlags);
   bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
   void buildTargetBricks();
   std::size_t brickWord(std::int64_t i, std::int64_t j, std::int64_t k) const {
@@ -112,7 +116,12 @@ private:
   DeformParams params_;
   double guardRadius_ = 0.0;
 
-  std::vector<glm::vec3> positions_;
+  // The positions of M_i as (x, y, z, 0): one 16-byte SSE load per vertex. The step keeps no
+  // (x, y, z) copy: writing one cost its first pass ~20% (positions() converts on demand).
+  detail::HugeVector<glm::vec4> positions_;
+  mutable std::vector<glm::vec3> positions3_;  // positions(), valid if positions3Valid_
+  mutable bool positions3Valid_ = false;
+  mutable std::mutex positions3Mutex_;
   std::vector<VertexState> states_;
   // labels_ != 0 as 1 bit per voxel in 4x4x4 bricks (labels_ must not change afterwards).
   std::vector<std::uint64_t> targetBricks_;
@@ -121,19 +130,16 @@ private:
   std::vector<float> centringCount_;  // per vertex: the row length eq. 3.3 divides by (0 = none)
   bool hasBorder_ = false;            // an open border anywhere (draping)
 
-  // Scratch, reused between steps. Normals and a copy of the positions are kept as (x, y, z, 0):
-  // one 16-byte SSE load per neighbour instead of a 12-byte vector assembled from two loads.
+  // Scratch, reused between steps. Normals are kept as (x, y, z, 0): one 16-byte SSE load each.
   // On huge pages (huge_pages.h), not zero-filled by resize().
   detail::HugeVector<glm::vec4> faceNormals_;
   detail::HugeVector<glm::vec4> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
   bool normalsValid_ = false;
-  detail::HugeVector<glm::vec4> positions4_, nextPositions4_;  // = positions_ / nextPositions_ when valid
-  bool positions4Valid_ = false;
-  std::vector<glm::vec3> nextPositions_;
+  detail::HugeVector<glm::vec4> nextPositions_;
   std::vector<VertexState> nextStates_;
   std::vector<std::uint8_t> movedFlags_;
   detail::HugeVector<glm::vec4> nextMeanNormals_;
-  std::vector<glm::vec3> relaxed_[2];  // tangential sub-steps, ping-pong
+  std::vector<glm::vec4> relaxed_[2];  // tangential sub-steps, ping-pong
   struct BlockAcc {  // statistics of one block of vertices, combined in block order
     double motion = 0.0, maxMotion = 0.0;
     std::size_t fixed = 0, moved = 0, snapped = 0, released = 0, reverted = 0, restated = 0;
@@ -141,6 +147,7 @@ private:
   };
   std::vector<BlockAcc> blockAcc_;
   std::unique_ptr<detail::SpatialHash, void (*)(detail::SpatialHash*)> guardHash_{nullptr, nullptr};
+  detail::HugeVector<glm::vec3> guardPoints_;  // Prevent Intersections: the proposal's (x, y, z)
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
 };
 

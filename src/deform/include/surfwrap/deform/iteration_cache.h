@@ -50,6 +50,10 @@ public:
   void append(std::span<const glm::vec3> positions, std::span<const VertexState> states,
               std::span<const std::uint32_t> moved, std::span<const std::uint32_t> restated,
               const StepStats& stats);
+  /// The same from (x, y, z, w) positions (Deformer::positions4(); w is ignored): no conversion.
+  void append(std::span<const glm::vec4> positions, std::span<const VertexState> states,
+              std::span<const std::uint32_t> moved, std::span<const std::uint32_t> restated,
+              const StepStats& stats);
   /// Keeps M_0..M_last only.
   void truncate(std::size_t last);
 
@@ -76,7 +80,7 @@ private:
     std::size_t step = 0;
     std::size_t vertices = 0;
     detail::CacheVector<std::uint8_t> data;
-    Keyframe(std::size_t s, std::span<const glm::vec3> p, std::span<const VertexState> st);
+    Keyframe(std::size_t s, std::span<const glm::vec4> p, std::span<const VertexState> st);  // keeps x, y, z
     std::span<const glm::vec3> positions() const {
       return {reinterpret_cast<const glm::vec3*>(data.data()), vertices};
     }
@@ -104,13 +108,19 @@ private:
   // The cache keeps one for its last state (to encode) and one as scratch for rebuilding
   // (under `decodeMutex_`).
   struct Tail {
-    std::vector<glm::vec3> positions;
+    // (x, y, z, w) from pos() on: 16-byte records like pred. They start kShift records into
+    // the block: the deformer's positions (the encoder's input) also start on a 2 MB boundary,
+    // and loads of vertex v there with stores of vertex v here at the same address bits 0-11
+    // (4K aliasing) made the encoder 3-4x slower.
+    static constexpr std::size_t kShift = 68;  // 1088 bytes
+    detail::CacheVector<glm::vec4> positions;
     std::vector<Predictor> pred;
+    glm::vec4* pos() { return positions.data() + kShift; }
   };
   const Keyframe& keyframeFor(std::size_t step) const;
   void checkStep(std::size_t step) const;
   void recount();
-  void encode(std::size_t step, std::span<const glm::vec3> positions, std::span<const std::uint32_t> moved, Delta& d);
+  void encode(std::size_t step, std::span<const glm::vec4> positions, std::span<const std::uint32_t> moved, Delta& d);
   // t = state `step` with its predictor; positions into `positions` (t.positions or a caller's).
   void decode(std::size_t step, std::vector<glm::vec3>& positions, Tail& t) const;
 
