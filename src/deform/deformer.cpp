@@ -127,24 +127,29 @@ namespace {
 
 #if defined(__SSE2__)
 inline __m128 load4(const glm::vec4& v) { return _mm_loadu_ps(&v.x); }
+// An entry of a padded vec3 array (faceNormals_) as 16 bytes: x, y, z and the next entry's x.
+inline __m128 load4(const glm::vec3& v) { return _mm_loadu_ps(&v.x); }
 inline void store4(glm::vec4& v, __m128 x) { _mm_storeu_ps(&v.x, x); }
 
 // The sum of rows[it[0]], rows[it[1]], ... in row order from 0 (a neighbour sum, eq. 3.3, or a
 // sum of face normals, eq. 3.6). The common row lengths are straight-line code: in a loop, its
 // exit branch and counters cost more than the additions (-7% in the step's first loop, -10% in
 // the statistics pass). The same operations in the same order, so the same bits.
-template <int N> __attribute__((always_inline)) inline __m128 sumRowOf(const glm::vec4* rows, const std::uint32_t* it) {
+template <int N, class Row>
+__attribute__((always_inline)) inline __m128 sumRowOf(const Row* rows, const std::uint32_t* it) {
   __m128 sum = _mm_setzero_ps();
 #pragma GCC unroll 8
   for (int k = 0; k < N; ++k) sum = _mm_add_ps(sum, load4(rows[it[k]]));
   return sum;
 }
-__attribute__((always_inline)) inline __m128 sumRow(const glm::vec4* rows, const std::uint32_t* it, const std::uint32_t* end) {
+// Rows: vec4 (positions), or vec3 of a padded array (face normals; lane 3 then sums no w).
+template <class Row>
+__attribute__((always_inline)) inline __m128 sumRow(const Row* rows, const std::uint32_t* it, const std::uint32_t* end) {
   switch (end - it) {
-    case 6: return sumRowOf<6>(rows, it);  // closed meshes: the mean valence
-    case 5: return sumRowOf<5>(rows, it);
-    case 7: return sumRowOf<7>(rows, it);
-    case 4: return sumRowOf<4>(rows, it);
+    case 6: return sumRowOf<6, Row>(rows, it);  // closed meshes: the mean valence
+    case 5: return sumRowOf<5, Row>(rows, it);
+    case 7: return sumRowOf<7, Row>(rows, it);
+    case 4: return sumRowOf<4, Row>(rows, it);
     default: break;
   }
   __m128 sum = _mm_setzero_ps();
@@ -206,6 +211,16 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   __m128 w = _mm_setzero_ps();
   _MM_TRANSPOSE4_PS(x, y, z, w);
   store4(out[0], x), store4(out[1], y), store4(out[2], z), store4(out[3], w);
+}
+// Four vec3 from x, y, z: three 16-byte stores [x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3].
+inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
+  const __m128 xyLo = _mm_unpacklo_ps(x, y), xyHi = _mm_unpackhi_ps(x, y);  // x0 y0 x1 y1, x2 y2 x3 y3
+  const __m128 a = _mm_shuffle_ps(xyLo, _mm_shuffle_ps(z, x, _MM_SHUFFLE(1, 1, 0, 0)), _MM_SHUFFLE(2, 0, 1, 0));
+  const __m128 b = _mm_shuffle_ps(_mm_shuffle_ps(y, z, _MM_SHUFFLE(1, 1, 1, 1)), xyHi, _MM_SHUFFLE(1, 0, 2, 0));
+  const __m128 c = _mm_shuffle_ps(_mm_shuffle_ps(z, xyHi, _MM_SHUFFLE(3, 2, 2, 2)), _mm_shuffle_ps(xyHi, z, _MM_SHUFFLE(3, 3, 3, 3)),
+                                  _MM_SHUFFLE(2, 0, 2, 0));
+  float* const f = &out[0].x;
+  _mm_storeu_ps(f, a), _mm_storeu_ps(f + 4, b), _mm_storeu_ps(f + 8, c);
 }
 #include "deformer_lanes.inc"
 }  // namespace lanes_sse
@@ -274,6 +289,18 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
   _mm_storeu_ps(&out[4].x, _mm256_extractf128_ps(r0, 1)), _mm_storeu_ps(&out[5].x, _mm256_extractf128_ps(r1, 1));
   _mm_storeu_ps(&out[6].x, _mm256_extractf128_ps(r2, 1)), _mm_storeu_ps(&out[7].x, _mm256_extractf128_ps(r3, 1));
 }
+// Eight vec3 from x, y, z: three 32-byte stores. Coordinate c of vertex k goes to float 3k + c,
+// i.e. register (3k + c) / 8, lane (3k + c) % 8: one permute per coordinate puts each value in
+// its lane, two blends per register pick the coordinates .
+inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
+  const __m256 xp = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+  const __m256 yp = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
+  const __m256 zp = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+  float* const f = &out[0].x;
+  _mm256_storeu_ps(f, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x92), zp, 0x24));
+  _mm256_storeu_ps(f + 8, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x24), zp, 0x49));
+  _mm256_storeu_ps(f + 16, _mm256_blend_ps(_mm256_blend_ps(xp, yp, 0x49), zp, 0x92));
+}
 #include "deformer_lanes.inc"
 }  // namespace lanes_avx2
 #pragma GCC pop_options
@@ -303,15 +330,16 @@ void detail::forceSseLanesForTesting(bool force) {
 void Deformer::computeFaceNormals(const glm::vec4* positions) {
   // Unit face normals; a vertex's plain mean of them is its m (eq. 3.6), w = m / |m|.
   const std::size_t nt = mesh_.triangles.size();
-  faceNormals_.resize(nt);
+  faceNormals_.resize(nt + 1);
+  faceNormals_[nt] = glm::vec3(0.0f);  // the spare entry (see faceNormals_)
   const glm::uvec3* const T = mesh_.triangles.data();
   const glm::vec4* const P = positions;
-  glm::vec4* const FN = faceNormals_.data();
+  glm::vec3* const FN = faceNormals_.data();
   auto one = [&](std::size_t t) {
     const glm::vec3 a(P[T[t].x]);
     const glm::vec3 n = glm::cross(glm::vec3(P[T[t].y]) - a, glm::vec3(P[T[t].z]) - a);
     const float len = glm::length(n);
-    FN[t] = glm::vec4(len > 0.0f ? n / len : glm::vec3(0.0f), 0.0f);
+    FN[t] = len > 0.0f ? n / len : glm::vec3(0.0f);
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     std::size_t t = r.begin();
@@ -330,7 +358,7 @@ namespace {
 // The mean of vertex v's unit face normals (eq. 3.6), w = 0; from raw pointers, so a loop that
 // also stores bytes does not reload the arrays' addresses for every vertex.
 __attribute__((always_inline)) inline glm::vec4 meanFaceNormal(const std::uint32_t* offsets, const std::uint32_t* items,
-                                                               const glm::vec4* faceNormals, std::size_t v) {
+                                                               const glm::vec3* faceNormals, std::size_t v) {
   const std::uint32_t* it = items + offsets[v];
   const std::uint32_t* const end = items + offsets[v + 1];
   if (it == end) return glm::vec4(0.0f);
@@ -338,7 +366,8 @@ __attribute__((always_inline)) inline glm::vec4 meanFaceNormal(const std::uint32
 #if defined(__SSE2__)
   const __m128 sum = sumRow(faceNormals, it, end);
   glm::vec4 m;
-  store4(m, _mm_div_ps(sum, _mm_set1_ps(count)));  // w: 0 / count = 0
+  const __m128 xyz = _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0));
+  store4(m, _mm_and_ps(_mm_div_ps(sum, _mm_set1_ps(count)), xyz));  // w = 0
   return m;
 #else
   glm::vec3 sum(0.0f);
@@ -846,7 +875,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     // Local pointers: through captures or members, every one was reloaded after each byte store.
     const std::uint32_t* const lvtOff = topo_.vertexTriangles.offsets.data();
     const std::uint32_t* const lvtItem = topo_.vertexTriangles.items.data();
-    const glm::vec4* const lFN = faceNormals_.data();
+    const glm::vec3* const lFN = faceNormals_.data();
     const glm::vec4* const lP = P;
     const glm::vec4* const lP1 = nextPositions_.data();
     const VertexState* const lS = S;

@@ -6,12 +6,12 @@
 //
 // Needs: W, F, I, add, sub, mul, div, sqrtv, andv, selectv, cmpgt, cmpge, cmplt, minv, maxv,
 // set1, set1i, zerov, loadv, storev, cvtt, brickIndex, movemask, sameBitsMask, transposeIn,
-// transposeOut.
+// transposeOut, transposeOut3.
 
 // Face normals of triangles [t, t + G W): glm::cross(b - a, c - a) / |.| (0 if degenerate).
 // G groups of W side by side: one group's square root and divisions are a chain too long for
 // the core to overlap with the next group's work; G independent chains in one body do overlap.
-template <int G> inline void faceNormalsLanes(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t) {
+template <int G> inline void faceNormalsLanes(const glm::uvec3* T, const glm::vec4* P, glm::vec3* FN, std::size_t t) {
   F nx[G], ny[G], nz[G], len[G];
   for (int g = 0; g < G; ++g) {
     const std::size_t t0 = t + std::size_t(g * W);
@@ -32,8 +32,8 @@ template <int G> inline void faceNormalsLanes(const glm::uvec3* T, const glm::ve
   }
   for (int g = 0; g < G; ++g) {
     const F ok = cmpgt(len[g], zerov());
-    transposeOut(andv(div(nx[g], len[g]), ok), andv(div(ny[g], len[g]), ok), andv(div(nz[g], len[g]), ok),
-                 FN + t + std::size_t(g * W));
+    transposeOut3(andv(div(nx[g], len[g]), ok), andv(div(ny[g], len[g]), ok), andv(div(nz[g], len[g]), ok),
+                  FN + t + std::size_t(g * W));
   }
 }
 
@@ -128,7 +128,7 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
 }
 
 // Whole loops, so the wide code never runs outside a function compiled for its width.
-inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec4* FN, std::size_t t, std::size_t end) {
+inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec3* FN, std::size_t t, std::size_t end) {
   constexpr int kGroups = 2;
   for (; t + kGroups * W <= end; t += kGroups * W) faceNormalsLanes<kGroups>(T, P, FN, t);
   for (; t + W <= end; t += W) faceNormalsLanes<1>(T, P, FN, t);

@@ -132,7 +132,9 @@ private:
 
   // Scratch, reused between steps. Normals are kept as (x, y, z, 0): one 16-byte SSE load each.
   // On huge pages (huge_pages.h), not zero-filled by resize().
-  detail::HugeVector<glm::vec4> faceNormals_;
+  // Unit face normals with one spare (0, 0, 0) past the end, so each loads as 16 bytes: 12 bytes
+  // per triangle written and read back instead of 16.
+  detail::HugeVector<glm::vec3> faceNormals_;
   detail::HugeVector<glm::vec4> meanNormals_;   // of positions_ (unnormalised, eq. 3.6)
   bool normalsValid_ = false;
   detail::HugeVector<glm::vec4> nextPositions_;
