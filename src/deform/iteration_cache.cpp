@@ -361,7 +361,7 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   stats_.back().fixedFraction = vertexCount_ ? double(fixed) / double(vertexCount_) : 0.0;
   entriesSinceKeyframe_ = 0;
   peakBytes_ = 0;
-  tail_.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
+  tail_.pred.assign(vertexCount_ + Tail::kPredShift, Predictor{glm::ivec3(0), kNoStamp});
   // The encoder's scratch for the most a delta can need (every vertex moved), so its memory
   // is part of the fixed per-vertex cost from the start.
   encodeScratch_.resize(kMaxCodedBytesPerEntry * vertexCount_ + kMaxOvershoot * ((vertexCount_ >> kBlockShift) + 1));
@@ -389,7 +389,7 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positio
   const std::size_t nc = start.size();
   start.push_back(m);
   glm::vec4* tp = tail_.pos();
-  Predictor* tq = tail_.pred.data();
+  Predictor* tq = tail_.predictors();
   // One parallel pass encodes each chunk into scratch (at most kMaxCodedBytesPerEntry bytes per
   // entry before it turns raw) and advances the tail; the second copies the chunks into place.
   // The same bytes for any thread count.
@@ -518,9 +518,9 @@ const IterationCache::Keyframe& IterationCache::keyframeFor(std::size_t step) co
 void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions, Tail& t) const {
   const Keyframe& kf = keyframeFor(step);
   positions.assign(kf.positions().begin(), kf.positions().end());
-  t.pred.assign(vertexCount_, Predictor{glm::ivec3(0), kNoStamp});
+  t.pred.assign(vertexCount_ + Tail::kPredShift, Predictor{glm::ivec3(0), kNoStamp});
   glm::vec3* out = positions.data();
-  Predictor* tq = t.pred.data();
+  Predictor* tq = t.predictors();
   // One parallel loop over blocks of 4096 vertices, each replaying every step for its own
   // vertices (a vertex's steps must be applied in order; different vertices are independent,
   // and no chunk straddles a block). One loop per step instead would wake the workers once per

@@ -108,14 +108,16 @@ private:
   // The cache keeps one for its last state (to encode) and one as scratch for rebuilding
   // (under `decodeMutex_`).
   struct Tail {
-    // (x, y, z, w) from pos() on: 16-byte records like pred. They start kShift records into
-    // the block: the deformer's positions (the encoder's input) also start on a 2 MB boundary,
-    // and loads of vertex v there with stores of vertex v here at the same address bits 0-11
-    // (4K aliasing) made the encoder 3-4x slower.
-    static constexpr std::size_t kShift = 68;  // 1088 bytes
+    // (x, y, z, w) from pos() on, and the predictors from predictors() on: 16-byte records.
+    // Both start some records into their block, ~1 KB apart and from the deformer's positions
+    // (the encoder's input, on a 2 MB boundary): the encoder loads vertex v's records in one
+    // array and stores them in another, and at equal address bits 0-11 (4K aliasing) the
+    // loads wait for the stores.
+    static constexpr std::size_t kShift = 68, kPredShift = 136;  // 1088 and 2176 bytes
     detail::CacheVector<glm::vec4> positions;
-    std::vector<Predictor> pred;
+    detail::CacheVector<Predictor> pred;
     glm::vec4* pos() { return positions.data() + kShift; }
+    Predictor* predictors() { return pred.data() + kPredShift; }
   };
   const Keyframe& keyframeFor(std::size_t step) const;
   void checkStep(std::size_t step) const;
