@@ -179,12 +179,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
   // are exact for any cell >= the radius), and each cell's fixed cost (its neighbourhood, the
   // gather) is shared by ~2.2x the points; 1.5 took the fewest instructions (-12% vs 1.0;
   // 1.25, 1.35 and 1.75 in between) with the same flagged set.
-  guardPoints_.resize(nv);  // the hash indexes (x, y, z)
-  glm::vec3* const points = guardPoints_.data();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t v = r.begin(); v < r.end(); ++v) points[v] = glm::vec3(after[v]);
-  });
-  hash.build(std::span<const glm::vec3>(points, nv), kCellPerRadius * radius, flags, kMoved);
+  hash.build(std::span<const glm::vec4>(after, nv), kCellPerRadius * radius, flags, kMoved);
   guardFlags_.assign(nv, 0);
   auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {

@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -31,14 +32,9 @@ template <class F> void parallelParts(std::size_t parts, F&& f) {
 // Eight points' dense-grid block index and cell within the block, as the per-point code of
 // build() computes them (cellOf: the same multiply, clamp, truncation and floor fix-up, lane
 // for lane): AVX2 lanes instead of ~40 scalar instructions per point.
-__attribute__((target("avx2"))) void denseCellsOfEight(const glm::vec3* p, float inv, float clampLo, float clampHi,
-                                                       glm::ivec3 lo, glm::ivec3 dims, std::uint32_t* at, std::uint32_t* local) {
-  // x, y, z of eight vec3 from three 8-float loads: float 3k + c is coordinate c of point k.
-  const float* const f = &p[0].x;
-  const __m256 a = _mm256_loadu_ps(f), b = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16);
-  const __m256 x = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x92), c, 0x24), _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
-  const __m256 y = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x24), c, 0x49), _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6));
-  const __m256 z = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x49), c, 0x92), _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+__attribute__((target("avx2"))) inline void denseCellsOfEight(__m256 x, __m256 y, __m256 z, float inv, float clampLo,
+                                                              float clampHi, glm::ivec3 lo, glm::ivec3 dims,
+                                                              std::uint32_t* at, std::uint32_t* local) {
   const __m256 scale = _mm256_set1_ps(inv), cellLo = _mm256_set1_ps(clampLo), cellHi = _mm256_set1_ps(clampHi);
   auto cell = [&](__m256 v) __attribute__((target("avx2"))) {  // floorToInt(v * inv)
     // max returns its second operand when one is NaN: NaN -> kCellLo, as maxss does.
@@ -58,12 +54,46 @@ __attribute__((target("avx2"))) void denseCellsOfEight(const glm::vec3* p, float
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(at), index);
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(local), l);
 }
+// x, y, z of eight vec3 from three 8-float loads: float 3k + c is coordinate c of point k.
+__attribute__((target("avx2"))) void denseCellsOfEight(const glm::vec3* p, float inv, float clampLo, float clampHi,
+                                                       glm::ivec3 lo, glm::ivec3 dims, std::uint32_t* at, std::uint32_t* local) {
+  const float* const f = &p[0].x;
+  const __m256 a = _mm256_loadu_ps(f), b = _mm256_loadu_ps(f + 8), c = _mm256_loadu_ps(f + 16);
+  const __m256 x = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x92), c, 0x24), _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+  const __m256 y = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x24), c, 0x49), _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6));
+  const __m256 z = _mm256_permutevar8x32_ps(_mm256_blend_ps(_mm256_blend_ps(a, b, 0x49), c, 0x92), _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+  denseCellsOfEight(x, y, z, inv, clampLo, clampHi, lo, dims, at, local);
+}
+// x, y, z of eight vec4: points k and k + 4 share a register, a 4 x 4 transpose per half.
+__attribute__((target("avx2"))) void denseCellsOfEight(const glm::vec4* p, float inv, float clampLo, float clampHi,
+                                                       glm::ivec3 lo, glm::ivec3 dims, std::uint32_t* at, std::uint32_t* local) {
+  const float* const f = &p[0].x;
+  const __m256 a0 = _mm256_loadu2_m128(f + 16, f), a1 = _mm256_loadu2_m128(f + 20, f + 4),
+               a2 = _mm256_loadu2_m128(f + 24, f + 8), a3 = _mm256_loadu2_m128(f + 28, f + 12);
+  const __m256 t0 = _mm256_unpacklo_ps(a0, a1), t1 = _mm256_unpacklo_ps(a2, a3);
+  const __m256 t2 = _mm256_unpackhi_ps(a0, a1), t3 = _mm256_unpackhi_ps(a2, a3);
+  const __m256 x = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 y = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 z = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  denseCellsOfEight(x, y, z, inv, clampLo, clampHi, lo, dims, at, local);
+}
 #endif
 
 }  // namespace
 
 void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span<const std::uint8_t> marks,
                         std::uint8_t markBits) {
+  buildFrom(points, cell, marks, markBits);
+}
+
+void SpatialHash::build(std::span<const glm::vec4> points, float cell, std::span<const std::uint8_t> marks,
+                        std::uint8_t markBits) {
+  buildFrom(points, cell, marks, markBits);
+}
+
+template <class Point>
+void SpatialHash::buildFrom(std::span<const Point> points, float cell, std::span<const std::uint8_t> marks,
+                            std::uint8_t markBits) {
   const std::size_t n = points.size();
   // Point indices live in 31 bits (the tags' bit 31 is the mark) and slots in uint32.
   if (n >= (std::size_t(1) << 31))
@@ -83,6 +113,37 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
   const FloatBox fbox = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 16384), FloatBox{},
       [&](const tbb::blocked_range<std::size_t>& r, FloatBox b) {
+        if constexpr (std::is_same_v<Point, glm::vec4>) {
+          std::size_t v = r.begin();
+#if defined(__SSE2__)
+          // One point per step in one register (lane 3, w, is not used); NaN as below.
+          __m128 lo = _mm_set1_ps(INFINITY), hi = _mm_set1_ps(-INFINITY), un = _mm_setzero_ps();
+          for (; v < r.end(); ++v) {
+            const __m128 x = _mm_loadu_ps(&points[v].x);
+            lo = _mm_min_ps(x, lo);
+            hi = _mm_max_ps(x, hi);
+            un = _mm_or_ps(un, _mm_cmpunord_ps(x, x));
+          }
+          alignas(16) float l4[4], h4[4], u4[4];
+          _mm_store_ps(l4, lo), _mm_store_ps(h4, hi), _mm_store_ps(u4, un);
+          for (int a = 0; a < 3; ++a) {
+            b.lo[a] = std::min(b.lo[a], l4[a]);
+            b.hi[a] = std::max(b.hi[a], h4[a]);
+            b.nan[a] = b.nan[a] || std::bit_cast<std::uint32_t>(u4[a]) != 0;
+          }
+#endif
+          for (; v < r.end(); ++v)
+            for (int a = 0; a < 3; ++a) {
+              const float x = points[v][a];
+              if (std::isnan(x)) {
+                b.nan[a] = true;
+              } else {
+                b.lo[a] = std::min(b.lo[a], x);
+                b.hi[a] = std::max(b.hi[a], x);
+              }
+            }
+          return b;
+        }
         const float* const f = &points[r.begin()].x;
         const std::size_t m = (r.end() - r.begin()) * 3;  // coordinates x, y, z, x, y, ...
         std::size_t k = 0;
@@ -140,7 +201,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
         tbb::blocked_range<std::size_t>(0, n, 8192), Box{},
         [&](const tbb::blocked_range<std::size_t>& r, Box b) {
           for (std::size_t v = r.begin(); v < r.end(); ++v) {
-            const glm::ivec3 q = cellOf(points[v]);
+            const glm::ivec3 q = cellOf(glm::vec3(points[v]));
             const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
             b.lo = glm::min(b.lo, bq);
             b.hi = glm::max(b.hi, bq);
@@ -202,7 +263,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
     }
 #endif
     for (; v < r.end(); ++v) {
-      const glm::ivec3 q = cellOf(points[v]);
+      const glm::ivec3 q = cellOf(glm::vec3(points[v]));
       const glm::ivec3 bq(q.x >> 2, q.y >> 2, q.z >> 2);
       if (dense) {
         const glm::ivec3 d = bq - denseLo_;
@@ -237,7 +298,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
       for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v)
         if (isFirst_[v]) {
           dense_[pointBlock_[v]] = std::int32_t(b);
-          const glm::ivec3 q = cellOf(points[v]);
+          const glm::ivec3 q = cellOf(glm::vec3(points[v]));
           blockCoord_[b++] = glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2);
         }
     });
@@ -270,7 +331,7 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
           }
           keys_[s] = key;
           blockOfSlot_[s] = std::int32_t(blocks++);
-          const glm::ivec3 q = cellOf(points[v]);
+          const glm::ivec3 q = cellOf(glm::vec3(points[v]));
           blockCoord_.push_back(glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2));
         }
         lastKey = key;
@@ -286,7 +347,8 @@ void SpatialHash::build(std::span<const glm::vec3> points, float cell, std::span
   }
 }
 
-void SpatialHash::sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks,
+template <class Point>
+void SpatialHash::sortIntoSlots(std::span<const Point> points, std::span<const std::uint8_t> marks,
                                 std::uint8_t markBits, bool fromDense) {
   const std::size_t n = points.size(), nb = blockCoord_.size();
   const bool withMarks = !marks.empty();
@@ -359,7 +421,7 @@ void SpatialHash::sortIntoSlots(std::span<const glm::vec3> points, std::span<con
       cellMask_[b] = mask;
       for (std::uint32_t s = s0; s < s1; ++s) {
         const std::uint32_t v = order_[s];
-        const glm::vec3 p = points[v];
+        const glm::vec3 p(points[v]);
         x_[s] = p.x;
         y_[s] = p.y;
         z_[s] = p.z;

@@ -38,6 +38,9 @@ public:
   /// and mark from one word. Throws ValueError for 2^31 points or more.
   void build(std::span<const glm::vec3> points, float cell, std::span<const std::uint8_t> marks = {},
              std::uint8_t markBits = 0);
+  /// The same from (x, y, z, w) points (w is ignored): the deformer's positions as they are.
+  void build(std::span<const glm::vec4> points, float cell, std::span<const std::uint8_t> marks = {},
+             std::uint8_t markBits = 0);
 
   /// Remembers the blocks of the last query: consecutive queries of a mesh are spatially
   /// coherent, so the 8 block look-ups (random reads of the hash table, the main cost of a
@@ -219,8 +222,11 @@ private:
     }
   }
 
+  template <class Point>
+  void buildFrom(std::span<const Point> points, float cell, std::span<const std::uint8_t> marks, std::uint8_t markBits);
   // fromDense: pointBlock_ holds dense grid indices (mapped to block numbers on the way).
-  void sortIntoSlots(std::span<const glm::vec3> points, std::span<const std::uint8_t> marks, std::uint8_t markBits,
+  template <class Point>
+  void sortIntoSlots(std::span<const Point> points, std::span<const std::uint8_t> marks, std::uint8_t markBits,
                      bool fromDense);
 
   // Per local cell of a block, its forward neighbourhood as 10 pieces of x rows, each within

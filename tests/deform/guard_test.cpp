@@ -2,6 +2,7 @@
 // The guard runs on the proposal of a step; a step without the guard from the same state gives
 // that proposal, so the guarded step must equal the proposal with exactly the reference's
 // vertices sent back, bit for bit, for any thread count.
+#include <bit>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -366,6 +367,50 @@ TEST(SpatialHashTest, DenseGridCellsOfNegativeAndFractionalCoordinates) {
   auto p = pointsOnSpheres(kManyPoints, 7);
   for (auto& q : p) q -= glm::vec3(100.3f, 110.7f, 95.1f);  // about half of each axis below 0
   checkHash(p, 0.73f, true);
+}
+
+TEST(SpatialHashTest, Vec4PointsIndexLikeTheirVec3) {
+  // The guard indexes the deformer's (x, y, z, 0) positions as they are: the same slots, order,
+  // coordinates and tags as from vec3 points, whatever w holds (here NaN, which would pull the
+  // blocks' box if w were read), on the dense grid (negative and fractional coordinates, eight
+  // at a time with AVX2) and on the hash table (a far cluster), NaN coordinates included.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  auto same = [&](const std::vector<glm::vec3>& p, float cell) {
+    std::vector<glm::vec4> p4;
+    for (const auto& q : p) p4.push_back(glm::vec4(q, nan));
+    std::vector<std::uint8_t> marks(p.size());
+    for (std::size_t v = 0; v < p.size(); ++v) marks[v] = std::uint8_t(v % 3 == 0);
+    SpatialHash a, b;
+    a.build(p, cell, marks, 1);
+    b.build(std::span<const glm::vec4>(p4), cell, marks, 1);
+    ASSERT_EQ(a.blockCount(), b.blockCount());
+    std::size_t diff = 0;
+    for (std::size_t s = 0; s < p.size(); ++s)
+      diff += a.order()[s] != b.order()[s] || a.tags()[s] != b.tags()[s] ||
+              std::bit_cast<std::uint32_t>(a.xs()[s]) != std::bit_cast<std::uint32_t>(b.xs()[s]) ||
+              std::bit_cast<std::uint32_t>(a.ys()[s]) != std::bit_cast<std::uint32_t>(b.ys()[s]) ||
+              std::bit_cast<std::uint32_t>(a.zs()[s]) != std::bit_cast<std::uint32_t>(b.zs()[s]);
+    EXPECT_EQ(diff, 0u);
+    EXPECT_TRUE(forwardPairs(b, p, cell) == referencePairs(p, cell));
+  };
+  auto dense = pointsOnSpheres(kManyPoints, 7);
+  for (auto& q : dense) q -= glm::vec3(100.3f, 110.7f, 95.1f);
+  same(dense, 0.73f);
+  auto far = pointsOnSpheres(kManyPoints, 6);
+  for (std::size_t v = 0; v < far.size(); v += 5) far[v].x += 1e5f;
+  same(far, 1.0f);
+  auto odd = pointsOnSpheres(20000, 9);
+  odd.push_back({nan, 60.0f, 70.0f});
+  odd.push_back({50.0f, 60.0f, nan});
+  {
+    std::vector<glm::vec4> p4;
+    for (const auto& q : odd) p4.push_back(glm::vec4(q, nan));
+    SpatialHash a, b;
+    a.build(odd, 1.0f);
+    b.build(std::span<const glm::vec4>(p4), 1.0f);
+    ASSERT_EQ(a.blockCount(), b.blockCount());
+    EXPECT_TRUE(std::equal(a.order(), a.order() + odd.size(), b.order()));
+  }
 }
 
 TEST(SpatialHashTest, ParallelBuildMatchesSerialReferenceHashTable) {

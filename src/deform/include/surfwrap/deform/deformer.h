@@ -149,7 +149,6 @@ private:
   };
   std::vector<BlockAcc> blockAcc_;
   std::unique_ptr<detail::SpatialHash, void (*)(detail::SpatialHash*)> guardHash_{nullptr, nullptr};
-  detail::HugeVector<glm::vec3> guardPoints_;  // Prevent Intersections: the proposal's (x, y, z)
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
 };
 
