@@ -4,6 +4,7 @@
 #include <bit>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #if defined(__SSE2__)
@@ -691,6 +692,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
   const std::size_t nb = (nv + kBlock - 1) / kBlock;
   blockAcc_.assign(nb, BlockAcc{});
   bool motionSummed = false;
+  bool motionStored = false;  // stepMotion_ holds each vertex's motion before the guard
   // Snapping, state, flags and stores of a free vertex whose new position q, voxel test, normal
   // direction w and (constrained, capped) motion rz are known.
   auto finishVertex = [=, this](std::size_t v, glm::vec3 q, bool target, glm::vec3 w, float rz, VertexState st,
@@ -788,6 +790,11 @@ StepStats Deformer::pass(const PassOptions& opt) {
     constexpr std::size_t kChunk = 64;  // a multiple of 8
     motionSummed = !params_.preventIntersections;
     BlockAcc* const acc = motionSummed ? blockAcc_.data() : nullptr;
+    // With Prevent Intersections: each vertex's motion, for the statistics pass after the guard
+    // (which only sends vertices back, to motion 0), instead of reading both position copies.
+    motionStored = !motionSummed;
+    if (motionStored) stepMotion_.resize(nv);
+    float* const motionOut = motionStored ? stepMotion_.data() : nullptr;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 1), [&](const tbb::blocked_range<std::size_t>& blocks) {
       // Locals: the captured pointers live in the caller's frame, which a byte store may alias,
       // so through the captures every one of them was reloaded after each flag store.
@@ -851,6 +858,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
           // Fixed vertices and lanes past the end count 0, unmoved vertices have d = 0. (With
           // Prevent Intersections the statistics pass sums the motion after the guard.)
           if (acc) addChunkMotion(dist, padded, motionSum, motionMax);
+          if (motionOut) std::memcpy(motionOut + c0, dist, n * sizeof(float));
         }
         if (acc) acc[b].motion = motionSum, acc[b].maxMotion = motionMax, acc[b].moved = movedCount;
       }
@@ -883,6 +891,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     glm::vec4* const lNM = nextMeanNormals_.data();
     std::uint8_t* const lF = movedFlags_.data();
     const bool lPermeable = permeable, lMotionSummed = motionSummed;
+    const float* const lMotion = motionStored ? stepMotion_.data() : nullptr;
     const float lT = t;
     for (std::size_t b = br.begin(); b < br.end(); ++b) {
       BlockAcc a = blockAcc_[b];  // the motion, when the step summed it
@@ -905,7 +914,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
           const std::size_t l = (v - b * kBlock) % kMotionChunk;
           dist[l] = 0.0f;
           if (f & kMoved) {
-            dist[l] = vertexMotion(glm::vec3(lP1[v]), glm::vec3(lP[v]));
+            dist[l] = lMotion ? lMotion[v] : vertexMotion(glm::vec3(lP1[v]), glm::vec3(lP[v]));
             ++a.moved;
           }
           if (l + 1 == kMotionChunk || v + 1 == e) {

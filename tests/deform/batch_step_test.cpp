@@ -112,8 +112,11 @@ std::vector<Case> cases() {
   p = DeformParams{};
   out.push_back({"defaults (sheet: border centring)", p, true});
   p = DeformParams{};
-  p.preventIntersections = true;  // vertices sent back in both position copies
+  p.preventIntersections = true;  // the statistics take the step's motion, less the vertices sent back
   out.push_back({"prevent intersections", p});
+  p.snapUp = SnapMode::Peak;  // and the motion of snapped vertices is measured after the snap
+  p.snapDown = SnapMode::Trough;
+  out.push_back({"prevent intersections, snap peak / trough", p});
   return out;
 }
 
@@ -170,7 +173,7 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
 }
 
 TEST_F(BatchStep, RestoredStateStepsLikeTheScalarPathToo) {
-  // setState() drops the normals and the padded copy of the positions: both are rebuilt.
+  // setState() drops the normals: they are rebuilt.
   const Case c{"defaults", DeformParams{}};
   const TriMesh basis = basisFor(c);
   Deformer a(basis, dome_->volume, *labels_, c.params), b(basis, dome_->volume, *labels_, c.params);
