@@ -123,13 +123,17 @@ struct RunTimes {
   StepStats last;
 };
 
-RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
-  Deformer d(t.basis, t.volume, t.labels, p);
-  d.step();
-  const std::vector<glm::vec3> warmPos = d.positions();
-  const std::vector<VertexState> warmStates = d.states();
-  RunTimes best;
-  for (int r = 0; r < runs; ++r) {
+// A Deformer at the warm state; run() times one run of kRunSteps iterations into `best`.
+struct Runner {
+  Deformer d;
+  std::vector<glm::vec3> warmPos;
+  std::vector<VertexState> warmStates;
+  Runner(const TorusCase& t, const DeformParams& p) : d(t.basis, t.volume, t.labels, p) {
+    d.step();
+    warmPos = d.positions();
+    warmStates = d.states();
+  }
+  void run(RunTimes& best) {
     IterationCache cache;
     d.setState(warmPos, warmStates);
     cache.reset(d.positions(), d.states());
@@ -149,6 +153,12 @@ RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
     best.step = std::min(best.step, stepS / kRunSteps);
     best.append = std::min(best.append, appendS / kRunSteps);
   }
+};
+
+RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
+  Runner runner(t, p);
+  RunTimes best;
+  for (int r = 0; r < runs; ++r) runner.run(best);
   return best;
 }
 
@@ -194,8 +204,10 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   on.preventIntersections = true;
   RunTimes plain, guarded;
   for (auto _ : state) {
-    plain = timeRuns(t, off, kRuns);
-    guarded = timeRuns(t, on, kRuns);
+    // The two sides' runs alternate, so both see the same load on this shared machine (run one
+    // side after the other, a busy spell during one side's runs moved the ratio by up to +-20%).
+    Runner plainRunner(t, off), guardedRunner(t, on);
+    for (int r = 0; r < kRuns; ++r) plainRunner.run(plain), guardedRunner.run(guarded);
     state.SetIterationTime(guarded.total);
   }
   const double nv = double(t.basis.positions.size());
