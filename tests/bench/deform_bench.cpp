@@ -155,14 +155,7 @@ struct Runner {
   }
 };
 
-RunTimes timeRuns(const TorusCase& t, const DeformParams& p, int runs) {
-  Runner runner(t, p);
-  RunTimes best;
-  for (int r = 0; r < runs; ++r) runner.run(best);
-  return best;
-}
-
-// One benchmark iteration = 3 runs of ours, then VTK, so both sides see the same load; repeat
+// One benchmark iteration = kRuns runs of ours, each followed by VTK's four Updates; repeat
 // with --benchmark_repetitions and take medians. VTK's marginal iteration is the least-squares
 // slope of its best-of-kRuns Update() times against 1, 11, 21 and 31 iterations, the 12 Updates
 // interleaved: one hiccup moves a slope through four points less than it moved a difference of
@@ -174,10 +167,13 @@ void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
   RunTimes ours;
   double best[4] = {1e300, 1e300, 1e300, 1e300};
   for (auto _ : state) {
-    ours = timeRuns(t, DeformParams{}, kRuns);
+    // Our runs and VTK's alternate, so both sides see the same load (as for the guard below).
+    Runner runner(t, DeformParams{});
     VtkSinc vtk(t.basis);
-    for (int r = 0; r < kRuns; ++r)
+    for (int r = 0; r < kRuns; ++r) {
+      runner.run(ours);
       for (int k = 0; k < 4; ++k) best[k] = std::min(best[k], vtk.seconds(kVtkCounts[k]));
+    }
     state.SetIterationTime(ours.total);
   }
   double mx = 0.0, my = 0.0;
