@@ -322,7 +322,13 @@ IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec4> p, 
   data.resize(p.size() * sizeof(glm::vec3) + st.size());
   // On one thread: this is what first touches the keyframe's fresh pages (see encode()).
   glm::vec3* const out = reinterpret_cast<glm::vec3*>(data.data());
-  for (std::size_t v = 0; v < p.size(); ++v) out[v] = glm::vec3(p[v]);
+  std::size_t v = 0;
+#if defined(__SSE2__)
+  // 16-byte stores 12 bytes apart: each one's w lands on the next vertex's x, which the next
+  // store writes (the last vertex below, one by one).
+  for (; v + 1 < p.size(); ++v) _mm_storeu_ps(&out[v].x, _mm_loadu_ps(&p[v].x));
+#endif
+  for (; v < p.size(); ++v) out[v] = glm::vec3(p[v]);
   if (!st.empty()) std::memcpy(data.data() + p.size() * sizeof(glm::vec3), st.data(), st.size());
 }
 
