@@ -109,6 +109,19 @@ void SpatialHash::buildFrom(std::span<const Point> points, float cell, std::span
   struct FloatBox {
     float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     bool nan[3] = {false, false, false};
+    void add(int a, float x) {  // coordinate x on axis a
+      if (std::isnan(x)) {
+        nan[a] = true;
+      } else {
+        lo[a] = std::min(lo[a], x);
+        hi[a] = std::max(hi[a], x);
+      }
+    }
+    void addLane(int a, float l, float h, float unordered) {  // a SIMD lane's min, max and NaN mask
+      lo[a] = std::min(lo[a], l);
+      hi[a] = std::max(hi[a], h);
+      nan[a] = nan[a] || std::bit_cast<std::uint32_t>(unordered) != 0;
+    }
   };
   const FloatBox fbox = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 16384), FloatBox{},
@@ -126,22 +139,10 @@ void SpatialHash::buildFrom(std::span<const Point> points, float cell, std::span
           }
           alignas(16) float l4[4], h4[4], u4[4];
           _mm_store_ps(l4, lo), _mm_store_ps(h4, hi), _mm_store_ps(u4, un);
-          for (int a = 0; a < 3; ++a) {
-            b.lo[a] = std::min(b.lo[a], l4[a]);
-            b.hi[a] = std::max(b.hi[a], h4[a]);
-            b.nan[a] = b.nan[a] || std::bit_cast<std::uint32_t>(u4[a]) != 0;
-          }
+          for (int a = 0; a < 3; ++a) b.addLane(a, l4[a], h4[a], u4[a]);
 #endif
           for (; v < r.end(); ++v)
-            for (int a = 0; a < 3; ++a) {
-              const float x = points[v][a];
-              if (std::isnan(x)) {
-                b.nan[a] = true;
-              } else {
-                b.lo[a] = std::min(b.lo[a], x);
-                b.hi[a] = std::max(b.hi[a], x);
-              }
-            }
+            for (int a = 0; a < 3; ++a) b.add(a, points[v][a]);
           return b;
         }
         const float* const f = &points[r.begin()].x;
@@ -163,23 +164,9 @@ void SpatialHash::buildFrom(std::span<const Point> points, float cell, std::span
         alignas(16) float l4[3][4], h4[3][4], u4[3][4];
         for (int j = 0; j < 3; ++j) _mm_store_ps(l4[j], lo[j]), _mm_store_ps(h4[j], hi[j]), _mm_store_ps(u4[j], un[j]);
         for (int j = 0; j < 3; ++j)
-          for (int i = 0; i < 4; ++i) {
-            const int a = (4 * j + i) % 3;
-            b.lo[a] = std::min(b.lo[a], l4[j][i]);
-            b.hi[a] = std::max(b.hi[a], h4[j][i]);
-            b.nan[a] = b.nan[a] || std::bit_cast<std::uint32_t>(u4[j][i]) != 0;
-          }
+          for (int i = 0; i < 4; ++i) b.addLane((4 * j + i) % 3, l4[j][i], h4[j][i], u4[j][i]);
 #endif
-        for (; k < m; ++k) {
-          const int a = int(k % 3);
-          const float x = f[k];
-          if (std::isnan(x)) {
-            b.nan[a] = true;
-          } else {
-            b.lo[a] = std::min(b.lo[a], x);
-            b.hi[a] = std::max(b.hi[a], x);
-          }
-        }
+        for (; k < m; ++k) b.add(int(k % 3), f[k]);
         return b;
       },
       [](FloatBox a, const FloatBox& b) {
