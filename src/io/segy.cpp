@@ -520,7 +520,7 @@ Volume readSegy(const std::string& path, const VolumeReadOptions& options, Progr
 
   if (toCache) {
     try {
-      VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
+      VolumeCacheWriter writer(cacheFolder, cacheKey, hdr, volumeCacheMaxBytes(options));
       const std::uint64_t slabBudget =
           std::max<std::uint64_t>(1, std::min<std::uint64_t>(options.volumeCacheSlabBytes, availableMemoryBytes() / 4));
       Volume v;

@@ -647,7 +647,7 @@ Volume readVdb(const std::string& path, const VolumeReadOptions& options, Progre
     };
     if (toCache) {
       // Slabs of whole z planes: memory = the topology plus one slab, however big the box.
-      VolumeCacheWriter writer(cacheFolder, cacheKey, hdr);
+      VolumeCacheWriter writer(cacheFolder, cacheKey, hdr, volumeCacheMaxBytes(options));
       const std::uint64_t planeBytes = std::uint64_t(dim.x()) * std::uint64_t(dim.y()) * sizeof(float);
       const int planes = int(std::clamp<std::uint64_t>(slabBudget / planeBytes, 1, std::uint64_t(dim.z())));
       checkAllocation(planes * planeBytes, "OpenVDB conversion buffer (" + std::to_string(planes) + " planes)");

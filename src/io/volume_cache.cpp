@@ -6,12 +6,14 @@
 #include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <sstream>
+#include <vector>
 
 #include "mapped_file.h"
 
@@ -194,6 +196,45 @@ std::string volumeCacheFolder(const VolumeReadOptions& options) {
   return "";
 }
 
+std::uint64_t volumeCacheMaxBytes(const VolumeReadOptions& options) {
+  if (options.volumeCacheMaxBytes > 0) return options.volumeCacheMaxBytes;
+  if (const char* g = std::getenv("SURFWRAP_CACHE_MAX_GB"); g && *g) {
+    char* end = nullptr;
+    const double gb = std::strtod(g, &end);
+    if (end != g && *end == '\0' && gb > 0.0 && gb < 1e9) return std::uint64_t(gb * 1073741824.0);
+  }
+  return std::uint64_t(64) << 30;
+}
+
+void trimVolumeCache(const std::string& folder, const std::string& keepFile, std::uint64_t maxBytes) {
+  struct Entry {
+    fs::file_time_type used;
+    std::uint64_t bytes;
+    fs::path path;
+  };
+  std::vector<Entry> entries;
+  std::uint64_t total = 0;
+  std::error_code ec;
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    std::error_code e1, e2;
+    if (!name.ends_with(kSuffix) || !it->is_regular_file(e1)) continue;
+    const std::uint64_t bytes = it->file_size(e1);
+    const fs::file_time_type used = it->last_write_time(e2);
+    if (e1 || e2) continue;
+    total += bytes;
+    if (name != keepFile) entries.push_back({used, bytes, it->path()});
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return a.used != b.used ? a.used < b.used : a.path < b.path;
+  });
+  for (const Entry& e : entries) {
+    if (total <= maxBytes) break;
+    std::error_code rec;
+    if (fs::remove(e.path, rec)) total -= e.bytes;
+  }
+}
+
 VolumeCacheKey volumeCacheKey(const std::string& path, const std::string& readerTag) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) throwErrno("cannot stat", path);
@@ -225,6 +266,7 @@ Volume openVolumeCache(const std::string& folder, const VolumeCacheKey& key, con
   try {
     Volume v = parseCache(std::make_shared<const MappedFile>(file), key.text);
     v.sourcePath = sourcePath;
+    ::utimensat(AT_FDCWD, file.c_str(), nullptr, 0);  // a use, for trimVolumeCache (best effort)
     return v;
   } catch (const FormatError&) {
     // Damaged or foreign (e.g. a hash collision): remove it, the caller converts again.
@@ -266,8 +308,9 @@ std::string volumeCacheProblem(const std::string& folder, std::uint64_t bytes) {
   return "";
 }
 
-VolumeCacheWriter::VolumeCacheWriter(const std::string& folder, const VolumeCacheKey& key, VolumeHeader header)
-    : folder_(folder), final_(folder + "/" + key.fileName), key_(key), header_(std::move(header)) {
+VolumeCacheWriter::VolumeCacheWriter(const std::string& folder, const VolumeCacheKey& key, VolumeHeader header,
+                                     std::uint64_t maxBytes)
+    : folder_(folder), final_(folder + "/" + key.fileName), key_(key), header_(std::move(header)), maxBytes_(maxBytes) {
   if (!hostLittleEndian()) throw UnsupportedError("the volume cache needs a little-endian host");
   // The voxel offset must not depend on itself: the metadata length is fixed once known.
   const std::string meta = serialize(header_, key_.text, 0);
@@ -358,6 +401,7 @@ Volume VolumeCacheWriter::commit(const std::string& sourcePath) {
     if (name.starts_with(key_.pathPrefix) && name.ends_with(kSuffix) && name != key_.fileName) fs::remove(it->path(), rec);
   }
   removeDeadTemporaries(folder_);
+  trimVolumeCache(folder_, key_.fileName, maxBytes_);
   Volume v = openVolumeCache(folder_, key_, sourcePath);
   if (v.empty()) throw IoError("cannot map the volume cache just written: " + final_);
   return v;

@@ -62,6 +62,15 @@ Volume openVolumeCache(const std::string& folder, const VolumeCacheKey& key, con
 /// numbers: needed, free, and the folder). Creates the folder.
 std::string volumeCacheProblem(const std::string& folder, std::uint64_t bytes);
 
+/// options.volumeCacheMaxBytes, else $SURFWRAP_CACHE_MAX_GB, else 64 GiB.
+std::uint64_t volumeCacheMaxBytes(const VolumeReadOptions& options);
+
+/// Removes the least recently used cache entries of `folder` (oldest modification time; a
+/// load from the cache sets it) other than `keepFile` until the entries take at most
+/// `maxBytes`. Best effort: an entry that cannot be removed is skipped. Mapped entries stay
+/// readable by whoever maps them (the file system keeps a removed file until it is unmapped).
+void trimVolumeCache(const std::string& folder, const std::string& keepFile, std::uint64_t maxBytes);
+
 /// Free bytes for unprivileged users on the file system of `folder` (statvfs f_bavail).
 std::uint64_t freeDiskBytes(const std::string& folder);
 
@@ -72,15 +81,17 @@ std::uint64_t freeDiskBytes(const std::string& folder);
 /// uncommitted writer (error, cancel) removes the temporary file.
 class VolumeCacheWriter {
 public:
-  VolumeCacheWriter(const std::string& folder, const VolumeCacheKey& key, VolumeHeader header);
+  /// maxBytes: see trimVolumeCache (commit() trims the folder to it).
+  VolumeCacheWriter(const std::string& folder, const VolumeCacheKey& key, VolumeHeader header,
+                    std::uint64_t maxBytes = UINT64_MAX);
   ~VolumeCacheWriter();
   VolumeCacheWriter(const VolumeCacheWriter&) = delete;
   VolumeCacheWriter& operator=(const VolumeCacheWriter&) = delete;
 
   /// Writes n bytes of voxels starting `offset` bytes into the voxel array.
   void write(std::uint64_t offset, const void* data, std::size_t n);
-  /// fsync, rename to the final name, remove stale entries of the same source, and return
-  /// the mapped volume.
+  /// fsync, rename to the final name, remove stale entries of the same source and the least
+  /// recently used others beyond maxBytes, and return the mapped volume.
   Volume commit(const std::string& sourcePath);
 
   const std::string& finalPath() const { return final_; }
@@ -90,6 +101,7 @@ private:
   VolumeCacheKey key_;
   VolumeHeader header_;
   std::uint64_t voxelOffset_ = 0;
+  std::uint64_t maxBytes_ = UINT64_MAX;
   int fd_ = -1;
 };
 

@@ -2,6 +2,7 @@
 // into the native cache and memory-mapped, so neither the first nor a later load holds a
 // heap copy of the voxels; one that fits neither memory nor disk is refused with numbers.
 // The survey is written here by streaming (no python), ~190 MB, and removed afterwards.
+#include <sys/stat.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -128,13 +129,18 @@ TEST(SegyBig, ConvertedOnceThenMappedWithoutAHeapCopy) {
   for (const auto& e : fs::directory_iterator(o.volumeCacheDir)) files.push_back(e.path());
   ASSERT_EQ(files.size(), 1u);
   EXPECT_GE(fs::file_size(files[0]), voxelBytes);
-  const auto stamp = fs::last_write_time(files[0]);
+  // A conversion writes a new file and renames it over the entry (a new inode); a load from the
+  // cache only marks the entry used (its modification time, see trimVolumeCache).
+  struct stat st {};
+  ASSERT_EQ(::stat(files[0].c_str(), &st), 0);
+  const ino_t inode = st.st_ino;
 
   const std::uint64_t before2 = iotest::rssAnonBytes();
   const Volume again = readVolume(path, o);
   EXPECT_LT(iotest::rssAnonBytes(), before2 + (8ull << 20)) << "second load copied the voxels";
   spotCheck(again, s);
-  EXPECT_EQ(fs::last_write_time(files[0]), stamp) << "second load converted again";
+  ASSERT_EQ(::stat(files[0].c_str(), &st), 0);
+  EXPECT_EQ(st.st_ino, inode) << "second load converted again";
 }
 
 // A survey that fits neither in memory nor on the cache's disk: one ResourceError with

@@ -2,6 +2,7 @@
 // (tests/data/make_segy.py documents the survey: values, numbering, CDP X/Y).
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <bit>
 #include <csignal>
 #include <chrono>
@@ -12,6 +13,7 @@
 #include <iterator>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -384,6 +386,54 @@ TEST_F(SegyTest, SecondLoadMapsTheCacheAndAChangedFileIsConvertedAgain) {
   const Volume fresh = read(path, o);
   checkSurvey(fresh, true);
   EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 1u) << "stale cache entries of the same file were not removed";
+}
+
+TEST_F(SegyTest, TheCacheKeepsItsMostRecentlyUsedEntriesWithinItsLimit) {
+  // Without a limit the cache folder grows with every big file ever opened. After writing an
+  // entry the least recently used others go until the folder fits; a load from the cache
+  // counts as a use. (File times are coarse: the sleeps keep the uses apart.)
+  const std::string src = make("ieee");
+  std::string path[3];
+  for (int k = 0; k < 3; ++k) {
+    path[k] = (dir_ / ("lru-" + std::to_string(k) + ".sgy")).string();
+    fs::copy_file(src, path[k]);
+  }
+  VolumeReadOptions o;
+  o.volumeCacheMinBytes = 0;
+  o.volumeCacheDir = (dir_ / "cache-lru").string();
+  auto newEntry = [&](const std::vector<fs::path>& before) {
+    for (const auto& f : cacheFiles(o.volumeCacheDir))
+      if (std::find(before.begin(), before.end(), f) == before.end()) return f;
+    return fs::path();
+  };
+  checkSurvey(read(path[0], o), true);
+  const fs::path entry0 = newEntry({});
+  ASSERT_FALSE(entry0.empty());
+  const std::uint64_t size = fs::file_size(entry0);
+  o.volumeCacheMaxBytes = 2 * size + size / 2;  // room for two entries
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  checkSurvey(read(path[1], o), true);
+  const fs::path entry1 = newEntry({entry0});
+  ASSERT_FALSE(entry1.empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  checkSurvey(read(path[0], o), true);  // a use of entry 0: now entry 1 is the oldest
+  EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 2u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  checkSurvey(read(path[2], o), true);
+  EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 2u);
+  EXPECT_TRUE(fs::exists(entry0)) << "the recently used entry was removed";
+  EXPECT_FALSE(fs::exists(entry1)) << "the least recently used entry was kept beyond the limit";
+  // The removed one converts again, correctly, and the folder stays within its limit.
+  checkSurvey(read(path[1], o), true);
+  EXPECT_EQ(cacheFiles(o.volumeCacheDir).size(), 2u);
+  // An entry bigger than the limit on its own is still written (and the others make room).
+  o.volumeCacheMaxBytes = size / 2;
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  const auto before = cacheFiles(o.volumeCacheDir);
+  checkSurvey(read(src, o), true);
+  const auto after = cacheFiles(o.volumeCacheDir);
+  ASSERT_EQ(after.size(), 1u);
+  EXPECT_TRUE(std::find(before.begin(), before.end(), after[0]) == before.end());
 }
 
 TEST_F(SegyTest, FileRewrittenInPlaceWithItsOldMtimeIsNotServedFromTheCache) {

@@ -33,6 +33,10 @@ struct VolumeReadOptions {
   /// Cache folder; empty = $SURFWRAP_CACHE_DIR, else $XDG_CACHE_HOME/surfwrap, else
   /// ~/.cache/surfwrap.
   std::string volumeCacheDir;
+  /// Most bytes the cache folder's entries may take together: after writing an entry, the
+  /// least recently used others are removed until the rest fit (a load from the cache counts
+  /// as a use). 0 = $SURFWRAP_CACHE_MAX_GB (gigabytes, e.g. 200 or 0.5), else 64 GiB.
+  std::uint64_t volumeCacheMaxBytes = 0;
   /// Memory for one conversion pass into the cache (whole sample planes; capped at a
   /// quarter of the available memory). A bigger volume takes several passes.
   std::uint64_t volumeCacheSlabBytes = std::uint64_t(1) << 30;
