@@ -114,11 +114,8 @@ void Deformer::setState(std::span<const glm::vec3> positions, std::span<const Ve
 const std::vector<glm::vec3>& Deformer::positions() const {
   std::lock_guard<std::mutex> lock(positions3Mutex_);
   if (!positions3Valid_) {
-    const std::size_t nv = positions_.size();
-    positions3_.resize(nv);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t v = r.begin(); v < r.end(); ++v) positions3_[v] = glm::vec3(positions_[v]);
-    });
+    positions3_.resize(positions_.size());
+    parallelVertices(positions_.size(), [&](std::size_t v) { positions3_[v] = glm::vec3(positions_[v]); });
     positions3Valid_ = true;
   }
   return positions3_;
@@ -292,7 +289,7 @@ inline void transposeOut(F x, F y, F z, glm::vec4* out) {
 }
 // Eight vec3 from x, y, z: three 32-byte stores. Coordinate c of vertex k goes to float 3k + c,
 // i.e. register (3k + c) / 8, lane (3k + c) % 8: one permute per coordinate puts each value in
-// its lane, two blends per register pick the coordinates .
+// its lane, two blends per register pick the coordinates.
 inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
   const __m256 xp = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
   const __m256 yp = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));

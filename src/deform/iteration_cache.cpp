@@ -333,7 +333,7 @@ IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec4> p, 
 }
 
 namespace {
-// (x, y, z, 0) copies of vec3 positions into out[shift..], for the vec3 entry points.
+// (x, y, z, 0) copies of vec3 positions into out[shift..], for the vec3 entry points and the tail.
 void widen(std::span<const glm::vec3> p, detail::CacheVector<glm::vec4>& out, std::size_t shift = 0) {
   out.resize(p.size() + shift);
   glm::vec4* const o = out.data() + shift;
@@ -433,6 +433,7 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positio
 void IterationCache::append(std::span<const glm::vec3> positions, std::span<const VertexState> states,
                             std::span<const std::uint32_t> moved, std::span<const std::uint32_t> restated,
                             const StepStats& stats) {
+  if (keyframes_.empty()) throw ValueError("iteration cache used before reset()");
   if (positions.size() != vertexCount_) throw ValueError("mesh state size differs from the cached mesh");
   detail::CacheVector<glm::vec4> wide;
   widen(positions, wide);
