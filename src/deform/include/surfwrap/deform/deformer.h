@@ -117,7 +117,7 @@ private:
   double guardRadius_ = 0.0;
 
   // The positions of M_i as (x, y, z, 0): one 16-byte SSE load per vertex. The step keeps no
-  // (x, y, z) copy: writing one cost its first pass ~20% (positions() converts on demand).
+  // (x, y, z) copy: writing one cost its first pass 5-7% (positions() converts on demand).
   detail::HugeVector<glm::vec4> positions_;
   mutable std::vector<glm::vec3> positions3_;  // positions(), valid if positions3Valid_
   mutable bool positions3Valid_ = false;
