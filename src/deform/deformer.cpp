@@ -302,13 +302,112 @@ inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
 #include "deformer_lanes.inc"
 }  // namespace lanes_avx2
 #pragma GCC pop_options
+
+// Sixteen wide where the CPU has AVX-512 (F and DQ). Compares give all-ones lanes as in the
+// narrower widths (a mask register converted to a vector), so the kernels stay the same code.
+// GCC would contract a multiply and an add into a fused multiply-add with this target (FMA
+// comes with it), which rounds once instead of twice: the file is compiled with
+// -ffp-contract=off (src/deform/CMakeLists.txt) so every width gives the same bits.
+#define SURFWRAP_LANES_AVX512 1
+#pragma GCC push_options
+#pragma GCC target("avx2,avx512f,avx512dq")
+// GCC 12's AVX-512 headers start some conversions from _mm512_undefined_*(), which it then
+// reports as uninitialised (a false positive in the compiler's own header).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+namespace lanes_avx512 {
+constexpr int W = 16;
+using F = __m512;
+using I = __m512i;
+inline F fromMask(__mmask16 m) { return _mm512_castsi512_ps(_mm512_movm_epi32(m)); }
+inline __mmask16 toMask(F a) { return _mm512_movepi32_mask(_mm512_castps_si512(a)); }
+inline F add(F a, F b) { return _mm512_add_ps(a, b); }
+inline F sub(F a, F b) { return _mm512_sub_ps(a, b); }
+inline F mul(F a, F b) { return _mm512_mul_ps(a, b); }
+inline F div(F a, F b) { return _mm512_div_ps(a, b); }
+inline F sqrtv(F a) { return _mm512_sqrt_ps(a); }
+inline F andv(F a, F b) { return _mm512_and_ps(a, b); }
+inline F selectv(F mask, F a, F b) { return _mm512_mask_blend_ps(toMask(mask), b, a); }
+inline F cmpgt(F a, F b) { return fromMask(_mm512_cmp_ps_mask(a, b, _CMP_GT_OQ)); }
+inline F cmpge(F a, F b) { return fromMask(_mm512_cmp_ps_mask(a, b, _CMP_GE_OQ)); }
+inline F cmplt(F a, F b) { return fromMask(_mm512_cmp_ps_mask(a, b, _CMP_LT_OQ)); }
+inline F minv(F a, F b) { return _mm512_min_ps(a, b); }
+inline F maxv(F a, F b) { return _mm512_max_ps(a, b); }
+inline F set1(float x) { return _mm512_set1_ps(x); }
+inline F zerov() { return _mm512_setzero_ps(); }
+inline F loadv(const float* p) { return _mm512_loadu_ps(p); }
+inline void storev(float* p, F a) { _mm512_storeu_ps(p, a); }
+inline I cvtt(F a) { return _mm512_cvttps_epi32(a); }
+inline I set1i(std::uint32_t x) { return _mm512_set1_epi32(std::int32_t(x)); }
+inline void brickIndex(I i, I j, I k, I bx, I by, std::uint32_t* word, std::uint32_t* bit) {
+  const __m512i three = _mm512_set1_epi32(3);
+  const __m512i w = _mm512_add_epi32(
+      _mm512_srli_epi32(i, 2),
+      _mm512_mullo_epi32(bx, _mm512_add_epi32(_mm512_srli_epi32(j, 2), _mm512_mullo_epi32(by, _mm512_srli_epi32(k, 2)))));
+  const __m512i b = _mm512_or_si512(_mm512_or_si512(_mm512_and_si512(i, three), _mm512_slli_epi32(_mm512_and_si512(j, three), 2)),
+                                    _mm512_slli_epi32(_mm512_and_si512(k, three), 4));
+  _mm512_storeu_si512(word, w);
+  _mm512_storeu_si512(bit, b);
+}
+inline unsigned movemask(F a) { return unsigned(toMask(a)); }
+inline unsigned sameBitsMask(F ax, F ay, F az, F bx, F by, F bz) {
+  return unsigned(_mm512_cmpeq_epi32_mask(_mm512_castps_si512(ax), _mm512_castps_si512(bx)) &
+                  _mm512_cmpeq_epi32_mask(_mm512_castps_si512(ay), _mm512_castps_si512(by)) &
+                  _mm512_cmpeq_epi32_mask(_mm512_castps_si512(az), _mm512_castps_si512(bz)));
+}
+// Rows k, k + 4, k + 8 and k + 12 share a register; the 4 x 4 transpose runs in each quarter.
+inline void transposeIn(const float* const* r, F& x, F& y, F& z) {
+  auto quad = [&](int k) {
+    const __m512 lo = _mm512_castps256_ps512(_mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(r[k])), _mm_loadu_ps(r[k + 4]), 1));
+    const __m256 hi = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(r[k + 8])), _mm_loadu_ps(r[k + 12]), 1);
+    return _mm512_insertf32x8(lo, hi, 1);
+  };
+  const __m512 a0 = quad(0), a1 = quad(1), a2 = quad(2), a3 = quad(3);
+  const __m512 t0 = _mm512_unpacklo_ps(a0, a1), t1 = _mm512_unpacklo_ps(a2, a3);
+  const __m512 t2 = _mm512_unpackhi_ps(a0, a1), t3 = _mm512_unpackhi_ps(a2, a3);
+  x = _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+  y = _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  z = _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+}
+inline void transposeOut(F x, F y, F z, glm::vec4* out) {
+  const __m512 w = _mm512_setzero_ps();
+  const __m512 t0 = _mm512_unpacklo_ps(x, y), t1 = _mm512_unpacklo_ps(z, w);
+  const __m512 t2 = _mm512_unpackhi_ps(x, y), t3 = _mm512_unpackhi_ps(z, w);
+  const __m512 r[4] = {_mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)), _mm512_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)),
+                       _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)), _mm512_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2))};
+  for (int k = 0; k < 4; ++k) {  // register k holds rows k, k + 4, k + 8, k + 12
+    _mm_storeu_ps(&out[k].x, _mm512_extractf32x4_ps(r[k], 0)), _mm_storeu_ps(&out[k + 4].x, _mm512_extractf32x4_ps(r[k], 1));
+    _mm_storeu_ps(&out[k + 8].x, _mm512_extractf32x4_ps(r[k], 2)), _mm_storeu_ps(&out[k + 12].x, _mm512_extractf32x4_ps(r[k], 3));
+  }
+}
+// Sixteen vec3: AVX2's eight twice (halves of the registers).
+inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
+  lanes_avx2::transposeOut3(_mm512_castps512_ps256(x), _mm512_castps512_ps256(y), _mm512_castps512_ps256(z), out);
+  lanes_avx2::transposeOut3(_mm512_extractf32x8_ps(x, 1), _mm512_extractf32x8_ps(y, 1), _mm512_extractf32x8_ps(z, 1), out + 8);
+}
+#include "deformer_lanes.inc"
+
+}  // namespace lanes_avx512
+#pragma GCC diagnostic pop
+#pragma GCC pop_options
 #endif
 
-std::atomic<bool> sseLanes{false};
+std::atomic<int> laneCap{0};  // tests: the widest lanes allowed (0: any)
 bool avx2Lanes() {
 #if defined(SURFWRAP_LANES_AVX2)
   static const bool have = __builtin_cpu_supports("avx2");
-  return have && !sseLanes.load(std::memory_order_relaxed);
+  const int cap = laneCap.load(std::memory_order_relaxed);
+  return have && (cap == 0 || cap >= 8);
+#else
+  return false;
+#endif
+}
+bool avx512Lanes() {
+#if defined(SURFWRAP_LANES_AVX512)
+  static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && avx2Lanes();
+  const int cap = laneCap.load(std::memory_order_relaxed);
+  return have && (cap == 0 || cap >= 16);
 #else
   return false;
 #endif
@@ -317,11 +416,11 @@ bool avx2Lanes() {
 
 }  // namespace
 
-void detail::forceSseLanesForTesting(bool force) {
+void detail::forceLaneWidthForTesting(int maxWidth) {
 #if defined(__SSE2__)
-  sseLanes.store(force, std::memory_order_relaxed);
+  laneCap.store(maxWidth, std::memory_order_relaxed);
 #else
-  (void)force;
+  (void)maxWidth;
 #endif
 }
 
@@ -342,6 +441,9 @@ void Deformer::computeFaceNormals(const glm::vec4* positions) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, kGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     std::size_t t = r.begin();
     // Eight or four triangles at a time (the same bits as `one`), the rest one by one.
+#if defined(SURFWRAP_LANES_AVX512)
+    if (avx512Lanes()) t = lanes_avx512::faceNormals(T, P, FN, t, r.end());
+#endif
 #if defined(SURFWRAP_LANES_AVX2)
     if (avx2Lanes()) t = lanes_avx2::faceNormals(T, P, FN, t, r.end());
 #endif
@@ -784,7 +886,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
     const std::uint64_t* const bricks = targetBricks_.data();
     const std::uint32_t brickX = std::uint32_t(brickDims_.x), brickY = std::uint32_t(brickDims_.y);
-    constexpr std::size_t kChunk = 64;  // a multiple of 8
+    constexpr std::size_t kChunk = 64;  // a multiple of 16
     motionSummed = !params_.preventIntersections;
     BlockAcc* const acc = motionSummed ? blockAcc_.data() : nullptr;
     // With Prevent Intersections: each vertex's motion, for the statistics pass after the guard
@@ -819,7 +921,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
         static_assert(kChunk == kMotionChunk && kBlock % kChunk == 0);
         for (std::size_t c0 = b * kBlock; c0 < blockEnd; c0 += kChunk) {
           const std::size_t n = std::min(kChunk, blockEnd - c0);
-          const std::size_t padded = (n + 7) / 8 * 8;  // whole groups of 4 or 8 lanes
+          const std::size_t padded = (n + 15) / 16 * 16;  // whole groups of 4, 8 or 16 lanes
           // A whole chunk's lanes read the positions and normals in place and store the new
           // positions in place; a short last one copies them, padded with zeros, and its results
           // go through qs. The lanes of fixed vertices keep their position.
@@ -831,6 +933,12 @@ StepStats Deformer::pass(const PassOptions& opt) {
           // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
           gatherChunk(gin, c0, n, padded, whole, p0s, ms, counts, sums, act);
           // 2. Eqs. 3.2-3.5 and the voxel index, four or eight vertices per SIMD register.
+#if defined(SURFWRAP_LANES_AVX512)
+          if (avx512Lanes())
+            lanes_avx512::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
+                                    lanesCount, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+          else
+#endif
 #if defined(SURFWRAP_LANES_AVX2)
           if (avx2Lanes())
             lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,

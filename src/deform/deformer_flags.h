@@ -8,9 +8,10 @@ namespace surfwrap::detail {
 /// Tests only: makes step() take its per-vertex path where it would batch vertices in SIMD lanes
 /// (both must give the same bits). Set it between steps. Defined in deformer.cpp.
 void forceScalarStepForTesting(bool force);
-/// Tests only: the batched step and the face normals use four SSE2 lanes even where AVX2's eight
-/// are available (both must give the same bits). Set it between steps.
-void forceSseLanesForTesting(bool force);
+/// Tests only: the batched step and the face normals use lanes at most `maxWidth` floats wide
+/// (4: SSE2, 8: AVX2, 16: AVX-512; 0: the widest the CPU has), all of which must give the same
+/// bits. Set it between steps.
+void forceLaneWidthForTesting(int maxWidth);
 bool scalarStepForced();
 
 constexpr std::uint8_t kMoved = 1, kSnapped = 2, kStateChanged = 4, kReverted = 8, kReleased = 16;

@@ -1,6 +1,6 @@
-// step() runs the thesis model eight (AVX2) or four (SSE2) vertices at a time in SIMD lanes and
-// computes the normals as many triangles at a time; the per-vertex path (kept for the fold
-// guard) is the reference. All three must give the same bits for every parameter the batched
+// step() runs the thesis model sixteen (AVX-512), eight (AVX2) or four (SSE2) vertices at a time
+// in SIMD lanes and computes the normals as many triangles at a time; the per-vertex path (kept
+// for the fold guard) is the reference. All of them must give the same bits for every parameter the batched
 // path handles: positions, states, changed lists and statistics, step after step, and for
 // Tighten Mesh.
 #include <gtest/gtest.h>
@@ -23,9 +23,9 @@ struct ForceScalar {
   ForceScalar() { detail::forceScalarStepForTesting(true); }
   ~ForceScalar() { detail::forceScalarStepForTesting(false); }
 };
-struct ForceSse {
-  ForceSse() { detail::forceSseLanesForTesting(true); }
-  ~ForceSse() { detail::forceSseLanesForTesting(false); }
+struct ForceLaneWidth {  // at most this many floats per SIMD register
+  explicit ForceLaneWidth(int width) { detail::forceLaneWidthForTesting(width); }
+  ~ForceLaneWidth() { detail::forceLaneWidthForTesting(0); }
 };
 
 struct Case {
@@ -126,24 +126,31 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
     const TriMesh basis = basisFor(c);
     Deformer batched(basis, dome_->volume, *labels_, c.params);
     Deformer sse(basis, dome_->volume, *labels_, c.params);
+    Deformer avx2(basis, dome_->volume, *labels_, c.params);  // where the CPU has wider lanes
     Deformer scalar(basis, dome_->volume, *labels_, c.params);
     std::size_t fixedSeen = 0, snappedSeen = 0, releasedSeen = 0, revertedSeen = 0;
     for (int s = 0; s < 60; ++s) {
       const StepStats a = batched.step();
-      StepStats b, d;
+      StepStats b, d, e;
       {
         ForceScalar force;
         b = scalar.step();
       }
       {
-        ForceSse force;
+        ForceLaneWidth force(4);
         d = sse.step();
+      }
+      {
+        ForceLaneWidth force(8);
+        e = avx2.step();
       }
       const std::string where = c.name + ", step " + std::to_string(s + 1);
       expectSameStats(a, b, where);
       expectSameStats(d, b, where + " (SSE2 lanes)");
+      expectSameStats(e, b, where + " (at most AVX2 lanes)");
       ASSERT_TRUE(sameState(batched, scalar)) << where;
       ASSERT_TRUE(sameState(sse, scalar)) << where << " (SSE2 lanes)";
+      ASSERT_TRUE(sameState(avx2, scalar)) << where << " (at most AVX2 lanes)";
       fixedSeen = std::max(fixedSeen, std::size_t(a.fixedFraction * double(basis.positions.size())));
       snappedSeen += a.snapped;
       releasedSeen += a.released;
