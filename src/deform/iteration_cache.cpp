@@ -77,7 +77,7 @@ inline std::uint8_t* putVarint(std::uint8_t* p, std::uint32_t x) {
 // written with 4-byte stores (the caller guarantees 13 writable bytes at p): no branches, where
 // three varints cost most of the encoder's time. Decoding reads 4 bytes per value, so a delta's
 // code ends with kCodePadding spare bytes.
-constexpr std::size_t kCodePadding = 4;
+constexpr std::size_t kCodePadding = 8;  // also for the groups' 8-byte loads (getGroup)
 inline std::uint8_t* putResiduals(std::uint8_t* p, std::uint32_t z0, std::uint32_t z1, std::uint32_t z2) {
   auto bytes = [](std::uint32_t z) { return (unsigned(std::bit_width(z | 1u)) + 7u) >> 3; };  // 1..4
   const unsigned n0 = bytes(z0), n1 = bytes(z1), n2 = bytes(z2);
@@ -109,6 +109,92 @@ inline void getResiduals(const std::uint8_t*& p, std::uint32_t z[3]) {
   }
 }
 
+// Eight consecutive entries of a run as one group: a 16-bit header with a 4-bit size code per
+// coordinate, then per coordinate its eight zigzags. Code 0..8: they fit in that many bits
+// (the bit width of the largest), packed in `code` bytes, value k at bits [k code, (k + 1) code),
+// least significant bit first. Code 9, 10, 11: they take 2, 3, 4 bytes each, written whole in
+// turn. Smooth motion leaves residuals of a few bits: ~1.7 bytes per entry where one entry alone
+// takes 4.
+constexpr std::size_t kGroup = 8;
+constexpr std::size_t kMaxGroupBytes = 2 + 3 * 32;
+inline unsigned sizeCode(std::uint32_t any) {  // any: the OR of the eight values
+  const unsigned w = unsigned(std::bit_width(any));
+  return w <= 8 ? w : 7u + (w + 7u) / 8u;
+}
+inline unsigned codedBytes(unsigned code) { return code <= 8 ? code : 8 * (code - 7); }  // of the eight
+// Eight values below 2^w, w <= 8, one per byte of x (value k in byte k): the 8w bits of the
+// group's packing, as the low bits of the result.
+inline std::uint64_t packBytes(std::uint64_t x, unsigned w) {
+  constexpr std::uint64_t k16 = 0x00FF00FF00FF00FFull, k32 = 0x0000FFFF0000FFFFull;
+  const std::uint64_t t = (x & k16) | (((x >> 8) & k16) << w);          // pairs in 16-bit lanes
+  const std::uint64_t u = (t & k32) | (((t >> 16) & k32) << (2 * w));   // fours in 32-bit lanes
+  return (u & 0xFFFFFFFFull) | ((u >> 32) << (4 * w));                 // eight
+}
+inline std::uint64_t unpackBytes(std::uint64_t r, unsigned w) {  // the inverse (r: 8w valid bits)
+  auto mask = [](unsigned bits) { return bits >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << bits) - 1u; };
+  r &= mask(8 * w);
+  const std::uint64_t m4 = mask(4 * w), m2 = mask(2 * w) * 0x0000000100000001ull, m1 = mask(w) * 0x0001000100010001ull;
+  const std::uint64_t u = (r & m4) | ((r >> (4 * w)) << 32);
+  const std::uint64_t t = (u & m2) | (((u >> (2 * w)) & m2) << 16);
+  return (t & m1) | (((t >> w) & m1) << 8);
+}
+// One coordinate's eight values packed as `code` says; writes codedBytes(code) bytes, and up to
+// 8 past them.
+inline std::uint8_t* packValues(std::uint8_t* out, const std::uint32_t* z, unsigned code) {
+  if (code <= 8) {
+    std::uint64_t x = 0;
+    for (unsigned k = 0; k < kGroup; ++k) x |= std::uint64_t(z[k]) << (8 * k);
+    const std::uint64_t r = packBytes(x, code);
+    for (unsigned k = 0; k < 8; ++k) out[k] = std::uint8_t(r >> (8 * k));  // little-endian on every host
+    return out + code;
+  }
+  const unsigned bytes = code - 7;
+  for (unsigned k = 0; k < kGroup; ++k)
+    for (unsigned b = 0; b < bytes; ++b) *out++ = std::uint8_t(z[k] >> (8 * b));
+  return out;
+}
+// A group from its 3 x 8 zigzags (z[c][k]: coordinate c of entry k). Writes at most
+// kMaxGroupBytes + 8 bytes at out.
+inline std::uint8_t* putGroup(std::uint8_t* out, const std::uint32_t z[3][kGroup]) {
+  unsigned code[3];
+  for (int c = 0; c < 3; ++c) {
+    std::uint32_t any = 0;
+    for (unsigned k = 0; k < kGroup; ++k) any |= z[c][k];
+    code[c] = sizeCode(any);
+  }
+  const unsigned header = code[0] | code[1] << 4 | code[2] << 8;
+  out[0] = std::uint8_t(header), out[1] = std::uint8_t(header >> 8);
+  out += 2;
+  for (int c = 0; c < 3; ++c) out = packValues(out, z[c], code[c]);
+  return out;
+}
+// Reads a group into z[c][k]; reads up to 8 bytes past its end (kCodePadding).
+inline void getGroup(const std::uint8_t*& p, std::uint32_t z[3][kGroup]) {
+  const unsigned header = unsigned(p[0]) | unsigned(p[1]) << 8;
+  p += 2;
+  auto load64 = [](const std::uint8_t* q) {
+    std::uint64_t x = 0;
+    if constexpr (std::endian::native == std::endian::little) {
+      std::memcpy(&x, q, 8);
+    } else {
+      for (unsigned k = 0; k < 8; ++k) x |= std::uint64_t(q[k]) << (8 * k);
+    }
+    return x;
+  };
+  for (int c = 0; c < 3; ++c) {
+    const unsigned code = (header >> (4 * c)) & 15u;
+    if (code <= 8) {
+      const std::uint64_t x = unpackBytes(load64(p), code);
+      for (unsigned k = 0; k < kGroup; ++k) z[c][k] = std::uint32_t((x >> (8 * k)) & 0xFFu);
+    } else {
+      const unsigned bytes = code - 7;
+      const std::uint32_t mask = bytes == 4 ? 0xFFFFFFFFu : (1u << (8 * bytes)) - 1u;
+      for (unsigned k = 0; k < kGroup; ++k) z[c][k] = std::uint32_t(load64(p + k * bytes)) & mask;
+    }
+    p += codedBytes(code);
+  }
+}
+
 std::uint32_t readVarint(const std::uint8_t*& p) {
   std::uint32_t x = *p++;
   if (x < 0x80u) return x;
@@ -134,37 +220,15 @@ struct PredictRule {
 #if defined(SURFWRAP_CACHE_AVX2)
 std::atomic<bool> scalarEncoder{false};
 
-// For each tag (byte counts - 1 of the three values, 2 bits each): the byte shuffle that packs a
-// record (tag, z0, z1, z2 as little-endian 32-bit values) into putResiduals' layout, and the
-// packed length.
-struct PackShuffle {
-  alignas(16) std::uint8_t mask[64][16];
-  std::uint8_t length[64];
-};
-constexpr PackShuffle makePackShuffle() {
-  PackShuffle p{};
-  for (unsigned t = 0; t < 64; ++t) {
-    unsigned o = 0;
-    p.mask[t][o++] = 0;  // the tag
-    for (unsigned a = 0; a < 3; ++a)
-      for (unsigned b = 0; b <= ((t >> (2 * a)) & 3u); ++b) p.mask[t][o++] = std::uint8_t(4 * (a + 1) + b);
-    p.length[t] = std::uint8_t(o);
-    for (; o < 16; ++o) p.mask[t][o] = 0x80;  // zero
-  }
-  return p;
-}
-constexpr PackShuffle kPackShuffle = makePackShuffle();
-
 __attribute__((target("avx2"))) inline __m256i load(const void* records, int k) {
   return _mm256_loadu_si256(static_cast<const __m256i*>(records) + k);
 }
 
-// Eight entries of one run (vertices v, v + 1, ..., v + 7) at once, the same bytes as eight
-// calls of the per-entry code in encodeChunk: the bit changes, residuals, zigzags and byte
-// counts in AVX2 lanes, then per entry the tag and the low bytes (putResiduals' layout). The
-// lanes hold the entries in the order 0 2 4 6 1 3 5 7, the order a 4 x 4 transpose of the
-// records gives. The tail advances as in the per-entry code. Writes at most
-// 7 x 13 + 16 bytes at out (each entry's store is 16 bytes).
+// A group of one run (vertices v, v + 1, ..., v + 7) in AVX2 lanes, the same bytes as the
+// portable code in encodeChunk (putGroup): the bit changes, residuals and zigzags eight at a
+// time, then the group's widths and packing. The lanes hold the entries in the order
+// 0 2 4 6 1 3 5 7, the order a 4 x 4 transpose of the records gives. The tail advances as in
+// the per-entry code. Writes at most kMaxGroupBytes + 8 bytes at out.
 __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec4* positions, glm::vec4* tailPos,
                                                           IterationCache::Predictor* tailPred, std::uint32_t v,
                                                           const PredictRule& rule, std::uint32_t step,
@@ -192,36 +256,48 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec4* posit
   const __m256i cx = _mm256_sub_epi32(qx, tx), cy = _mm256_sub_epi32(qy, ty), cz = _mm256_sub_epi32(qz, tz);
   const __m256i use = _mm256_and_si256(_mm256_set1_epi32(rule.chain ? -1 : 0),
                                        _mm256_cmpeq_epi32(os, _mm256_set1_epi32(std::int32_t(rule.previous))));
-  const __m256i sign = _mm256_set1_epi32(std::int32_t(0x80000000u));
-  const __m256i t1 = _mm256_set1_epi32(std::int32_t(0x800000FFu)), t2 = _mm256_set1_epi32(std::int32_t(0x8000FFFFu)),
-                t3 = _mm256_set1_epi32(std::int32_t(0x80FFFFFFu));
-  auto code = [&](__m256i change, __m256i old, __m256i& zig) __attribute__((target("avx2"))) {
+  auto zigzagOf = [&](__m256i change, __m256i old) __attribute__((target("avx2"))) {
     const __m256i r = _mm256_sub_epi32(change, _mm256_and_si256(old, use));
-    zig = _mm256_xor_si256(_mm256_slli_epi32(r, 1), _mm256_srai_epi32(r, 31));
-    const __m256i u = _mm256_xor_si256(zig, sign);  // unsigned order as signed
-    return _mm256_sub_epi32(_mm256_setzero_si256(), _mm256_add_epi32(_mm256_add_epi32(_mm256_cmpgt_epi32(u, t1), _mm256_cmpgt_epi32(u, t2)),
-                                                                      _mm256_cmpgt_epi32(u, t3)));  // byte count - 1
+    return _mm256_xor_si256(_mm256_slli_epi32(r, 1), _mm256_srai_epi32(r, 31));
   };
-  __m256i zx, zy, zz;
-  const __m256i nx = code(cx, ox, zx), ny = code(cy, oy, zy), nz = code(cz, oz, zz);
-  const __m256i tag = _mm256_or_si256(_mm256_or_si256(nx, _mm256_slli_epi32(ny, 2)), _mm256_slli_epi32(nz, 4));
-  // Per entry a 16-byte record (tag, z0, z1, z2) as 32-bit values: a 4 x 4 transpose in each
-  // 128-bit half puts entries 0 and 1 in r[0], 2 and 3 in r[1], ... (low half first). One byte
-  // shuffle per entry then keeps the tag and each value's low bytes: one 16-byte store, where
-  // byte-by-byte stores cost most of the encoder's instructions.
-  const __m256i e0 = _mm256_unpacklo_epi32(tag, zx), e1 = _mm256_unpacklo_epi32(zy, zz);
-  const __m256i e2 = _mm256_unpackhi_epi32(tag, zx), e3 = _mm256_unpackhi_epi32(zy, zz);
-  const __m256i r[4] = {_mm256_unpacklo_epi64(e0, e1), _mm256_unpackhi_epi64(e0, e1), _mm256_unpacklo_epi64(e2, e3),
-                        _mm256_unpackhi_epi64(e2, e3)};
-  auto put = [&](__m128i record) __attribute__((target("avx2"))) {
-    const unsigned t = unsigned(_mm_cvtsi128_si32(record)) & 63u;
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out),
-                     _mm_shuffle_epi8(record, _mm_load_si128(reinterpret_cast<const __m128i*>(kPackShuffle.mask[t]))));
-    out += kPackShuffle.length[t];
+  const __m256i zx = zigzagOf(cx, ox), zy = zigzagOf(cy, oy), zz = zigzagOf(cz, oz);
+  // The group (putGroup's bytes): each coordinate's size code from the OR of its lanes. Up to 8
+  // bits (nearly every coordinate of a smooth wrap) the lanes' low bytes are packed with shifts
+  // (the portable packBytes); wider values are the low bytes of each lane in vertex order.
+  auto codeOf = [](__m256i z) __attribute__((target("avx2"))) {
+    __m128i o = _mm_or_si128(_mm256_castsi256_si128(z), _mm256_extracti128_si256(z, 1));
+    o = _mm_or_si128(o, _mm_shuffle_epi32(o, 0x4E));
+    o = _mm_or_si128(o, _mm_shuffle_epi32(o, 0xB1));
+    return sizeCode(std::uint32_t(_mm_cvtsi128_si32(o)));
   };
-  for (int k = 0; k < 4; ++k) {
-    put(_mm256_castsi256_si128(r[k]));
-    put(_mm256_extracti128_si256(r[k], 1));
+  const unsigned code[3] = {codeOf(zx), codeOf(zy), codeOf(zz)};
+  const std::uint16_t header = std::uint16_t(code[0] | code[1] << 4 | code[2] << 8);
+  std::memcpy(out, &header, 2);
+  out += 2;
+  const __m256i lowBytes = _mm256_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1,  //
+                                            0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+  // Per byte count 2, 3, 4: the low bytes of each of a half's four dwords, packed.
+  alignas(16) static constexpr std::int8_t kWide[3][16] = {
+      {0, 1, 4, 5, 8, 9, 12, 13, -1, -1, -1, -1, -1, -1, -1, -1},
+      {0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1},
+      {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15}};
+  const __m256i zs[3] = {zx, zy, zz};
+  for (int c = 0; c < 3; ++c) {
+    if (code[c] <= 8) {
+      // Lanes 0 2 4 6 | 1 3 5 7: their low bytes, interleaved, are entries 0..7 in order.
+      const __m256i b = _mm256_shuffle_epi8(zs[c], lowBytes);
+      const std::uint64_t x = std::uint64_t(_mm_cvtsi128_si64(_mm_unpacklo_epi8(_mm256_castsi256_si128(b), _mm256_extracti128_si256(b, 1))));
+      const std::uint64_t r = packBytes(x, code[c]);
+      std::memcpy(out, &r, 8);
+      out += code[c];
+    } else {
+      const unsigned bytes = code[c] - 7;
+      const __m256i inOrder = _mm256_permutevar8x32_epi32(zs[c], _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+      const __m128i shuffle = _mm_load_si128(reinterpret_cast<const __m128i*>(kWide[bytes - 2]));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_shuffle_epi8(_mm256_castsi256_si128(inOrder), shuffle));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 4 * bytes), _mm_shuffle_epi8(_mm256_extracti128_si256(inOrder, 1), shuffle));
+      out += 8 * bytes;
+    }
   }
   // The tail: the new positions as they came, and the records (change, step).
   __m256i* const tp = reinterpret_cast<__m256i*>(&tailPos[v]);
@@ -239,11 +315,14 @@ __attribute__((target("avx2"))) std::uint8_t* encodeEight(const glm::vec4* posit
 #endif
 
 // One chunk of moved entries [k0, k1): runs of consecutive indices (varint skip, varint
-// length - 1), then per vertex the three zigzags of (bit change - predicted change) as
-// putResiduals writes them, from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
+// length - 1), each followed by the three zigzags of (bit change - predicted change) of its
+// vertices: its whole groups of eight (putGroup), then the rest one by one (putResiduals),
+// from `out` on. Once more than `limit` bytes are written the chunk will be stored raw: the
 // encoding stops there and returns nullptr. Either way the tail (positions, change, stamp)
 // advances to the new state. `out` needs limit + kMaxOvershoot writable bytes.
-constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + 7 * 13 + 16;  // a run header and its store's slack, eight entries
+// A run header and its store's slack, then a group and its last store's slack (more than one
+// entry and its 16-byte store).
+constexpr std::size_t kMaxOvershoot = 2 * 5 + 8 + kMaxGroupBytes + 8;
 std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std::size_t keyframeStep,
                           std::span<const glm::vec4> positions, std::span<const std::uint32_t> moved, glm::vec4* tailPos,
                           IterationCache::Predictor* tailPred, std::uint8_t* out, std::size_t limit) {
@@ -265,16 +344,8 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       out = putVarint(out, start - prev - 1u);
       out = putVarint(out, std::uint32_t(len - 1));
     }
-    std::uint32_t v = start;
-#if defined(SURFWRAP_CACHE_AVX2)
-    static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
-    if (cpuHasAvx2 && !scalarEncoder.load(std::memory_order_relaxed))
-      for (; coding && v + 8 <= start + std::uint32_t(len); v += 8) {
-        out = encodeEight(positions.data(), tailPos, tailPred, v, rule, std::uint32_t(step), out);
-        coding = out <= end;  // out only grows: the same decision as after each entry
-      }
-#endif
-    for (; v < start + std::uint32_t(len); ++v) {
+    // Entry v's zigzags into z[0..2], and the tail advanced to its new state.
+    auto entry = [&](std::uint32_t v, std::uint32_t* z, std::size_t stride) __attribute__((always_inline)) {
 #if defined(__SSE2__)
       // The three bit changes, their residuals and zigzags in SSE lanes; the predictor record
       // (change, stamp) is one 16-byte store.
@@ -283,13 +354,10 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       const __m128i old = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&tailPred[v]));
       const __m128i pred =
           _mm_and_si128(_mm_and_si128(old, chainMask), _mm_cmpeq_epi32(_mm_shuffle_epi32(old, 0xFF), previousV));
-      if (coding) {
-        const __m128i r = _mm_sub_epi32(change, pred);
-        alignas(16) std::uint32_t z[4];
-        _mm_store_si128(reinterpret_cast<__m128i*>(z), _mm_xor_si128(_mm_slli_epi32(r, 1), _mm_srai_epi32(r, 31)));
-        out = putResiduals(out, z[0], z[1], z[2]);
-        coding = out <= end;
-      }
+      const __m128i r = _mm_sub_epi32(change, pred);
+      alignas(16) std::uint32_t zz[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(zz), _mm_xor_si128(_mm_slli_epi32(r, 1), _mm_srai_epi32(r, 31)));
+      z[0] = zz[0], z[stride] = zz[1], z[2 * stride] = zz[2];
       _mm_storeu_si128(reinterpret_cast<__m128i*>(&tailPos[v]), q);
       _mm_storeu_si128(reinterpret_cast<__m128i*>(&tailPred[v]),
                        _mm_or_si128(_mm_and_si128(change, _mm_setr_epi32(-1, -1, -1, 0)), _mm_setr_epi32(0, 0, 0, std::int32_t(std::uint32_t(step)))));
@@ -299,15 +367,37 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       const glm::vec4 q = positions[v];
       glm::ivec3 change;
       for (int a = 0; a < 3; ++a) change[a] = std::int32_t(bitsOf(q[a]) - bitsOf(tailPos[v][a]));
-      if (coding) {
-        std::uint32_t z[3];
-        for (int a = 0; a < 3; ++a) z[a] = zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a])));
-        out = putResiduals(out, z[0], z[1], z[2]);
-        coding = out <= end;
-      }
+      for (int a = 0; a < 3; ++a) z[a * stride] = zigzag(std::int32_t(std::uint32_t(change[a]) - std::uint32_t(pred[a])));
       tailPos[v] = q;
       tailPred[v] = {change, std::uint32_t(step)};
 #endif
+    };
+    // Whole groups of eight entries, then the rest one by one (tag and bytes, putResiduals).
+    // Once the chunk is over its limit nothing more is written, but the tail still advances.
+    const std::uint32_t runEnd = start + std::uint32_t(len);
+    std::uint32_t v = start;
+#if defined(SURFWRAP_CACHE_AVX2)
+    static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
+    if (cpuHasAvx2 && !scalarEncoder.load(std::memory_order_relaxed))
+      for (; coding && v + kGroup <= runEnd; v += kGroup) {
+        out = encodeEight(positions.data(), tailPos, tailPred, v, rule, std::uint32_t(step), out);
+        coding = out <= end;  // out only grows: the same decision as the portable code's
+      }
+#endif
+    for (; coding && v + kGroup <= runEnd; v += kGroup) {
+      std::uint32_t z[3][kGroup];
+      for (std::uint32_t e = 0; e < kGroup; ++e) entry(v + e, &z[0][e], kGroup);
+      out = putGroup(out, z);
+      coding = out <= end;
+    }
+    const std::uint32_t groupsEnd = start + std::uint32_t(len / kGroup * kGroup);
+    for (; v < runEnd; ++v) {
+      std::uint32_t z[3];
+      entry(v, z, 1);
+      if (coding && v >= groupsEnd) {
+        out = putResiduals(out, z[0], z[1], z[2]);
+        coding = out <= end;
+      }
     }
     prev = start + std::uint32_t(len) - 1u;
     k += len;
@@ -315,6 +405,32 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
   return coding ? out : nullptr;
 }
 }  // namespace
+
+std::uint8_t* IterationCache::CodeArena::allocate(std::size_t n, std::size_t blockBytes, std::size_t& block) {
+  if (blocks_.empty() || blocks_.back().capacity - blocks_.back().used < n) {
+    const std::size_t capacity = std::max(blockBytes, n);
+    blocks_.reserve(blocks_.size() + 1);  // no throw between the allocation and the push
+    blocks_.push_back({static_cast<std::uint8_t*>(detail::allocateHugeBlock(capacity)), capacity, 0});
+  }
+  Block& b = blocks_.back();
+  block = blocks_.size() - 1;
+  std::uint8_t* const p = b.data + b.used;
+  b.used += n;
+  return p;
+}
+
+void IterationCache::CodeArena::rewind(std::size_t block, const std::uint8_t* end) {
+  while (blocks_.size() > block + 1) {
+    detail::freeHugeBlock(blocks_.back().data, blocks_.back().capacity);
+    blocks_.pop_back();
+  }
+  blocks_.back().used = std::size_t(end - blocks_.back().data);
+}
+
+void IterationCache::CodeArena::clear() {
+  for (const Block& b : blocks_) detail::freeHugeBlock(b.data, b.capacity);
+  blocks_.clear();
+}
 
 IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec4> p, std::span<const VertexState> st)
     : step(s), vertices(p.size()) {
@@ -358,6 +474,7 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   widen(positions, tail_.positions, Tail::kShift);
   keyframes_.clear();
   deltas_.clear();
+  arena_.clear();
   stats_.clear();
   keyframes_.emplace_back(0, std::span<const glm::vec4>(tail_.pos(), vertexCount_), states);
   deltas_.emplace_back();
@@ -413,8 +530,12 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positio
     }
   });
   for (std::size_t c = 0; c < nc; ++c) offset[c + 1] += offset[c];
-  d.code.resize(offset[nc] + kCodePadding);
-  std::memset(d.code.data() + offset[nc], 0, kCodePadding);
+  d.codeBytes = offset[nc] + kCodePadding;
+  // Arena blocks of ~32 bytes per vertex (2-32 MB): about ten dense deltas each.
+  const std::size_t blockBytes = std::clamp<std::size_t>(32 * vertexCount_, std::size_t(2) << 20, std::size_t(32) << 20);
+  std::uint8_t* const code = arena_.allocate(d.codeBytes, blockBytes, d.arenaBlock);
+  d.code = code;
+  std::memset(code + offset[nc], 0, kCodePadding);
   d.chunks.resize(nc);
   // On one thread: the copy is what first touches the delta's fresh pages, and on this VM two
   // threads faulting in the same address space at once took 1-3x the time of one (the
@@ -423,9 +544,9 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positio
     const std::size_t n = start[c + 1] - start[c];
     d.chunks[c] = {moved[start[c]], std::uint32_t(n) | (raw[c] ? kRawChunk : 0u), offset[c]};
     if (raw[c])
-      writeRawChunk(start[c], start[c + 1], positions, moved, d.code.data() + offset[c]);
+      writeRawChunk(start[c], start[c + 1], positions, moved, code + offset[c]);
     else
-      std::memcpy(d.code.data() + offset[c], encodeScratch_.data() + kMaxCodedBytesPerEntry * start[c] + kMaxOvershoot * c,
+      std::memcpy(code + offset[c], encodeScratch_.data() + kMaxCodedBytesPerEntry * start[c] + kMaxOvershoot * c,
                   offset[c + 1] - offset[c]);
   }
 }
@@ -490,6 +611,12 @@ void IterationCache::truncate(std::size_t last) {
   checkStep(last);
   stats_.resize(last + 1);
   deltas_.resize(last + 1);
+  // The arena keeps the codes up to the last kept delta's (the next one's start there).
+  auto coded = std::find_if(deltas_.rbegin(), deltas_.rend(), [](const Delta& d) { return d.code != nullptr; });
+  if (coded == deltas_.rend())
+    arena_.clear();
+  else
+    arena_.rewind(coded->arenaBlock, coded->code + coded->codeBytes);
   while (keyframes_.back().step > last) keyframes_.pop_back();
   entriesSinceKeyframe_ = 0;
   for (std::size_t s = keyframes_.back().step + 1; s <= last; ++s)
@@ -541,7 +668,7 @@ void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions,
       auto c = std::lower_bound(d.chunks.begin(), d.chunks.end(), lo,
                                 [](const Chunk& ch, std::uint32_t x) { return ch.firstVertex < x; });
       for (; c != d.chunks.end() && c->firstVertex < hi; ++c) {
-        const std::uint8_t* p = d.code.data() + c->offset;
+        const std::uint8_t* p = d.code + c->offset;
         if (c->count & kRawChunk) {
           const std::uint32_t n = c->count & ~kRawChunk, base = c->firstVertex & ~((1u << kBlockShift) - 1u);
           for (std::uint32_t k = 0; k < n; ++k) {
@@ -561,17 +688,27 @@ void IterationCache::decode(std::size_t step, std::vector<glm::vec3>& positions,
         for (std::uint32_t left = c->count; left > 0;) {
           const std::uint32_t first = prev + 1u + readVarint(p);
           const std::uint32_t len = readVarint(p) + 1u;
-          for (std::uint32_t v = first; v < first + len; ++v) {
+          auto apply = [&](std::uint32_t v, std::uint32_t z0, std::uint32_t z1, std::uint32_t z2) {
             const Predictor old = tq[v];
             const glm::ivec3 pred = rule(old.stamp) ? old.change : glm::ivec3(0);
+            const std::uint32_t z[3] = {z0, z1, z2};
             glm::ivec3 change;
-            std::uint32_t z[3];
-            getResiduals(p, z);
             for (int a = 0; a < 3; ++a) {
               change[a] = std::int32_t(std::uint32_t(unzigzag(z[a])) + std::uint32_t(pred[a]));
               out[v][a] = std::bit_cast<float>(bitsOf(out[v][a]) + std::uint32_t(change[a]));
             }
             tq[v] = {change, std::uint32_t(s)};
+          };
+          std::uint32_t v = first;
+          for (; v + kGroup <= first + len; v += kGroup) {
+            std::uint32_t z[3][kGroup];
+            getGroup(p, z);
+            for (std::uint32_t e = 0; e < kGroup; ++e) apply(v + e, z[0][e], z[1][e], z[2][e]);
+          }
+          for (; v < first + len; ++v) {
+            std::uint32_t z[3];
+            getResiduals(p, z);
+            apply(v, z[0], z[1], z[2]);
           }
           prev = first + len - 1u;
           left -= len;

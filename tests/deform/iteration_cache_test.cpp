@@ -103,9 +103,10 @@ TEST(IterationCacheTest, CompactDeltasRebuildEveryStateExactlyAtAnyThreadCount) 
   }
 }
 
-TEST(IterationCacheTest, SmoothMotionCostsAboutThreeBytesPerMovedVertex) {
-  // Every vertex moves by the same small amount each step (the steady state of a wrap):
-  // the bit change repeats, so each delta holds ~one byte per coordinate, not 16 bytes.
+TEST(IterationCacheTest, SmoothMotionCostsAboutOneBytePerMovedVertex) {
+  // Every vertex moves by the same small amount each step (the steady state of a wrap): the bit
+  // change repeats up to an ulp or so, so eight consecutive vertices' residuals pack into a
+  // group of a few bits per coordinate, not 16 bytes per vertex (4 one by one).
   const std::size_t nv = 50000;
   std::vector<glm::vec3> pos(nv);
   for (std::size_t v = 0; v < nv; ++v) pos[v] = glm::vec3(100.0f + float(v % 200), 50.0f + float(v / 200) * 0.2f, 40.0f);
@@ -122,7 +123,7 @@ TEST(IterationCacheTest, SmoothMotionCostsAboutThreeBytesPerMovedVertex) {
   }
   EXPECT_EQ(cache.keyframeCount(), 1u);
   const double perVertexStep = double(cache.bytes() - before) / (10.0 * double(nv));
-  EXPECT_LT(perVertexStep, 4.5);  // measured ~3.2 (the first step has no predictor)
+  EXPECT_LT(perVertexStep, 1.2) << perVertexStep;  // measured 0.77 (the first step has no predictor)
   std::vector<glm::vec3> p;
   cache.positionsAt(cache.size() - 1, p);
   EXPECT_TRUE(sameBits(p, pos));
@@ -161,10 +162,11 @@ TEST(IterationCacheTest, IrregularAndSmoothMotionInTheSameStepRebuildExactly) {
   }
 }
 
-TEST(IterationCacheTest, EightWideAndOneByOneEncodersWriteTheSameBytes) {
-  // Where AVX2 is available the encoder codes runs eight entries at a time: the same bytes as
-  // the per-entry code (the size after every append, every state rebuilt), over runs of every
-  // length and alignment, predictor hits and misses, raw chunks and keyframes.
+TEST(IterationCacheTest, Avx2AndPortableEncodersWriteTheSameBytes) {
+  // Where AVX2 is available the encoder codes each group of eight entries in AVX2 lanes: the
+  // same bytes as the portable code (the size after every append, every state rebuilt), over
+  // runs of every length and alignment, residuals of every size (bit-packed groups and groups
+  // of 2, 3 and 4 bytes per value), predictor hits and misses, raw chunks and keyframes.
   const std::size_t nv = 20011;
   auto run = [&](bool oneByOne) {
     detail::forceScalarCacheEncoderForTesting(oneByOne);
@@ -182,6 +184,15 @@ TEST(IterationCacheTest, EightWideAndOneByOneEncodersWriteTheSameBytes) {
       if (s % 3 == 0) {  // everything moves smoothly: long runs, predicted
         for (std::size_t v = 0; v < nv; ++v) pos[v] += glm::vec3(0.01f, -0.02f * float(v % 3), 0.005f);
         cache.append(pos, st, all, {}, StepStats{});
+      } else if (s % 3 == 1 && s > 12) {
+        // Everything jitters, with a different amplitude per group of eight (2^-2 .. 2^-22):
+        // residuals of every width, so groups of every size code.
+        std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+        for (std::size_t v = 0; v < nv; ++v) {
+          const float amp = std::ldexp(1.0f, -(2 + 4 * int((v / 8) % 6)));
+          pos[v] += amp * glm::vec3(unit(rng), unit(rng), unit(rng));
+        }
+        cache.append(pos, st, all, {}, StepStats{});
       } else {
         stepOnce(rng, s, pos, st, moved, restated);
         cache.append(pos, st, moved, restated, StepStats{});
@@ -192,7 +203,7 @@ TEST(IterationCacheTest, EightWideAndOneByOneEncodersWriteTheSameBytes) {
     std::vector<glm::vec3> p;
     for (std::size_t s = 0; s < truth.size(); ++s) {
       cache.positionsAt(s, p);
-      EXPECT_TRUE(sameBits(p, truth[s])) << "step " << s << (oneByOne ? ", one by one" : ", eight wide");
+      EXPECT_TRUE(sameBits(p, truth[s])) << "step " << s << (oneByOne ? ", portable" : ", AVX2");
     }
     detail::forceScalarCacheEncoderForTesting(false);
     return sizes;

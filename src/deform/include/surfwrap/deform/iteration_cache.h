@@ -10,9 +10,11 @@
 //
 // A delta stores each moved vertex's new position losslessly as the change of its float bits
 // relative to the vertex's change in the previous step (a smooth motion repeats itself): three
-// zigzag residuals behind a tag byte with their byte counts, ~3-5 bytes per moved vertex instead
-// of 16. Fresh memory is what an append costs on a VM (first-touch page faults 0.05-3 ns per
-// byte here, huge pages at the low end), so bytes are time.
+// zigzag residuals, for eight consecutive moved vertices at a time packed in as many bits as the
+// largest needs (~1-2 bytes per moved vertex in a smooth wrap instead of 16), else behind a tag
+// byte with their byte counts. Fresh memory is what an append costs on a VM (first-touch page
+// faults 0.05-3 ns per byte here, huge pages at the low end), so bytes are time: the codes go
+// one after the other into big huge-page blocks (CodeArena).
 #include <cstdint>
 #include <mutex>
 #include <new>
@@ -30,8 +32,8 @@ namespace surfwrap {
 namespace detail {
 // A wrap writes its cache once, and 4 KB page faults would dominate: huge pages.
 template <class T> using CacheVector = HugeVector<T>;
-/// Tests only: the encoder codes one entry at a time even where AVX2 codes eight (both must
-/// write the same bytes). Set it between appends.
+/// Tests only: the encoder takes its portable code even where AVX2 codes a group of eight entries
+/// in SIMD lanes (both must write the same bytes). Set it between appends.
 void forceScalarCacheEncoderForTesting(bool force);
 }  // namespace detail
 
@@ -96,12 +98,35 @@ private:
   struct Delta {  // M_{step-1} -> M_step; empty for keyframe steps
     std::size_t movedCount = 0;                   // vertices whose position changed
     detail::CacheVector<Chunk> chunks;            // decodable in parallel
-    detail::CacheVector<std::uint8_t> code;       // runs of moved indices + coded residuals
+    const std::uint8_t* code = nullptr;           // runs of moved indices + coded residuals, in arena_
+    std::size_t codeBytes = 0;
+    std::size_t arenaBlock = 0;                   // where code lies in arena_
     detail::CacheVector<std::uint32_t> restated;  // vertices whose state changed
     detail::CacheVector<VertexState> states;      // their new states
     std::size_t bytes() const {
-      return chunks.size() * sizeof(Chunk) + code.size() + restated.size() * 4 + states.size();
+      return chunks.size() * sizeof(Chunk) + codeBytes + restated.size() * 4 + states.size();
     }
+  };
+  // The deltas' codes, one after the other in big blocks on huge pages: a delta of a few MB
+  // would otherwise get its own mapping, whose last huge page is zeroed whole, or (under 2 MB)
+  // malloc's 4 KB pages, first-touch faults at ~3 ns per byte on this VM.
+  class CodeArena {
+  public:
+    CodeArena() = default;
+    CodeArena(const CodeArena&) = delete;
+    CodeArena& operator=(const CodeArena&) = delete;
+    ~CodeArena() { clear(); }
+    /// n contiguous bytes (uninitialised) after the last ones; `block` = the block they are in.
+    std::uint8_t* allocate(std::size_t n, std::size_t blockBytes, std::size_t& block);
+    /// Keeps blocks 0..block, that one up to `end` (the end of the last allocation kept).
+    void rewind(std::size_t block, const std::uint8_t* end);
+    void clear();
+  private:
+    struct Block {
+      std::uint8_t* data;
+      std::size_t capacity, used;
+    };
+    std::vector<Block> blocks_;
   };
   // Positions of a state plus the predictor of the next delta: each vertex's bit change in
   // the step it last moved (`stamp`), in one 16-byte record (one cache line per vertex).
@@ -137,6 +162,7 @@ private:
   mutable Tail scratch_;
   std::vector<std::size_t> chunkStarts_;  // encoder scratch
   detail::CacheVector<std::uint8_t> encodeScratch_;  // huge pages: fresh 4 KB pages cost ~3 ns per byte here
+  CodeArena arena_;
   mutable std::mutex decodeMutex_;
 };
 
