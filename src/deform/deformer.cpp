@@ -405,7 +405,9 @@ bool avx2Lanes() {
 }
 bool avx512Lanes() {
 #if defined(SURFWRAP_LANES_AVX512)
-  static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && avx2Lanes();
+  // The CPU's features only: the cap (tests) is read on every call, never cached.
+  static const bool have =
+      __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
   const int cap = laneCap.load(std::memory_order_relaxed);
   return have && (cap == 0 || cap >= 16);
 #else
