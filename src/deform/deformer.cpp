@@ -155,8 +155,9 @@ __attribute__((always_inline)) inline __m128 sumRow(const Row* rows, const std::
   return sum;
 }
 
-// The lane kernels (deformer_lanes.inc) four floats wide, and with AVX2 eight wide where the CPU
-// has it. Both give the same bits; tests force the SSE2 width (forceSseLanesForTesting).
+// The lane kernels (deformer_lanes.inc) four floats wide, and with AVX2 eight or with AVX-512
+// sixteen wide where the CPU has it. All give the same bits; tests cap the width
+// (forceLaneWidthForTesting).
 namespace lanes_sse {
 constexpr int W = 4;
 using F = __m128;
@@ -306,7 +307,7 @@ inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
 // Sixteen wide where the CPU has AVX-512 (F and DQ). Compares give all-ones lanes as in the
 // narrower widths (a mask register converted to a vector), so the kernels stay the same code.
 // GCC would contract a multiply and an add into a fused multiply-add with this target (FMA
-// comes with it), which rounds once instead of twice: the file is compiled with
+// comes with it), which rounds once instead of twice: the deform library is compiled with
 // -ffp-contract=off (src/deform/CMakeLists.txt) so every width gives the same bits.
 #define SURFWRAP_LANES_AVX512 1
 #pragma GCC push_options
@@ -387,7 +388,6 @@ inline void transposeOut3(F x, F y, F z, glm::vec3* out) {
   lanes_avx2::transposeOut3(_mm512_extractf32x8_ps(x, 1), _mm512_extractf32x8_ps(y, 1), _mm512_extractf32x8_ps(z, 1), out + 8);
 }
 #include "deformer_lanes.inc"
-
 }  // namespace lanes_avx512
 #pragma GCC diagnostic pop
 #pragma GCC pop_options
