@@ -27,6 +27,17 @@ namespace {
 
 constexpr float kCellPerRadius = 1.5f;
 
+// A software prefetch the compiler keeps. GCC 12 deleted whole loops of __builtin_prefetch
+// calls in round 1's look-ahead (a loop whose only effect is prefetches counts as dead there),
+// which cost round 1 ~15%; a volatile asm statement is never removed.
+inline void prefetchLine(const void* p) {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  asm volatile("prefetcht0 %0" : : "m"(*static_cast<const char*>(p)));
+#else
+  __builtin_prefetch(p);
+#endif
+}
+
 // 8 values (32 bytes) from src to dst, which may overlap nothing.
 template <class T> inline void copy8(T* dst, const T* src) {
   static_assert(sizeof(T) == 4);
@@ -89,8 +100,8 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
   std::uint32_t lastMoved = total;
   while (lastMoved > 0 && tg[lastMoved - 1] >= 0) --lastMoved;
   if (lastMoved == 0) return;
-  // The own points' rows of the edge list (their offsets were prefetched a block ahead, see
-  // round 1): fetched before the gather's copies are used, so the misses overlap.
+  // The own points' rows of the edge list (prefetched a block ahead too, see round 1): fetched
+  // before the gather's copies are used, so the misses overlap.
   for (std::uint32_t i = 0; i < nOwn; ++i)
     __builtin_prefetch(cp.nbItem + cp.nbOff[std::uint32_t(tg[i]) & 0x7fffffffu]);
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
@@ -337,10 +348,16 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         if (hit && vMoved && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(v);
       }
     },
-    // The next block's points' offsets in the edge list: in the hash's spatial order they
-    // mostly miss the cache, and a block ahead the misses overlap with this block's tests.
-    [&](std::uint32_t s0, std::uint32_t s1) {
-      for (std::uint32_t sl = s0; sl < s1; ++sl) __builtin_prefetch(nbOff + (std::uint32_t(T[sl]) & 0x7fffffffu));
+    // The points' offsets in the edge list two blocks ahead, then their edge rows one block
+    // ahead (reading the offsets, cached by then): in the hash's spatial order both mostly miss
+    // the cache. Prefetched only at the start of their own cell, the rows still cost ~4 ms per
+    // step of round 1's ~27 on the 1M torus (-15% with this stage).
+    [&](std::uint32_t s0, std::uint32_t s1, int distance) {
+      if (distance == 2) {
+        for (std::uint32_t sl = s0; sl < s1; ++sl) prefetchLine(nbOff + (std::uint32_t(T[sl]) & 0x7fffffffu));
+      } else {
+        for (std::uint32_t sl = s0; sl < s1; ++sl) prefetchLine(nbItem + nbOff[std::uint32_t(T[sl]) & 0x7fffffffu]);
+      }
     });
   });
   std::size_t total = 0;

@@ -84,10 +84,11 @@ public:
   /// (both among the own slots) or as (own slot, later slot of the ranges) from exactly one of
   /// its two cells. Branch-free per cell: a table gives each cell's 10 row pieces (absent
   /// blocks read an empty block).
-  /// `ahead(slotBegin, slotEnd)`, if given, is called with the slots of the block after the
-  /// current one before the current block's cells (to prefetch what the cells will read).
+  /// `ahead(slotBegin, slotEnd, d)`, if given, is called with the slots of block b + d before
+  /// block b's cells, for d = 2 and then d = 1 (to prefetch what the cells will read, in two
+  /// stages: what the second stage's addresses need, then what the cells read).
   template <class F> void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f) const {
-    forEachCellForward(blockBegin, blockEnd, f, [](std::uint32_t, std::uint32_t) {});
+    forEachCellForward(blockBegin, blockEnd, f, [](std::uint32_t, std::uint32_t, int) {});
   }
   template <class F, class A>
   void forEachCellForward(std::size_t blockBegin, std::size_t blockEnd, F&& f, A&& ahead) const {
@@ -108,13 +109,17 @@ public:
     };
     const std::uint32_t* base[19];
     const std::uint32_t* next[19];
+    auto slots = [&](std::size_t b, int d) { ahead(cellStart_[b * 64], cellStart_[b * 64 + 64], d); };
     if (blockBegin < blockEnd) {
-      ahead(cellStart_[blockBegin * 64], cellStart_[blockBegin * 64 + 64]);
+      slots(blockBegin, 2);
+      if (blockBegin + 1 < blockEnd) slots(blockBegin + 1, 2);
+      slots(blockBegin, 1);
       neighbours(blockBegin, base);
     }
     for (std::size_t b = blockBegin; b < blockEnd; ++b) {
+      if (b + 2 < blockEnd) slots(b + 2, 2);
       if (b + 1 < blockEnd) {
-        ahead(cellStart_[(b + 1) * 64], cellStart_[(b + 1) * 64 + 64]);
+        slots(b + 1, 1);
         neighbours(b + 1, next);
         for (int k = 0; k < 18; ++k)
           for (int line = 0; line < 65; line += 16) __builtin_prefetch(next[k] + line);
