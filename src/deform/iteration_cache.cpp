@@ -390,11 +390,11 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
       out = putGroup(out, z);
       coding = out <= end;
     }
-    const std::uint32_t groupsEnd = start + std::uint32_t(len / kGroup * kGroup);
+    // Still coding, v is past the run's whole groups; else the rest only advances the tail.
     for (; v < runEnd; ++v) {
       std::uint32_t z[3];
       entry(v, z, 1);
-      if (coding && v >= groupsEnd) {
+      if (coding) {
         out = putResiduals(out, z[0], z[1], z[2]);
         coding = out <= end;
       }
