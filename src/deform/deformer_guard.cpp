@@ -27,17 +27,6 @@ namespace {
 
 constexpr float kCellPerRadius = 1.5f;
 
-// A software prefetch the compiler keeps. GCC 12 deleted whole loops of __builtin_prefetch
-// calls in round 1's look-ahead (a loop whose only effect is prefetches counts as dead there),
-// which cost round 1 ~15%; a volatile asm statement is never removed.
-inline void prefetchLine(const void* p) {
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-  asm volatile("prefetcht0 %0" : : "m"(*static_cast<const char*>(p)));
-#else
-  __builtin_prefetch(p);
-#endif
-}
-
 // 8 values (32 bytes) from src to dst, which may overlap nothing.
 template <class T> inline void copy8(T* dst, const T* src) {
   static_assert(sizeof(T) == 4);
@@ -103,7 +92,7 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
   // The own points' rows of the edge list (prefetched a block ahead too, see round 1): fetched
   // before the gather's copies are used, so the misses overlap.
   for (std::uint32_t i = 0; i < nOwn; ++i)
-    __builtin_prefetch(cp.nbItem + cp.nbOff[std::uint32_t(tg[i]) & 0x7fffffffu]);
+    prefetchLine(cp.nbItem + cp.nbOff[std::uint32_t(tg[i]) & 0x7fffffffu]);
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   const __m256 rr = _mm256_set1_ps(cp.r2);
   for (std::uint32_t i = 0; i < nOwn; ++i) {

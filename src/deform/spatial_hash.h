@@ -24,6 +24,17 @@
 
 namespace surfwrap::detail {
 
+/// A software prefetch the compiler keeps. GCC 12 deleted whole loops of __builtin_prefetch
+/// calls in round 1's look-ahead (a loop whose only effect is prefetches counts as dead), which
+/// cost round 1 ~15%; a volatile asm statement is never removed.
+inline void prefetchLine(const void* p) {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  asm volatile("prefetcht0 %0" : : "m"(*static_cast<const char*>(p)));
+#else
+  __builtin_prefetch(p);
+#endif
+}
+
 /// Tests only: makes Prevent Intersections' round 1 take its SSE2 path even where AVX2 is
 /// available (both must give the same bits), so the path non-AVX2 machines run is tested.
 /// Set it between steps, not during one. Defined in deformer_guard.cpp.
@@ -122,7 +133,7 @@ public:
         slots(b + 1, 1);
         neighbours(b + 1, next);
         for (int k = 0; k < 18; ++k)
-          for (int line = 0; line < 65; line += 16) __builtin_prefetch(next[k] + line);
+          for (int line = 0; line < 65; line += 16) prefetchLine(next[k] + line);
       }
       for (std::uint64_t m = cellMask_[b]; m != 0; m &= m - 1) {
         const int l = std::countr_zero(m);
