@@ -4,10 +4,15 @@
 
 namespace surfwrap::cli {
 
+namespace {
+// `--name` or `--name=value`; anything else (including `-h` and `-`) is a positional.
+bool isLongFlag(const std::string& a) { return a.size() > 2 && a.rfind("--", 0) == 0; }
+}  // namespace
+
 Args::Args(const std::vector<std::string>& argv, std::set<std::string> valueFlags, std::set<std::string> switches) {
   for (std::size_t i = 0; i < argv.size(); ++i) {
     const std::string& a = argv[i];
-    if (a.size() > 2 && a.rfind("--", 0) == 0) {
+    if (isLongFlag(a)) {
       std::string flag = a, value;
       bool inlineValue = false;
       if (auto eq = a.find('='); eq != std::string::npos) {
@@ -30,6 +35,16 @@ Args::Args(const std::vector<std::string>& argv, std::set<std::string> valueFlag
       positionals_.push_back(a);
     }
   }
+}
+
+bool asksForHelp(const std::vector<std::string>& argv, const std::set<std::string>& valueFlags) {
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    if (a == "--help" || a == "-h") return true;
+    // The same rule as the constructor's: a value flag without `=` takes the next word.
+    if (isLongFlag(a) && a.find('=') == std::string::npos && valueFlags.count(a)) ++i;
+  }
+  return false;
 }
 
 std::optional<std::string> Args::get(const std::string& flag) const {

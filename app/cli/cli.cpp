@@ -56,7 +56,7 @@ const std::vector<Command>& commands() {
        "usage: surfwrap info VOLUME [--json] [volume flags]\n"
        "Prints dims, spacing, value range, index-to-world and format of a volume.\n"
        "  --json                         the same as one JSON object\n" SURFWRAP_READ_HELP,
-       cmdInfo},
+       cmdInfo, infoFlags},
       {"synth", "synth NAME --out VOLUME [--truth MASK] [--size N] [--seed S] [--noise X]",
        "usage: surfwrap synth NAME --out VOLUME [--truth MASK] [--size N] [--seed S] [--noise X]\n"
        "                      [--truth-horizon ZGRID]\n"
@@ -65,7 +65,7 @@ const std::vector<Command>& commands() {
        "  --truth MASK                   the ground-truth mask\n"
        "  --truth-horizon ZGRID          faulted-horizon: the true event as a Z-grid (world x y z)\n"
        "  --size N  --seed S  --noise X  size, random seed, noise amplitude\n",
-       cmdSynth},
+       cmdSynth, synthFlags},
       {"basis", "basis --paint MASK --cell-size N --out MESH",
        "usage: surfwrap basis --paint MASK --cell-size N --out MESH [--report REPORT.json]\n"
        "The closed basis mesh of a painted mask (thesis 3.5.1), in world space.\n"
@@ -73,7 +73,7 @@ const std::vector<Command>& commands() {
        "  --cell-size N                  required: cell side in voxels (the mesh resolution), 1..1024\n"
        "  --out MESH                     .ply .obj .stl .vtp .ts\n"
        "  --report REPORT.json           vertices, triangles, cells, Euler characteristic, valences\n",
-       cmdBasis},
+       cmdBasis, basisFlags},
       {"wrap", SURFWRAP_WRAP_SYNOPSIS,
        "usage: surfwrap " SURFWRAP_WRAP_SYNOPSIS "\n"
        "added: [--max-steps N] [--convergence D] [--fold-guard] [--forcing-limit K]\n"
@@ -87,7 +87,7 @@ const std::vector<Command>& commands() {
        "  --out MESH                     .ply .obj .stl .vtp .ts\n"
        "  --out-labels LABELS            the voxelized mesh (.nii .nii.gz .nrrd .mha)\n"
        "  --report REPORT.json           the run as JSON (the contract keys and more, docs/cli.md)\n" SURFWRAP_READ_HELP,
-       cmdWrap},
+       cmdWrap, wrapFlags},
       {"drape", SURFWRAP_DRAPE_SYNOPSIS " (see surfwrap wrap --help)",
        "usage: surfwrap " SURFWRAP_DRAPE_SYNOPSIS "\n"
        "added: [--range2 LO:HI] [--snap peak|trough] [--compare TRUTH_ZGRID] [--world] [volume flags]\n"
@@ -106,7 +106,7 @@ const std::vector<Command>& commands() {
        "  --report REPORT.json           the run as JSON (the contract keys and more, docs/draping.md)\n"
        "  --compare TRUTH_ZGRID          share of columns within 1 and 0.25 sample of a truth\n"
        "  --world                        write an .xyz output in world x y z\n" SURFWRAP_READ_HELP,
-       cmdDrape},
+       cmdDrape, drapeFlags},
       {"infill", "infill --points PICKS --axis inline|crossline --out ZGRID [--target VOLUME]",
        "usage: surfwrap infill --points PICKS --axis inline|crossline --out ZGRID [--target VOLUME]\n"
        "                       [--interpolant monotone|linear|natural] [--no-fill-extent]\n"
@@ -124,11 +124,11 @@ const std::vector<Command>& commands() {
        "  --step-warning S               warn about steps between picked lines above S samples (3)\n"
        "  --world                        write world x y z (needs --target)\n"
        "  --null V                       XYZ undefined marker (-999.25)\n" SURFWRAP_READ_HELP,
-       cmdInfill},
+       cmdInfill, infillFlags},
       {"eval", "eval --labels A --truth B [--report REPORT.json]",
        "usage: surfwrap eval --labels A --truth B [--report REPORT.json]\n"
        "Dice, Hausdorff 95 and mean surface distance of two label maps on one grid.\n",
-       cmdEval},
+       cmdEval, evalFlags},
   };
   return list;
 }
@@ -140,12 +140,6 @@ static void usage(std::ostream& os) {
         "deformation flags; see `surfwrap wrap --help`).\n";
 }
 
-static bool asksForHelp(const Argv& args) {
-  for (std::size_t i = 1; i < args.size(); ++i)
-    if (args[i] == "--help" || args[i] == "-h") return true;
-  return false;
-}
-
 int runCli(const Argv& args, std::ostream& out, std::ostream& err) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
     usage(args.empty() ? err : out);
@@ -153,7 +147,8 @@ int runCli(const Argv& args, std::ostream& out, std::ostream& err) {
   }
   for (const auto& c : commands()) {
     if (args[0] != c.name) continue;
-    if (asksForHelp(args)) {
+    // Help wins over other (even incomplete) arguments, but `--out -h` names a file.
+    if (asksForHelp(Argv(args.begin() + 1, args.end()), c.flags().values)) {
       out << c.help;
       return 0;
     }

@@ -37,8 +37,10 @@ std::string histogramJson(const std::vector<std::size_t>& h) {
 
 }  // namespace
 
+Flags basisFlags() { return {{"--paint", "--cell-size", "--out", "--report"}, {}}; }
+
 int cmdBasis(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
-  const Args args(argv, {"--paint", "--cell-size", "--out", "--report"}, {});
+  const Args args(argv, basisFlags());
   if (!args.positionals().empty())
     throw ValueError("basis takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string maskPath = args.require("--paint");

@@ -51,11 +51,14 @@ std::string jsonNumber(double v) {
 
 }  // namespace
 
+Flags drapeFlags() {
+  return {withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--surface", "--shift", "--out",
+                                              "--report", "--snap", "--steps", "--tighten", "--compare"})),
+          withDeformSwitches({"--raise", "--expand", "--world"})};
+}
+
 int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
-  const Args args(argv,
-                  withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--surface", "--shift", "--out",
-                                                      "--report", "--snap", "--steps", "--tighten", "--compare"})),
-                  withDeformSwitches({"--raise", "--expand", "--world"}));
+  const Args args(argv, drapeFlags());
   if (!args.positionals().empty()) throw ValueError("drape takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
   const std::string surfacePath = args.require("--surface");
@@ -157,7 +160,8 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
 
   const double fixedFraction = session.statsAt(stepUsed).fixedFraction;
   out << "drape: " << basisWhat << " -> " << result.vertexCount() << " vertices, " << result.triangleCount()
-      << " triangles; " << run.stepsComputed << " steps" << (run.converged ? " (converged)" : " (step cap)")
+      << " triangles; " << run.stepsComputed << " steps"
+      << (run.converged ? " (converged)" : run.outOfMemory ? " (memory ran out)" : " (step cap)")
       << ", showing step " << stepUsed << ", " << 100.0 * fixedFraction << "% fixed\n";
   out << "output: " << zi.columnsHit << " columns, " << zi.multiValuedColumns << " with more than one Z\n";
 
@@ -174,6 +178,7 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
     f << "{\n  \"command\": \"drape\",\n  \"vertices\": " << result.vertexCount()
       << ",\n  \"triangles\": " << result.triangleCount() << ",\n  \"steps_computed\": " << run.stepsComputed
       << ",\n  \"step_used\": " << stepUsed << ",\n  \"converged\": " << (run.converged ? "true" : "false")
+      << ",\n  \"out_of_memory\": " << (run.outOfMemory ? "true" : "false")
       << ",\n  \"fixed_fraction\": " << jsonNumber(fixedFraction)
       << ",\n  \"seconds_preprocess\": " << jsonNumber(secondsPreprocess)
       << ",\n  \"seconds_run\": " << jsonNumber(run.seconds) << ",\n  \"peak_cache_bytes\": " << session.peakCacheBytes()
@@ -188,6 +193,11 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
         << jsonNumber(cmp->maxAbs);
     f << "\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
+  }
+  if (run.outOfMemory) {  // as in `wrap`: the outputs hold the last step computed
+    err << "surfwrap: error: memory ran out in step " << run.stepsComputed + 1 << "; the outputs hold step " << stepUsed
+        << "\n";
+    return 1;
   }
   return 0;
 }

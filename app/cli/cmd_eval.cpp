@@ -12,8 +12,10 @@
 
 namespace surfwrap::cli {
 
+Flags evalFlags() { return {{"--labels", "--truth", "--report"}, {}}; }
+
 int cmdEval(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
-  const Args args(argv, {"--labels", "--truth", "--report"}, {});
+  const Args args(argv, evalFlags());
   if (!args.positionals().empty()) throw ValueError("eval takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string aPath = args.require("--labels"), bPath = args.require("--truth");
   const Volume a = readVolume(aPath);

@@ -64,9 +64,13 @@ Volume gridFromPicks(const std::vector<glm::dvec3>& survey) {
 
 }  // namespace
 
+Flags infillFlags() {
+  return {withReadFlags({"--points", "--axis", "--target", "--out", "--interpolant", "--null", "--step-warning"}),
+          {"--no-fill-extent", "--world"}};
+}
+
 int cmdInfill(const Argv& argv, std::ostream& out, std::ostream& err) {
-  const Args args(argv, withReadFlags({"--points", "--axis", "--target", "--out", "--interpolant", "--null", "--step-warning"}),
-                  {"--no-fill-extent", "--world"});
+  const Args args(argv, infillFlags());
   if (!args.positionals().empty()) throw ValueError("infill takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string picksPath = args.require("--points");
   const std::string outPath = args.require("--out");

@@ -44,8 +44,10 @@ std::int64_t missingTraces(const Volume& v) {
 
 }  // namespace
 
+Flags infoFlags() { return {withReadFlags({}), {"--json"}}; }
+
 int cmdInfo(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
-  const Args args(argv, withReadFlags({}), {"--json"});
+  const Args args(argv, infoFlags());
   if (args.positionals().size() != 1) throw ValueError("info needs exactly one VOLUME (usage: surfwrap info VOLUME)");
   const Volume v = readVolume(args.positionals()[0], readOptions(args));
 

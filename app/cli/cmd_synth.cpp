@@ -21,8 +21,10 @@ const std::set<std::string> kSwitches{};
 
 }  // namespace
 
+Flags synthFlags() { return {kValueFlags, kSwitches}; }
+
 int cmdSynth(const Argv& argv, std::ostream& out, std::ostream& /*err*/) {
-  const Args args(argv, kValueFlags, kSwitches);
+  const Args args(argv, synthFlags());
   if (args.positionals().size() != 1) {
     std::string known;
     for (const auto& n : syntheticNames()) known += (known.empty() ? "" : ", ") + n;

@@ -37,12 +37,14 @@ void checkExtension(const std::string& flag, const std::string& path, std::initi
 
 }  // namespace
 
+Flags wrapFlags() {
+  return {withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--paint", "--cell-size", "--basis",
+                                              "--steps", "--tighten", "--out", "--out-labels", "--report"})),
+          withDeformSwitches({"--expand"})};
+}
+
 int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
-  const Args args(argv,
-                  withReadFlags(withDeformValueFlags({"--target", "--range", "--range2", "--paint", "--cell-size",
-                                                      "--basis", "--steps", "--tighten", "--out", "--out-labels",
-                                                      "--report"})),
-                  withDeformSwitches({"--expand"}));
+  const Args args(argv, wrapFlags());
   if (!args.positionals().empty()) throw ValueError("wrap takes no positional argument ('" + args.positionals()[0] + "')");
   const std::string targetPath = args.require("--target");
   const std::string outPath = args.require("--out");
@@ -110,7 +112,8 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
   }
 
   out << "wrapped: " << mesh.vertexCount() << " vertices, " << mesh.triangleCount() << " triangles; "
-      << sum.stepsComputed << " steps computed (" << (sum.converged ? "converged" : "step cap reached") << "), step "
+      << sum.stepsComputed << " steps computed ("
+      << (sum.converged ? "converged" : sum.outOfMemory ? "memory ran out" : "step cap reached") << "), step "
       << stepUsed << " used\n";
   out << "fixed vertices: " << std::fixed << std::setprecision(4) << fixedFraction << std::defaultfloat
       << ", intersecting triangles: " << intersecting << ", cache: " << session.peakCacheBytes() << " bytes peak\n";
@@ -133,6 +136,7 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << "  \"intersecting_triangles\": " << intersecting << ",\n"
       << "  \"started_inside_target\": " << session.startedInsideTarget() << ",\n"
       << "  \"converged\": " << (sum.converged ? "true" : "false") << ",\n"
+      << "  \"out_of_memory\": " << (sum.outOfMemory ? "true" : "false") << ",\n"
       << "  \"label_voxels\": " << labelVoxels << ",\n"
       << "  \"params\": {\"expand\": " << (params.expand ? "true" : "false") << ", \"elasticity\": " << params.elasticity
       << ", \"permeability\": " << params.permeability << ", \"constraint\": \"" << toString(params.constraint)
@@ -144,6 +148,12 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << ", \"tangential_relaxation\": " << params.tangentialRelaxation
       << ", \"tangential_substeps\": " << params.tangentialSubsteps << "}\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
+  }
+  // The outputs above hold the last step computed; the run itself did not finish.
+  if (sum.outOfMemory) {
+    err << "surfwrap: error: memory ran out in step " << sum.stepsComputed + 1 << "; the outputs hold step " << stepUsed
+        << "\n";
+    return 1;
   }
   return 0;
 }

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "args.h"
+
 namespace surfwrap::cli {
 
 using Argv = std::vector<std::string>;
@@ -20,11 +22,22 @@ int cmdDrape(const Argv& args, std::ostream& out, std::ostream& err);   // cmd_d
 int cmdInfill(const Argv& args, std::ostream& out, std::ostream& err);  // cmd_infill.cpp
 int cmdEval(const Argv& args, std::ostream& out, std::ostream& err);    // cmd_eval.cpp
 
+// The flags each command parses (defined next to it), so help detection reads its
+// arguments exactly as the command will.
+Flags infoFlags();
+Flags synthFlags();
+Flags basisFlags();
+Flags wrapFlags();
+Flags drapeFlags();
+Flags infillFlags();
+Flags evalFlags();
+
 struct Command {
   const char* name;
   const char* usage;  ///< the synopsis `surfwrap --help` lists (the contract's lines, no elisions)
   const char* help;   ///< the full usage `surfwrap NAME --help` prints: every flag, one per line
   int (*run)(const Argv&, std::ostream&, std::ostream&);
+  Flags (*flags)();   ///< what `run` parses; the word after a value flag is never a help request
 };
 const std::vector<Command>& commands();
 

@@ -71,6 +71,55 @@ TEST(CliHelp, EveryCommandPrintsItsFullUsageAndExitsZero) {
   EXPECT_EQ(runSurfwrap({"wrap", "--target", "x.nii", "--help"}).code, 0);
 }
 
+TEST(CliHelp, TheWordAfterAValueFlagIsItsValueNotAHelpRequest) {
+  // Every value flag of every command: `-h` / `--help` after it is a value, so the command
+  // runs (and fails on its missing arguments) instead of printing its usage.
+  for (const auto& c : cli::commands())
+    for (const auto& flag : c.flags().values)
+      for (const char* word : {"-h", "--help"}) {
+        const CliRun r = runSurfwrap({c.name, flag, word});
+        EXPECT_NE(r.code, 0) << c.name << " " << flag << " " << word;
+        EXPECT_EQ(r.out.find("usage: surfwrap"), std::string::npos) << c.name << " " << flag << " " << word;
+        EXPECT_EQ(r.err.rfind("surfwrap: error: ", 0), 0u) << c.name << " " << flag << " " << word << ": " << r.err;
+      }
+  // The contract's wrap with an output named -h: refused for its (missing) extension.
+  expectOneErrorLine(runSurfwrap({"wrap", "--target", "x.nii", "--range", "1:2", "--paint", "m.nii", "--out", "-h"}),
+                     "--out -h: unknown mesh format");
+  expectOneErrorLine(runSurfwrap({"wrap", "--target", "x.nii", "--range", "1:2", "--paint", "m.nii", "--out=-h"}),
+                     "--out -h: unknown mesh format");
+}
+
+TEST(CliHelp, AReportFileNamedDashHIsWritten) {
+  const CliRun synth = runSurfwrap({"synth", "sphere", "--size", "24", "--out", path("help_sphere.nii.gz"), "--truth",
+                                    path("help_truth.nii.gz")});
+  ASSERT_EQ(synth.code, 0) << synth.err;
+  // A relative `-h` is a file in the working directory: run there, and come back.
+  const fs::path before = fs::current_path();
+  fs::current_path(testDir());
+  const CliRun r =
+      runSurfwrap({"eval", "--labels", path("help_truth.nii.gz"), "--truth", path("help_truth.nii.gz"), "--report", "-h"});
+  fs::current_path(before);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("dice: 1\n", 0), 0u) << r.out;
+  std::ifstream report(testDir() / "-h");
+  ASSERT_TRUE(report) << "no report file named -h";
+  std::stringstream text;
+  text << report.rdbuf();
+  EXPECT_NE(text.str().find("\"dice\": 1,"), std::string::npos) << text.str();
+}
+
+TEST(CliHelp, HelpWhereAFlagStandsStillWins) {
+  // After a value flag's value, after a switch, after an unknown flag, as a positional.
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"wrap", "--out", "x.ply", "-h"}, {"wrap", "--expand", "--help"},
+        {"wrap", "--out=x.ply", "-h"}, {"wrap", "--no-such-flag", "-h"}, {"info", "x.nii", "--help"},
+        {"eval", "--report", "-h", "--help"}}) {
+    const CliRun r = runSurfwrap(args);
+    EXPECT_EQ(r.code, 0) << args.back() << ": " << r.err;
+    EXPECT_EQ(r.out.rfind("usage: surfwrap " + args[0], 0), 0u) << r.out;
+  }
+}
+
 TEST(CliHelp, WrapAndDrapeHelpListEveryFlagTheyAccept) {
   const std::string wrap = runSurfwrap({"wrap", "--help"}).out, drape = runSurfwrap({"drape", "--help"}).out;
   std::vector<std::string> shared;
