@@ -217,6 +217,15 @@ struct PredictRule {
   bool operator()(std::uint32_t stamp) const { return chain && stamp == previous; }
 };
 
+// See detail::failCacheAllocationForTesting: allocations left before the injected failure.
+std::atomic<int> allocationsBeforeFailure{-1};
+void allocationMayFail() {
+  int left = allocationsBeforeFailure.load(std::memory_order_relaxed);
+  while (left >= 0 && !allocationsBeforeFailure.compare_exchange_weak(left, left - 1, std::memory_order_relaxed)) {
+  }
+  if (left == 0) throw std::bad_alloc();
+}
+
 #if defined(SURFWRAP_CACHE_AVX2)
 std::atomic<bool> scalarEncoder{false};
 
@@ -407,6 +416,7 @@ std::uint8_t* encodeChunk(std::size_t k0, std::size_t k1, std::size_t step, std:
 }  // namespace
 
 std::uint8_t* IterationCache::CodeArena::allocate(std::size_t n, std::size_t blockBytes, std::size_t& block) {
+  allocationMayFail();
   if (blocks_.empty() || blocks_.back().capacity - blocks_.back().used < n) {
     const std::size_t capacity = std::max(blockBytes, n);
     blocks_.reserve(blocks_.size() + 1);  // no throw between the allocation and the push
@@ -435,6 +445,7 @@ void IterationCache::CodeArena::clear() {
 IterationCache::Keyframe::Keyframe(std::size_t s, std::span<const glm::vec4> p, std::span<const VertexState> st)
     : step(s), vertices(p.size()) {
   static_assert(alignof(glm::vec3) <= 16 && sizeof(VertexState) == 1);
+  allocationMayFail();
   data.resize(p.size() * sizeof(glm::vec3) + st.size());
   // On one thread: this is what first touches the keyframe's fresh pages (see encode()).
   glm::vec3* const out = reinterpret_cast<glm::vec3*>(data.data());
@@ -458,6 +469,8 @@ void widen(std::span<const glm::vec3> p, detail::CacheVector<glm::vec4>& out, st
   });
 }
 }  // namespace
+
+void detail::failCacheAllocationForTesting(int skip) { allocationsBeforeFailure.store(skip, std::memory_order_relaxed); }
 
 void detail::forceScalarCacheEncoderForTesting(bool force) {
 #if defined(SURFWRAP_CACHE_AVX2)
@@ -485,6 +498,7 @@ void IterationCache::reset(std::span<const glm::vec3> positions, std::span<const
   entriesSinceKeyframe_ = 0;
   peakBytes_ = 0;
   tail_.pred.assign(vertexCount_ + Tail::kPredShift, Predictor{glm::ivec3(0), kNoStamp});
+  tailStale_ = false;
   // The encoder's scratch for the most a delta can need (every vertex moved), so its memory
   // is part of the fixed per-vertex cost from the start.
   encodeScratch_.resize(kMaxCodedBytesPerEntry * vertexCount_ + kMaxOvershoot * ((vertexCount_ >> kBlockShift) + 1));
@@ -519,6 +533,7 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positio
   encodeScratch_.resize(kMaxCodedBytesPerEntry * m + kMaxOvershoot * nc);
   std::vector<std::uint64_t> offset(nc + 1, 0);
   std::vector<std::uint8_t> raw(nc);
+  d.chunks.resize(nc);  // before the pass that moves the tail on (see append())
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t c = r.begin(); c < r.end(); ++c) {
       const std::size_t n = start[c + 1] - start[c];
@@ -536,7 +551,6 @@ void IterationCache::encode(std::size_t step, std::span<const glm::vec4> positio
   std::uint8_t* const code = arena_.allocate(d.codeBytes, blockBytes, d.arenaBlock);
   d.code = code;
   std::memset(code + offset[nc], 0, kCodePadding);
-  d.chunks.resize(nc);
   // On one thread: the copy is what first touches the delta's fresh pages, and on this VM two
   // threads faulting in the same address space at once took 1-3x the time of one (the
   // keyframe copy likewise).
@@ -584,10 +598,19 @@ void IterationCache::append(std::span<const glm::vec4> positions, std::span<cons
       throw ValueError(std::string(list.data() == moved.data() ? "moved" : "restated") +
                        " vertex list must be ascending vertex indices below " + std::to_string(vertexCount_));
   }
+  // Strong guarantee: everything that can throw comes before the first change to the cache
+  // (the room for the new entries, the keyframe, the delta's restated list), except the
+  // delta's code, which is encoded against the tail and moves it to the new state as it goes:
+  // if anything fails after that, the tail is rebuilt from the stored steps.
+  if (tailStale_) restoreTail();
   const std::size_t step = stats_.size();
   const std::size_t entries = moved.size() + restated.size();
+  deltas_.reserve(deltas_.size() + 1);
+  stats_.reserve(stats_.size() + 1);
   if (double(entriesSinceKeyframe_ + entries) > keyframeFactor_ * double(vertexCount_)) {
-    keyframes_.emplace_back(step, positions, states);
+    keyframes_.reserve(keyframes_.size() + 1);
+    Keyframe kf(step, positions, states);
+    keyframes_.push_back(std::move(kf));
     deltas_.emplace_back();
     glm::vec4* const tp = tail_.pos();  // stamps <= the keyframe predict nothing
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, moved.size(), 65536), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -596,15 +619,31 @@ void IterationCache::append(std::span<const glm::vec4> positions, std::span<cons
     entriesSinceKeyframe_ = 0;
   } else {
     Delta d;
-    encode(step, positions, moved, d);
     d.restated.assign(restated.begin(), restated.end());
     d.states.resize(restated.size());
     for (std::size_t k = 0; k < restated.size(); ++k) d.states[k] = states[restated[k]];
+    try {
+      encode(step, positions, moved, d);
+    } catch (...) {
+      tailStale_ = true;  // encode() may have advanced the tail; the arena kept nothing new
+      try {
+        restoreTail();
+      } catch (...) {  // memory still short: the next append rebuilds it first
+      }
+      throw;
+    }
     entriesSinceKeyframe_ += entries;
     deltas_.push_back(std::move(d));
   }
   stats_.push_back(stats);
   recount();
+}
+
+void IterationCache::restoreTail() {
+  std::vector<glm::vec3> p;
+  decode(stats_.size() - 1, p, tail_);
+  widen(p, tail_.positions, Tail::kShift);
+  tailStale_ = false;
 }
 
 void IterationCache::truncate(std::size_t last) {
@@ -621,9 +660,8 @@ void IterationCache::truncate(std::size_t last) {
   entriesSinceKeyframe_ = 0;
   for (std::size_t s = keyframes_.back().step + 1; s <= last; ++s)
     entriesSinceKeyframe_ += deltas_[s].movedCount + deltas_[s].restated.size();
-  std::vector<glm::vec3> p;
-  decode(last, p, tail_);  // the encoder continues from state `last`
-  widen(p, tail_.positions, Tail::kShift);
+  tailStale_ = true;
+  restoreTail();  // the encoder continues from state `last`
   recount();
 }
 

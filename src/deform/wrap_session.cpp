@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <new>
 #include <string>
 
 #include "surfwrap/core/error.h"
@@ -91,6 +92,11 @@ RunSummary WrapSession::run(Progress* progress) {
   } catch (const CancelledError&) {
     finish();  // the states computed so far stay available
     throw;
+  } catch (const std::bad_alloc&) {
+    // The step or the cache ran out of memory: the cache still holds every state before it
+    // (append() has the strong guarantee), and the deformer is set from the cache before any
+    // later use (Run, Tighten), so the half-made step is simply dropped.
+    sum.outOfMemory = true;
   }
   finish();
   reportProgress(progress, 1.0, "wrapping");

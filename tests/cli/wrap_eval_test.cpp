@@ -17,6 +17,7 @@
 #include "surfwrap/core/label_metrics.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/core/trimesh.h"
+#include "surfwrap/deform/iteration_cache.h"
 #include "surfwrap/io/mesh_io.h"
 #include "surfwrap/io/volume_io.h"
 
@@ -208,6 +209,34 @@ TEST_F(WrapEvalCli, BasisWhollyOnTargetVoxelsIsAnError) {
   EXPECT_EQ(r.err.rfind("surfwrap: error: all ", 0), 0u) << r.err;
   EXPECT_NE(r.err.find(" basis vertices start on target voxels, so none can move"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("core.ply")));
+}
+
+// Memory running out in the middle of the run: the outputs still get written from the last step
+// computed (nothing computed is lost), the report says so, and the exit code and one stderr line
+// tell a batch script that the run did not finish.
+TEST_F(WrapEvalCli, OutOfMemoryMidRunWritesTheLastStepAndFails) {
+  writeSphere();
+  auto args = wrapArgs();
+  args.insert(args.end(), {"--report", path("report.json")});
+  detail::failCacheAllocationForTesting(5);  // the run's basis keyframe, then one block per step
+  const CliRun r = run(args);
+  detail::failCacheAllocationForTesting(-1);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("memory ran out in step"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.out.find("(memory ran out)"), std::string::npos) << r.out;
+  const std::string json = slurp(path("report.json"));
+  EXPECT_EQ(jsonNumber(json, "out_of_memory"), 1.0) << json;
+  EXPECT_EQ(jsonNumber(json, "converged"), 0.0);
+  EXPECT_GE(jsonNumber(json, "steps_computed"), 3.0);
+  EXPECT_LE(jsonNumber(json, "steps_computed"), 6.0);
+  EXPECT_EQ(jsonNumber(json, "step_used"), jsonNumber(json, "steps_computed"));
+  const TriMesh mesh = readMesh(path("wrapped.ply"), readVolume(path("sphere.nii.gz")).indexToWorld());
+  EXPECT_EQ(double(mesh.vertexCount()), jsonNumber(json, "vertices"));
+  // Without the failure the same command finishes.
+  const CliRun ok = run(args);
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_EQ(jsonNumber(slurp(path("report.json")), "out_of_memory"), 0.0);
 }
 
 TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {

@@ -212,6 +212,54 @@ TEST(IterationCacheTest, Avx2AndPortableEncodersWriteTheSameBytes) {
   EXPECT_EQ(wide, single);
 }
 
+// Memory running out in an append (the delta's code block or a keyframe) leaves the cache as it
+// was: every earlier state rebuilds exactly, and the same append retried (and the wrap
+// continued) stays exact. The encoder moves its tail state on before the code block is
+// allocated, so without the rebuild of the tail the retried step would be coded against the
+// state it is meant to reach and rebuild wrong.
+TEST(IterationCacheTest, AnAppendThatRunsOutOfMemoryChangesNothing) {
+  // Keyframe factors: deltas only, a keyframe every step, and a mix.
+  for (const double factor : {1e9, 0.01, 2.0}) {
+    const std::size_t nv = 20000;
+    std::mt19937 rng(5);
+    std::vector<glm::vec3> pos(nv);
+    for (std::size_t v = 0; v < nv; ++v) pos[v] = glm::vec3(float(v % 200) * 0.5f, float(v / 200) * 0.5f, 1.0f);
+    std::vector<VertexState> st(nv, VertexState::Free);
+    IterationCache cache(factor);
+    cache.reset(pos, st);
+    Trajectory truth{{pos}, {st}};
+    std::vector<std::uint32_t> moved, restated;
+    for (int s = 1; s <= 16; ++s) {
+      stepOnce(rng, s, pos, st, moved, restated);
+      if (s % 3 == 1) {  // steps 1, 4, ..., 16: the first after the basis, a sparse one (7) among them
+        const std::size_t size = cache.size(), bytes = cache.bytes(), keyframes = cache.keyframeCount();
+        detail::failCacheAllocationForTesting(0);
+        EXPECT_THROW(cache.append(pos, st, moved, restated, StepStats{}), std::bad_alloc) << "step " << s;
+        detail::failCacheAllocationForTesting(-1);
+        ASSERT_EQ(cache.size(), size);
+        EXPECT_EQ(cache.bytes(), bytes);
+        EXPECT_EQ(cache.keyframeCount(), keyframes);
+        std::vector<glm::vec3> p;
+        cache.positionsAt(size - 1, p);
+        ASSERT_TRUE(sameBits(p, truth.pos.back())) << "after the failed append of step " << s;
+      }
+      cache.append(pos, st, moved, restated, StepStats{});
+      truth.pos.push_back(pos);
+      truth.st.push_back(st);
+    }
+    if (factor > 1e8) EXPECT_EQ(cache.keyframeCount(), 1u);
+    if (factor < 0.1) EXPECT_EQ(cache.keyframeCount(), cache.size() - 1);  // every step but the empty step 11
+    for (std::size_t s = 0; s < truth.pos.size(); ++s) {
+      std::vector<glm::vec3> p;
+      std::vector<VertexState> q;
+      cache.positionsAt(s, p);
+      cache.statesAt(s, q);
+      ASSERT_TRUE(sameBits(p, truth.pos[s])) << "step " << s << ", keyframe factor " << factor;
+      ASSERT_EQ(q, truth.st[s]) << "step " << s;
+    }
+  }
+}
+
 TEST(IterationCacheTest, RejectsUnsortedOrOutOfRangeMovedLists) {
   std::vector<glm::vec3> pos(10, glm::vec3(1.0f));
   std::vector<VertexState> st(10, VertexState::Free);

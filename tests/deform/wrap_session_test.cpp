@@ -231,6 +231,38 @@ TEST_F(SphereWrap, CancelStopsAndKeepsComputedSteps) {
   EXPECT_THROW(s.positionsAt(s.stepCount(), pos), ValueError);
 }
 
+// Memory running out in the middle of a run stops it there: the steps before stay, exactly as a
+// run without the failure computed them, and Tighten and a new Run work on.
+TEST_F(SphereWrap, RunOutOfMemoryKeepsTheStepsBefore) {
+  WrapSession whole(basis(), sv_->volume, classifier(), {});
+  whole.run();
+  WrapSession s(basis(), sv_->volume, classifier(), {});
+  detail::failCacheAllocationForTesting(6);  // the run's basis keyframe, then one code block per step
+  const RunSummary sum = s.run();
+  detail::failCacheAllocationForTesting(-1);
+  EXPECT_TRUE(sum.outOfMemory);
+  EXPECT_FALSE(sum.converged);
+  ASSERT_EQ(sum.stepsComputed, s.stepCount() - 1);
+  EXPECT_GE(s.stepCount(), 4u);
+  EXPECT_LE(s.stepCount(), 7u);
+  for (std::size_t i = 0; i < s.stepCount(); ++i) {
+    std::vector<glm::vec3> a, b;
+    s.positionsAt(i, a);
+    whole.positionsAt(i, b);
+    EXPECT_TRUE(sameBits(a, b)) << "step " << i;
+    EXPECT_EQ(s.statesAt(i), whole.statesAt(i)) << "step " << i;
+  }
+  const std::size_t last = s.stepCount() - 1;
+  EXPECT_EQ(s.tighten(last), last + 1);
+  const RunSummary again = s.run();
+  EXPECT_FALSE(again.outOfMemory);
+  ASSERT_EQ(s.stepCount(), whole.stepCount());
+  std::vector<glm::vec3> a, b;
+  s.positionsAt(s.stepCount() - 1, a);
+  whole.positionsAt(whole.stepCount() - 1, b);
+  EXPECT_TRUE(sameBits(a, b));
+}
+
 TEST_F(SphereWrap, BadInputGivesClearErrors) {
   DeformParams p;
   p.elasticity = 2.0;

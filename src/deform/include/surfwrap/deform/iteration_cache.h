@@ -35,6 +35,9 @@ template <class T> using CacheVector = HugeVector<T>;
 /// Tests only: the encoder takes its portable code even where AVX2 codes a group of eight entries
 /// in SIMD lanes (both must write the same bytes). Set it between appends.
 void forceScalarCacheEncoderForTesting(bool force);
+/// Tests only: after `skip` more successful memory allocations of the cache's step data (a
+/// keyframe or a block of delta codes), the next one throws std::bad_alloc, once. -1 = never.
+void failCacheAllocationForTesting(int skip);
 }  // namespace detail
 
 class IterationCache {
@@ -48,7 +51,9 @@ public:
   /// Forgets everything and stores M_0.
   void reset(std::span<const glm::vec3> positions, std::span<const VertexState> states);
   /// Appends M_{n+1}: `moved` / `restated` = ascending indices of the vertices whose
-  /// position / state differs from M_n (Deformer::moved(), Deformer::restated()).
+  /// position / state differs from M_n (Deformer::moved(), Deformer::restated()). Strong
+  /// guarantee: if it throws (std::bad_alloc when memory runs out, ValueError for bad lists),
+  /// the cache holds M_0..M_n exactly as before and the same append may be retried.
   void append(std::span<const glm::vec3> positions, std::span<const VertexState> states,
               std::span<const std::uint32_t> moved, std::span<const std::uint32_t> restated,
               const StepStats& stats);
@@ -150,6 +155,9 @@ private:
   void encode(std::size_t step, std::span<const glm::vec4> positions, std::span<const std::uint32_t> moved, Delta& d);
   // t = state `step` with its predictor; positions into `positions` (t.positions or a caller's).
   void decode(std::size_t step, std::vector<glm::vec3>& positions, Tail& t) const;
+  // The encoder's tail rebuilt from the stored steps (after truncate, or an append that failed
+  // after advancing it).
+  void restoreTail();
 
   double keyframeFactor_;
   std::size_t vertexCount_ = 0;
@@ -159,6 +167,7 @@ private:
   std::size_t entriesSinceKeyframe_ = 0;
   std::size_t bytes_ = 0, peakBytes_ = 0;
   Tail tail_;                         // the last state, for encoding the next delta
+  bool tailStale_ = false;            // tail_ is not the last state: restoreTail() first
   mutable Tail scratch_;
   std::vector<std::size_t> chunkStarts_;  // encoder scratch
   detail::CacheVector<std::uint8_t> encodeScratch_;  // huge pages: fresh 4 KB pages cost ~3 ns per byte here

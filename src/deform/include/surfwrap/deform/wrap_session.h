@@ -25,6 +25,7 @@ namespace surfwrap {
 struct RunSummary {
   std::size_t stepsComputed = 0;     ///< iterations run (states M_1..M_n)
   bool converged = false;            ///< stopped because nothing moved more than `convergence`
+  bool outOfMemory = false;          ///< stopped early: memory ran out (the steps before it stay)
   double seconds = 0.0;
   double fixedFraction = 0.0;        ///< at the last step
   std::size_t startedInsideTarget = 0;  ///< basis vertices that began on target voxels (a warning)
@@ -42,7 +43,8 @@ public:
 
   /// Precomputes iterations until convergence or params.maxSteps (discarding earlier
   /// results). Reports progress, throws CancelledError if cancelled (the steps computed
-  /// so far stay available).
+  /// so far stay available). If memory runs out during an iteration, stops there and returns
+  /// with outOfMemory set: M_0..M_n computed before it stay available, exactly as computed.
   RunSummary run(Progress* progress = nullptr);
 
   /// Number of cached states, M_0 (the basis) .. M_{n}: stepCount() = n + 1.
