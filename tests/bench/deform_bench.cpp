@@ -114,9 +114,12 @@ struct VtkSinc {
 // always comes fresh from the kernel (mmap), so no run reuses another's pages. The torus
 // target is 10 voxels away, so every vertex moves in every timed step.
 constexpr int kRunSteps = 10;
-// Best of 5 runs (ours and VTK alike): on this shared VM one run in three or four can be slowed
-// by the host, and the best of 3 still moved the ratio by +-10%.
-constexpr int kRuns = 5;
+// Best of 9 runs (ours and VTK alike, interleaved): on this shared VM one run in three or four
+// can be slowed by the host (CPU, and first-touch page faults, which our runs take on fresh
+// cache memory and VTK's reused heap does not), and with the best of 5 a busy spell could
+// still slow every run of one side: the ratio moved between 0.88 and 1.15 within ten minutes
+// (the best of 3 moved it by +-10% on a quieter host).
+constexpr int kRuns = 9;
 
 struct RunTimes {
   double total = 1e300, step = 1e300, append = 1e300;  // seconds per iteration, best run
