@@ -211,6 +211,8 @@ void MainWindow::buildDocks() {
     s->setDecimals(3);
     s->setKeyboardTracking(false);
   }
+  clipLo_->setObjectName("clipLow");
+  clipHi_->setObjectName("clipHigh");
   clipLo_->setToolTip("Histogram clip range, low end: values below show in the first colour.");
   clipHi_->setToolTip("Histogram clip range, high end: values above show in the last colour.");
   vf->addRow("Clip low", clipLo_);
@@ -218,6 +220,7 @@ void MainWindow::buildDocks() {
   for (int a = 0; a < 3; ++a) {
     sliceChecks_[a] = new QCheckBox;
     sliceChecks_[a]->setChecked(true);
+    sliceChecks_[a]->setObjectName(QString("sliceShown%1").arg(a));
     sliceChecks_[a]->setToolTip("Show this slice");
     sliceSliders_[a] = new QSlider(Qt::Horizontal);
     sliceSliders_[a]->setObjectName(QString("slice%1").arg(a));
@@ -233,12 +236,14 @@ void MainWindow::buildDocks() {
       if (auto* vol = selectedVolume()) {
         vol->slice[std::size_t(a)] = v;
         applyVolumeDisplay(*vol);
+        markDirty();  // display options are saved in projects
       }
     });
     connect(sliceChecks_[a], &QCheckBox::toggled, this, [this, a](bool on) {
       if (auto* vol = selectedVolume()) {
         vol->sliceOn[std::size_t(a)] = on;
         applyVolumeDisplay(*vol);
+        markDirty();
       }
     });
   }
@@ -246,6 +251,7 @@ void MainWindow::buildDocks() {
     if (auto* vol = selectedVolume()) {
       vol->cmap = Colormap(i);
       applyVolumeDisplay(*vol);
+      markDirty();
     }
   });
   for (auto* s : {clipLo_, clipHi_})
@@ -254,6 +260,7 @@ void MainWindow::buildDocks() {
         vol->clipLo = clipLo_->value();
         vol->clipHi = clipHi_->value();
         applyVolumeDisplay(*vol);
+        markDirty();
       }
     });
   optionsStack_->addWidget(volPage);
@@ -264,6 +271,7 @@ void MainWindow::buildDocks() {
   meshInfo_->setWordWrap(true);
   mf->addRow(meshInfo_);
   colorButton_ = new QPushButton("Colour...");
+  colorButton_->setObjectName("meshColour");
   colorButton_->setToolTip("Mesh colour");
   mf->addRow("Colour", colorButton_);
   wireframeCheck_ = new QCheckBox("Wireframe");
@@ -305,6 +313,7 @@ void MainWindow::buildDocks() {
     m->color = c;
     view_->setMeshColor(m->viewId, c);
     refreshMeshColours(*m);
+    markDirty();
   });
   // W / S in the 3D view switch every mesh: keep the flags (saved in projects) and the
   // checkbox of the selected mesh in step with what is drawn.
@@ -314,41 +323,48 @@ void MainWindow::buildDocks() {
       QSignalBlocker b(wireframeCheck_);
       wireframeCheck_->setChecked(on);
     }
+    if (!meshes_.empty()) markDirty();
   });
   connect(wireframeCheck_, &QCheckBox::toggled, this, [this](bool on) {
     if (auto* m = selectedMesh()) {
       m->wireframe = on;
       view_->setMeshWireframe(m->viewId, on);
+      markDirty();
     }
   });
   connect(opacitySpin_, &QDoubleSpinBox::valueChanged, this, [this](double v) {
     if (auto* m = selectedMesh()) {
       m->opacity = v;
       view_->setMeshOpacity(m->viewId, v);
+      markDirty();
     }
   });
   connect(specularSpin_, &QDoubleSpinBox::valueChanged, this, [this](double v) {
     if (auto* m = selectedMesh()) {
       m->specular = v;
       view_->setMeshSpecular(m->viewId, v);
+      markDirty();
     }
   });
   connect(fixedCheck_, &QCheckBox::toggled, this, [this](bool on) {
     if (auto* m = selectedMesh()) {
       m->highlightFixed = on;
       refreshMeshColours(*m);
+      markDirty();
     }
   });
   connect(intersectCheck_, &QCheckBox::toggled, this, [this](bool on) {
     if (auto* m = selectedMesh()) {
       m->showIntersections = on;
       refreshMeshColours(*m);
+      markDirty();
     }
   });
   connect(distanceCombo_, &QComboBox::activated, this, [this](int i) {
     if (auto* m = selectedMesh()) {
       m->distanceTo = distanceCombo_->itemData(i).toInt();
       refreshMeshColours(*m);
+      markDirty();
     }
   });
   optionsStack_->addWidget(meshPage);
@@ -1276,13 +1292,15 @@ void MainWindow::onItemChanged(QTreeWidgetItem* item, int) {
   const bool on = item->checkState(0) == Qt::Checked;
   if (item->data(0, kKindRole).toInt() == 1) {
     const int i = item->data(0, kIdRole).toInt();
-    if (i >= 0 && i < int(volumes_.size())) {
+    if (i >= 0 && i < int(volumes_.size()) && volumes_[std::size_t(i)]->visible != on) {
       volumes_[std::size_t(i)]->visible = on;
       if (i == target_) applyVolumeDisplay(*volumes_[std::size_t(i)]);
+      markDirty();  // the ticks are saved in projects
     }
-  } else if (auto* m = meshByUid(item->data(0, kIdRole).toInt())) {
+  } else if (auto* m = meshByUid(item->data(0, kIdRole).toInt()); m && m->visible != on) {
     m->visible = on;
     view_->setMeshVisible(m->viewId, on);
+    markDirty();
   }
 }
 
@@ -1488,6 +1506,7 @@ void MainWindow::onRunThreadFinished() {
   if (!job->error.isEmpty() || !job->session || job->session->stepCount() == 0) {
     reportError("Run failed: " + (job->error.isEmpty() ? QString("no steps computed") : job->error));
     pendingStep_ = -1;
+    restored_ = {};
     emit runFinished(false);
     return;
   }
@@ -1521,6 +1540,17 @@ void MainWindow::onRunThreadFinished() {
   pendingStep_ = -1;
   panel_->setSteps(int(session_->stepCount()), step, std::move(stats));
   onStepChanged(step);
+  if (restored_.waitingForRun) {
+    // Project restore: the result and the basis as they were shown when it was saved.
+    restoreMeshDisplay(*w, restored_.wrapped, "wrapped");
+    if (auto* b = meshByKind(MeshKind::Basis); b && restored_.basis.visible) {
+      MeshDisplay tick;
+      tick.visible = restored_.basis.visible;
+      restoreMeshDisplay(*b, tick, "basis");
+    }
+    resolveRestoredDistances();
+    restored_ = {};
+  }
   dataList_->setCurrentItem(w->item);
   QString msg = job->cancelled ? QString("Cancelled: %1 steps kept").arg(count - 1)
                                : QString("Run: %1 steps in %2 s, %3% vertices fixed%4")

@@ -5,6 +5,7 @@
 // (WrapSession, readers/writers, project files); the deformation runs on a worker thread.
 #include <array>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -242,6 +243,17 @@ private:
   Reask reaskIfGone(const QString& path, VolumeReadOptions& options, QString& notice);
   bool maybeSave();
   ProjectFile currentProject() const;
+  // Display options in projects (ProjectFile::volumeDisplay, meshDisplay, ...).
+  VolumeDisplay volumeDisplayOf(const VolumeEntry& v) const;
+  MeshDisplay meshDisplayOf(const MeshEntry& m) const;
+  /// The project's name of a mesh: "basis", "wrapped", "mesh:N" or "zgrid:N" (N = its
+  /// place among the imported meshes / Z-grids, the order of meshPaths / zgridPaths).
+  std::string projectItemOf(const MeshEntry& m) const;
+  void restoreVolumeDisplay(VolumeEntry& v, const VolumeDisplay& d);
+  /// Applies `d` to mesh `m` (the project's `item`); its distance-to waits in restored_
+  /// until the mesh it names exists (the wrapped mesh only after the re-run).
+  void restoreMeshDisplay(MeshEntry& m, const MeshDisplay& d, const std::string& item);
+  void resolveRestoredDistances();
   QString dialogFolder() const;
 
   bool interactive_ = true;
@@ -303,6 +315,15 @@ private:
   // Project restore: after the rerun, replay these and show `pendingStep_`.
   std::int64_t pendingStep_ = -1;
   std::vector<std::int64_t> pendingTighten_;
+  // Project restore: display options of items created later (the wrapped mesh after the
+  // re-run, distance-to references), and the mesh uids of the project's item names.
+  struct RestoredDisplay {
+    std::map<std::string, int> uids;                       // project item -> MeshEntry::uid
+    std::vector<std::pair<int, std::string>> distanceTo;  // mesh uid -> project item
+    MeshDisplay basis, wrapped;
+    bool waitingForRun = false;
+  };
+  RestoredDisplay restored_;
 
   std::vector<glm::vec3> scratch_;
   QElapsedTimer scrubTimer_;

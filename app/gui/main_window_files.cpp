@@ -28,6 +28,8 @@ namespace surfwrap::gui {
 namespace {
 const char* kProjectFilter = "Surface Wrapping project (*.swproj)";
 QString qs(const std::string& s) { return QString::fromStdString(s); }
+// Project names of the colour maps, in Colormap order.
+const std::array<const char*, 3> kColormapNames{"gray", "seismic", "hot"};
 }  // namespace
 
 // ---------------------------------------------------------------- export
@@ -117,7 +119,122 @@ ProjectFile MainWindow::currentProject() const {
   if (auto* b = meshByKind(MeshKind::Basis)) p.basis = b->mesh;
   p.step = session_ ? panel_->currentStep() : -1;
   p.tightenFrom = tightenFrom_;
+  for (auto& v : volumes_) p.volumeDisplay.push_back(volumeDisplayOf(*v));
+  for (auto& m : meshes_) {
+    const MeshDisplay d = meshDisplayOf(*m);
+    switch (m->kind) {
+      case MeshKind::Imported: p.meshDisplay.push_back(d); break;
+      case MeshKind::ZGrid: p.zgridDisplay.push_back(d); break;
+      case MeshKind::Basis: p.basisDisplay = d; break;
+      case MeshKind::Wrapped: p.wrappedDisplay = d; break;
+    }
+  }
   return p;
+}
+
+VolumeDisplay MainWindow::volumeDisplayOf(const VolumeEntry& v) const {
+  VolumeDisplay d;
+  d.colormap = kColormapNames[std::size_t(v.cmap)];
+  d.clip = std::array<double, 2>{v.clipLo, v.clipHi};
+  d.slices = std::array<std::int64_t, 3>{v.slice[0], v.slice[1], v.slice[2]};
+  d.slicesShown = v.sliceOn;
+  d.visible = v.visible;
+  return d;
+}
+
+MeshDisplay MainWindow::meshDisplayOf(const MeshEntry& m) const {
+  MeshDisplay d;
+  d.colour = std::array<std::uint8_t, 3>{std::uint8_t(m.color.red()), std::uint8_t(m.color.green()),
+                                         std::uint8_t(m.color.blue())};
+  d.visible = m.visible;
+  d.wireframe = m.wireframe;
+  d.opacity = m.opacity;
+  d.specular = m.specular;
+  d.highlightFixed = m.highlightFixed;
+  d.showIntersections = m.showIntersections;
+  const MeshEntry* ref = m.distanceTo ? meshByUid(m.distanceTo) : nullptr;
+  d.distanceTo = ref ? projectItemOf(*ref) : "none";
+  return d;
+}
+
+std::string MainWindow::projectItemOf(const MeshEntry& m) const {
+  if (m.kind == MeshKind::Basis) return "basis";
+  if (m.kind == MeshKind::Wrapped) return "wrapped";
+  std::size_t index = 0;
+  for (auto& other : meshes_) {
+    if (other.get() == &m) break;
+    index += other->kind == m.kind;
+  }
+  return (m.kind == MeshKind::Imported ? "mesh:" : "zgrid:") + std::to_string(index);
+}
+
+void MainWindow::restoreVolumeDisplay(VolumeEntry& v, const VolumeDisplay& d) {
+  if (d.colormap)
+    for (std::size_t i = 0; i < kColormapNames.size(); ++i)
+      if (*d.colormap == kColormapNames[i]) v.cmap = Colormap(i);
+  if (d.clip) {
+    v.clipLo = (*d.clip)[0];
+    v.clipHi = (*d.clip)[1];
+  }
+  const std::int64_t n[3] = {v.volume.nx(), v.volume.ny(), v.volume.nz()};
+  if (d.slices)  // the volume file may have changed since the save: stay inside it
+    for (std::size_t a = 0; a < 3; ++a) v.slice[a] = int(std::clamp<std::int64_t>((*d.slices)[a], 0, n[a] - 1));
+  if (d.slicesShown) v.sliceOn = *d.slicesShown;
+  if (d.visible) {
+    v.visible = *d.visible;
+    QSignalBlocker b(dataList_);
+    v.item->setCheckState(0, v.visible ? Qt::Checked : Qt::Unchecked);
+  }
+  applyVolumeDisplay(v);  // the target's slices; the others show when they become the target
+}
+
+void MainWindow::restoreMeshDisplay(MeshEntry& m, const MeshDisplay& d, const std::string& item) {
+  restored_.uids[item] = m.uid;
+  if (d.colour) {
+    m.color = QColor((*d.colour)[0], (*d.colour)[1], (*d.colour)[2]);
+    view_->setMeshColor(m.viewId, m.color);
+  }
+  if (d.visible) {
+    m.visible = *d.visible;
+    view_->setMeshVisible(m.viewId, m.visible);
+    QSignalBlocker b(dataList_);
+    m.item->setCheckState(0, m.visible ? Qt::Checked : Qt::Unchecked);
+  }
+  if (d.wireframe) {
+    m.wireframe = *d.wireframe;
+    view_->setMeshWireframe(m.viewId, m.wireframe);
+  }
+  if (d.opacity) {
+    m.opacity = *d.opacity;
+    view_->setMeshOpacity(m.viewId, m.opacity);
+  }
+  if (d.specular) {
+    m.specular = *d.specular;
+    view_->setMeshSpecular(m.viewId, m.specular);
+  }
+  if (d.highlightFixed) m.highlightFixed = *d.highlightFixed;
+  if (d.showIntersections) m.showIntersections = *d.showIntersections;
+  if (d.distanceTo && *d.distanceTo != "none") restored_.distanceTo.emplace_back(m.uid, *d.distanceTo);
+  refreshMeshColours(m);
+}
+
+void MainWindow::resolveRestoredDistances() {
+  auto& pending = restored_.distanceTo;
+  for (auto it = pending.begin(); it != pending.end();) {
+    MeshEntry* m = meshByUid(it->first);
+    const auto ref = restored_.uids.find(it->second);
+    MeshEntry* to = ref == restored_.uids.end() ? nullptr : meshByUid(ref->second);
+    if (m && !to) {  // not there yet (the wrapped mesh before the re-run)
+      ++it;
+      continue;
+    }
+    if (m) {
+      m->distanceTo = to->uid;
+      refreshMeshColours(*m);
+    }
+    it = pending.erase(it);
+  }
+  refreshDistanceTargets();
 }
 
 bool MainWindow::saveProjectTo(const QString& path) {
@@ -225,19 +342,39 @@ bool MainWindow::openProject(const QString& path) {
     return false;
   }
   clearAll();
-  for (auto& rv : vols) {
+  restored_ = {};
+  for (std::size_t i = 0; i < vols.size(); ++i) {
+    auto& rv = vols[i];
     addVolume(std::move(rv.volume), rv.path, rv.path.startsWith("demo:") ? "Demo: " + rv.path.mid(5) : QFileInfo(rv.path).fileName());
     volumes_.back()->readOptions = rv.options;
+    if (i < p.volumeDisplay.size()) restoreVolumeDisplay(*volumes_.back(), p.volumeDisplay[i]);
   }
   target_ = -1;
   setTarget(p.targetVolume);
+  if (auto* v = selectedVolume()) showVolumeOptions(*v);
   panel_->setMode(p.process == "wrapping" ? ProcessMode::Wrapping : ProcessMode::Draping, false);
   panel_->setParams(params);
   panel_->setRaiseMesh(raise);
   panel_->setTargetRanges(p.range, p.range2);
-  for (const auto& m : p.meshPaths) importMesh(qs(m));
-  for (const auto& z : p.zgridPaths) importZGrid(qs(z));
-  if (!p.basis.empty()) setBasis(p.basis, p.cellSize, p.cellSize > 0 ? QString("Painted basis: cell size %1").arg(p.cellSize) : QString("Basis from project"));
+  // An import that fails (file gone) adds no entry: the display options follow the project's
+  // item names, not positions in the Data List. (An import may add a basis after its entry.)
+  auto lastOf = [this](MeshKind kind) {
+    MeshEntry* last = nullptr;
+    for (auto& m : meshes_)
+      if (m->kind == kind) last = m.get();
+    return last;
+  };
+  for (std::size_t i = 0; i < p.meshPaths.size(); ++i)
+    if (importMesh(qs(p.meshPaths[i])) && i < p.meshDisplay.size())
+      restoreMeshDisplay(*lastOf(MeshKind::Imported), p.meshDisplay[i], "mesh:" + std::to_string(i));
+  for (std::size_t i = 0; i < p.zgridPaths.size(); ++i)
+    if (importZGrid(qs(p.zgridPaths[i])) && i < p.zgridDisplay.size())
+      restoreMeshDisplay(*lastOf(MeshKind::ZGrid), p.zgridDisplay[i], "zgrid:" + std::to_string(i));
+  if (!p.basis.empty()) {
+    setBasis(p.basis, p.cellSize, p.cellSize > 0 ? QString("Painted basis: cell size %1").arg(p.cellSize) : QString("Basis from project"));
+    restoreMeshDisplay(*meshByKind(MeshKind::Basis), p.basisDisplay, "basis");
+  }
+  resolveRestoredDistances();
   paintedCells_ = p.paintedCells;
   projectPath_ = path;
   addRecent(path);
@@ -250,8 +387,11 @@ bool MainWindow::openProject(const QString& path) {
     // Cached steps are not stored: re-run, then replay Tighten Mesh and show the saved step.
     pendingStep_ = p.step;
     pendingTighten_ = p.tightenFrom;
-    startRun();
+    restored_.basis = p.basisDisplay;  // the run hides the basis: its saved tick comes back after
+    restored_.wrapped = p.wrappedDisplay;
+    restored_.waitingForRun = startRun();
   }
+  if (!restored_.waitingForRun) restored_ = {};
   return true;
 }
 

@@ -200,6 +200,220 @@ void parseOption(const LineReader& r, const std::vector<std::string_view>& w, Vo
   }
 }
 
+// ---- display options ("display ITEM KEY VALUE..." lines) ----
+// An item of the Data List: "volume:N", "mesh:N", "zgrid:N" (index into the project's
+// lists), "basis" or "wrapped".
+struct Item {
+  enum Kind { Volume, Mesh, ZGrid, Basis, Wrapped } kind;
+  std::size_t index = 0;
+  bool operator==(const Item&) const = default;
+};
+
+std::string itemName(const Item& it) {
+  switch (it.kind) {
+    case Item::Volume: return "volume:" + std::to_string(it.index);
+    case Item::Mesh: return "mesh:" + std::to_string(it.index);
+    case Item::ZGrid: return "zgrid:" + std::to_string(it.index);
+    case Item::Basis: return "basis";
+    case Item::Wrapped: return "wrapped";
+  }
+  return {};
+}
+
+std::size_t itemCount(const ProjectFile& p, Item::Kind kind) {
+  return kind == Item::Volume ? p.volumePaths.size() : kind == Item::Mesh ? p.meshPaths.size()
+                                                       : kind == Item::ZGrid ? p.zgridPaths.size() : 1;
+}
+
+// Throws ValueError for a malformed name or an index with no such item in `p` (so far).
+Item parseItem(std::string_view w, const ProjectFile& p) {
+  Item it{Item::Basis};
+  std::string_view index;
+  if (w == "basis") return {Item::Basis};
+  if (w == "wrapped") return {Item::Wrapped};
+  if (w.rfind("volume:", 0) == 0) it.kind = Item::Volume, index = w.substr(7);
+  else if (w.rfind("mesh:", 0) == 0) it.kind = Item::Mesh, index = w.substr(5);
+  else if (w.rfind("zgrid:", 0) == 0) it.kind = Item::ZGrid, index = w.substr(6);
+  else throw ValueError("unknown display item '" + std::string(w) + "' (volume:N, mesh:N, zgrid:N, basis, wrapped)");
+  const std::size_t count = itemCount(p, it.kind);
+  it.index = std::size_t(intWord(index, "display item index", 0, 1 << 20));
+  if (it.index >= count)
+    throw ValueError("display item " + std::string(w) + " but the project lists " + std::to_string(count) + " " +
+                     (it.kind == Item::Volume ? "volume(s)" : it.kind == Item::Mesh ? "mesh(es)" : "Z-grid(s)") +
+                     " before it");
+  return it;
+}
+
+bool boolWord(std::string_view w, const char* what) { return intWord(w, what, 0, 1) == 1; }
+
+double unitWord(std::string_view w, const char* what) {
+  const double v = doubleWord(w, what);
+  if (v < 0.0 || v > 1.0) throw ValueError(std::string(what) + " " + std::string(w) + " out of range 0..1");
+  return v;
+}
+
+void checkColormap(std::string_view name) {
+  if (name != "gray" && name != "seismic" && name != "hot")
+    throw ValueError("unknown colour map '" + std::string(name) + "' (gray, seismic, hot)");
+}
+
+// "none" or an item other than a volume and other than `self`; returns its canonical name
+// ("mesh:01" -> "mesh:1"), the one the window looks items up by.
+std::string checkDistanceTo(const std::string& ref, const Item& self, const ProjectFile& p) {
+  if (ref == "none") return ref;
+  const Item to = parseItem(ref, p);
+  if (to.kind == Item::Volume) throw ValueError("distance-to names a volume ('" + ref + "'): only meshes and Z-grids");
+  if (to == self) throw ValueError(itemName(self) + " cannot be coloured by its distance to itself");
+  return itemName(to);
+}
+
+std::array<std::uint8_t, 3> colourWord(std::string_view w) {
+  auto nibble = [](char c) {
+    return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+  };
+  std::array<std::uint8_t, 3> rgb{};
+  bool ok = w.size() == 7 && w[0] == '#';
+  for (std::size_t c = 0; ok && c < 3; ++c) {
+    const int hi = nibble(w[1 + 2 * c]), lo = nibble(w[2 + 2 * c]);
+    ok = hi >= 0 && lo >= 0;
+    rgb[c] = std::uint8_t(hi * 16 + lo);
+  }
+  if (!ok) throw ValueError("bad colour '" + std::string(w) + "' (expected #rrggbb)");
+  return rgb;
+}
+
+std::string colourText(const std::array<std::uint8_t, 3>& rgb) {
+  char buf[8];
+  std::snprintf(buf, sizeof buf, "#%02x%02x%02x", rgb[0], rgb[1], rgb[2]);
+  return buf;
+}
+
+// Applies one line's KEY VALUE... (w[2..]) to the item's display; throws ValueError.
+void applyVolumeDisplayWords(VolumeDisplay& d, const std::vector<std::string_view>& w) {
+  const std::string_view key = w[2];
+  const std::size_t n = w.size() - 3;
+  auto need = [&](std::size_t count) {
+    if (n != count) throw ValueError("display " + std::string(key) + " needs " + std::to_string(count) + " value(s)");
+  };
+  if (key == "colormap") {
+    need(1);
+    checkColormap(w[3]);
+    d.colormap = std::string(w[3]);
+  } else if (key == "clip") {
+    need(2);
+    d.clip = std::array<double, 2>{doubleWord(w[3], "clip value"), doubleWord(w[4], "clip value")};
+  } else if (key == "slices") {
+    need(3);
+    std::array<std::int64_t, 3> s{};
+    for (std::size_t a = 0; a < 3; ++a) s[a] = intWord(w[3 + a], "slice index", 0, (std::int64_t(1) << 31) - 1);
+    d.slices = s;
+  } else if (key == "slices-shown") {
+    need(3);
+    d.slicesShown = std::array<bool, 3>{boolWord(w[3], "slice shown flag"), boolWord(w[4], "slice shown flag"),
+                                        boolWord(w[5], "slice shown flag")};
+  } else if (key == "visible") {
+    need(1);
+    d.visible = boolWord(w[3], "visible flag");
+  } else {
+    throw ValueError("unknown volume display option '" + std::string(key) + "'");
+  }
+}
+
+void applyMeshDisplayWords(MeshDisplay& d, const std::vector<std::string_view>& w, const Item& self,
+                           const ProjectFile& p) {
+  const std::string_view key = w[2];
+  if (w.size() != 4) throw ValueError("display " + std::string(key) + " needs one value");
+  const std::string_view v = w[3];
+  if (key == "colour") d.colour = colourWord(v);
+  else if (key == "visible") d.visible = boolWord(v, "visible flag");
+  else if (key == "wireframe") d.wireframe = boolWord(v, "wireframe flag");
+  else if (key == "opacity") d.opacity = unitWord(v, "opacity");
+  else if (key == "specular") d.specular = unitWord(v, "specular");
+  else if (key == "highlight-fixed") d.highlightFixed = boolWord(v, "highlight-fixed flag");
+  else if (key == "show-intersections") d.showIntersections = boolWord(v, "show-intersections flag");
+  else if (key == "distance-to") {
+    d.distanceTo = checkDistanceTo(std::string(v), self, p);
+  } else {
+    throw ValueError("unknown mesh display option '" + std::string(key) + "'");
+  }
+}
+
+// The writer checks what the parser checks, so every saved project loads again.
+void writeVolumeDisplay(std::ostream& os, const std::string& item, const VolumeDisplay& d) {
+  const std::string head = "display " + item + ' ';
+  if (d.colormap) {
+    checkColormap(*d.colormap);
+    os << head << "colormap " << *d.colormap << '\n';
+  }
+  if (d.clip) {
+    if (!std::isfinite((*d.clip)[0]) || !std::isfinite((*d.clip)[1])) throw ValueError(item + ": clip range not finite");
+    os << head << "clip " << num((*d.clip)[0]) << ' ' << num((*d.clip)[1]) << '\n';
+  }
+  if (d.slices) {
+    for (auto i : *d.slices)
+      if (i < 0 || i > (std::int64_t(1) << 31) - 1) throw ValueError(item + ": slice index " + std::to_string(i) + " out of range");
+    os << head << "slices " << (*d.slices)[0] << ' ' << (*d.slices)[1] << ' ' << (*d.slices)[2] << '\n';
+  }
+  if (d.slicesShown)
+    os << head << "slices-shown " << int((*d.slicesShown)[0]) << ' ' << int((*d.slicesShown)[1]) << ' '
+       << int((*d.slicesShown)[2]) << '\n';
+  if (d.visible) os << head << "visible " << int(*d.visible) << '\n';
+}
+
+void writeMeshDisplay(std::ostream& os, const Item& self, const MeshDisplay& d, const ProjectFile& p) {
+  const std::string item = itemName(self), head = "display " + item + ' ';
+  auto unit = [&](const char* key, const std::optional<double>& v) {
+    if (!v) return;
+    if (!(*v >= 0.0 && *v <= 1.0)) throw ValueError(item + ": " + key + " out of range 0..1");
+    os << head << key << ' ' << num(*v) << '\n';
+  };
+  auto flag = [&](const char* key, const std::optional<bool>& v) {
+    if (v) os << head << key << ' ' << int(*v) << '\n';
+  };
+  if (d.colour) os << head << "colour " << colourText(*d.colour) << '\n';
+  flag("visible", d.visible);
+  flag("wireframe", d.wireframe);
+  unit("opacity", d.opacity);
+  unit("specular", d.specular);
+  flag("highlight-fixed", d.highlightFixed);
+  flag("show-intersections", d.showIntersections);
+  if (d.distanceTo) os << head << "distance-to " << checkDistanceTo(*d.distanceTo, self, p) << '\n';
+}
+
+template <class D>
+const D& displayAt(const std::vector<D>& list, std::size_t i) {
+  static const D kNone;
+  return i < list.size() ? list[i] : kNone;
+}
+
+void writeDisplays(std::ostream& os, const ProjectFile& p) {
+  if (p.volumeDisplay.size() > p.volumePaths.size() || p.meshDisplay.size() > p.meshPaths.size() ||
+      p.zgridDisplay.size() > p.zgridPaths.size())
+    throw ValueError("project display options for more items than the project lists");
+  for (std::size_t i = 0; i < p.volumeDisplay.size(); ++i)
+    writeVolumeDisplay(os, itemName({Item::Volume, i}), p.volumeDisplay[i]);
+  for (std::size_t i = 0; i < p.meshDisplay.size(); ++i) writeMeshDisplay(os, {Item::Mesh, i}, p.meshDisplay[i], p);
+  for (std::size_t i = 0; i < p.zgridDisplay.size(); ++i) writeMeshDisplay(os, {Item::ZGrid, i}, p.zgridDisplay[i], p);
+  writeMeshDisplay(os, {Item::Basis}, p.basisDisplay, p);
+  writeMeshDisplay(os, {Item::Wrapped}, p.wrappedDisplay, p);
+}
+
+void parseDisplay(const LineReader& r, const std::vector<std::string_view>& w, ProjectFile& p) {
+  if (w.size() < 4) r.fail("display needs ITEM KEY VALUE");
+  try {
+    const Item it = parseItem(w[1], p);
+    switch (it.kind) {
+      case Item::Volume: applyVolumeDisplayWords(p.volumeDisplay[it.index], w); break;
+      case Item::Mesh: applyMeshDisplayWords(p.meshDisplay[it.index], w, it, p); break;
+      case Item::ZGrid: applyMeshDisplayWords(p.zgridDisplay[it.index], w, it, p); break;
+      case Item::Basis: applyMeshDisplayWords(p.basisDisplay, w, it, p); break;
+      case Item::Wrapped: applyMeshDisplayWords(p.wrappedDisplay, w, it, p); break;
+    }
+  } catch (const ValueError& e) {
+    r.fail(e.what());
+  }
+}
+
 }  // namespace
 
 std::vector<std::pair<std::string, std::string>> readOptionWords(const VolumeReadOptions& o) {
@@ -248,7 +462,14 @@ bool ProjectFile::operator==(const ProjectFile& o) const {
   if (range2.has_value() != o.range2.has_value()) return false;
   if (range2 && !rangeEq(*range2, *o.range2)) return false;
   for (std::size_t i = 0; i < volumePaths.size(); ++i)
-    if (!sameStoredOptions(optionsOf(*this, i), optionsOf(o, i))) return false;
+    if (!sameStoredOptions(optionsOf(*this, i), optionsOf(o, i)) ||
+        !(displayAt(volumeDisplay, i) == displayAt(o.volumeDisplay, i)))
+      return false;
+  for (std::size_t i = 0; i < meshPaths.size(); ++i)
+    if (!(displayAt(meshDisplay, i) == displayAt(o.meshDisplay, i))) return false;
+  for (std::size_t i = 0; i < zgridPaths.size(); ++i)
+    if (!(displayAt(zgridDisplay, i) == displayAt(o.zgridDisplay, i))) return false;
+  if (!(basisDisplay == o.basisDisplay) || !(wrappedDisplay == o.wrappedDisplay)) return false;
   return volumePaths == o.volumePaths && targetVolume == o.targetVolume && meshPaths == o.meshPaths &&
          zgridPaths == o.zgridPaths && rangeEq(range, o.range) && process == o.process &&
          parameters == o.parameters && cellSize == o.cellSize && paintedCells == o.paintedCells &&
@@ -273,6 +494,7 @@ std::string serializeProject(const ProjectFile& p) {
   os << "target " << p.targetVolume << '\n';
   for (const auto& m : p.meshPaths) os << "mesh " << m << '\n';
   for (const auto& z : p.zgridPaths) os << "zgrid " << z << '\n';
+  writeDisplays(os, p);  // after the items they name
   os << "range " << num(p.range.lo) << ' ' << num(p.range.hi) << '\n';
   if (p.range2) os << "range2 " << num(p.range2->lo) << ' ' << num(p.range2->hi) << '\n';
   os << "process " << p.process << '\n';
@@ -318,11 +540,18 @@ ProjectFile parseProject(std::string_view text, const std::string& name) {
       // can never be saved (serializeProject refuses it; fuzz_project crash-7820c8c9).
       if (path.find('\r') != std::string::npos) r.fail(std::string(key) + " path contains a carriage return");
       (key == "volume" ? p.volumePaths : key == "mesh" ? p.meshPaths : p.zgridPaths).push_back(path);
-      if (key == "volume") p.volumeOptions.emplace_back();
+      if (key == "volume") {
+        p.volumeOptions.emplace_back();
+        p.volumeDisplay.emplace_back();
+      } else {
+        (key == "mesh" ? p.meshDisplay : p.zgridDisplay).emplace_back();
+      }
     } else if (key == "volopt") {
       // Applies to the volume line above it.
       if (p.volumeOptions.empty()) r.fail("volopt before any volume");
       parseOption(r, w, p.volumeOptions.back());
+    } else if (key == "display") {
+      parseDisplay(r, w, p);
     } else if (key == "target") {
       if (w.size() != 2) r.fail("target needs one index");
       p.targetVolume = int(toInt(r, w[1], "target index", 0, 1 << 20));

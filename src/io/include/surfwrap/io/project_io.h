@@ -20,6 +20,37 @@
 
 namespace surfwrap {
 
+/// How a volume is shown (its Data List display options, thesis C.1). Every field is
+/// optional: one not stored (older projects, or a hand-edited file) keeps the default the
+/// window picks when it opens the volume (e.g. the clip range from the histogram).
+/// Written as "display volume:N KEY VALUE..." lines.
+struct VolumeDisplay {
+  std::optional<std::string> colormap;               ///< "gray", "seismic" or "hot"
+  std::optional<std::array<double, 2>> clip;          ///< histogram clip range: low, high
+  std::optional<std::array<std::int64_t, 3>> slices;  ///< slice index along i, j, k (>= 0)
+  std::optional<std::array<bool, 3>> slicesShown;     ///< each slice's "Show this slice" box
+  std::optional<bool> visible;                        ///< the volume's Data List tick
+
+  bool operator==(const VolumeDisplay&) const = default;
+};
+
+/// How a mesh or Z-grid is shown (Data List display options, thesis C.1 and C.6); fields as
+/// in VolumeDisplay (not stored = the window's default for that kind of mesh).
+struct MeshDisplay {
+  std::optional<std::array<std::uint8_t, 3>> colour;  ///< solid colour, RGB ("#rrggbb")
+  std::optional<bool> visible;                        ///< the Data List tick
+  std::optional<bool> wireframe;
+  std::optional<double> opacity;                      ///< 0 (invisible) .. 1 (opaque)
+  std::optional<double> specular;                     ///< 0 (matte) .. 1 (glossy)
+  std::optional<bool> highlightFixed;                 ///< Highlight Fixed Vertices (C.6.2)
+  std::optional<bool> showIntersections;              ///< Show Intersections (C.6.1)
+  /// Colour by the distance to another item: "none", "basis", "wrapped", "mesh:N" or
+  /// "zgrid:N" (N = index into meshPaths / zgridPaths); never the mesh itself.
+  std::optional<std::string> distanceTo;
+
+  bool operator==(const MeshDisplay&) const = default;
+};
+
 struct ProjectFile {
   /// Volumes by path; "demo:NAME" stands for makeSynthetic(NAME). The first is the target
   /// unless `targetVolume` says otherwise.
@@ -49,6 +80,14 @@ struct ProjectFile {
   /// Tighten Mesh history after Run: the step each click started from, replayed in order
   /// (each click appends a state), then `step` is shown.
   std::vector<std::int64_t> tightenFrom;
+  /// Display options, parallel to volumePaths / meshPaths / zgridPaths (shorter = nothing
+  /// stored for the rest; loading gives one entry per item). `wrappedDisplay` is the result
+  /// of the re-run on load. Projects written before these existed load with none stored.
+  std::vector<VolumeDisplay> volumeDisplay;
+  std::vector<MeshDisplay> meshDisplay;
+  std::vector<MeshDisplay> zgridDisplay;
+  MeshDisplay basisDisplay;
+  MeshDisplay wrappedDisplay;
 
   bool operator==(const ProjectFile& o) const;
 };
@@ -64,7 +103,9 @@ void saveProject(const std::string& path, const ProjectFile& project, const Save
 /// Reads a project; throws IoError (missing/unreadable file) or FormatError
 /// "PATH:LINE: ..." for anything malformed (unknown version, bad numbers, parameters out
 /// of their syntax, mesh indices out of range, truncated sections, reading options out of
-/// range or before any volume). The result has one volumeOptions entry per volume.
+/// range or before any volume, display options out of range or naming an item that is not
+/// there). The result has one volumeOptions and volumeDisplay entry per volume, one
+/// meshDisplay / zgridDisplay entry per mesh / Z-grid.
 ProjectFile loadProject(const std::string& path);
 
 /// The stored reading options of one volume (see ProjectFile::volumeOptions) as the KEY
