@@ -155,12 +155,16 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
 }
 #endif
 
-// See forceGuardSse2ForTesting (spatial_hash.h).
+// See forceGuardSse2ForTesting and forceGuardRoundsFromSentBackForTesting (spatial_hash.h).
 std::atomic<bool> forceSse2{false};
+std::atomic<bool> roundsFromSentBackOnly{false};
+std::atomic<std::size_t> movedSideRounds{0};
 
 }  // namespace
 
 void detail::forceGuardSse2ForTesting(bool force) { forceSse2.store(force, std::memory_order_relaxed); }
+void detail::forceGuardRoundsFromSentBackForTesting(bool force) { roundsFromSentBackOnly.store(force, std::memory_order_relaxed); }
+std::size_t detail::guardRoundsFromMovedSideForTesting() { return movedSideRounds.load(std::memory_order_relaxed); }
 
 std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* after, std::vector<VertexState>& afterStates,
                                          const std::vector<VertexState>& beforeStates, std::vector<std::uint8_t>& flags) {
@@ -362,7 +366,58 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
     }
     total += reverted.size();
     // A vertex sent back may now be too close to a neighbour that stayed moved: flag those
-    // too (the hash still holds the moved ones at their new positions, which is current).
+    // too. The flagged set is {u moved, not flagged : some v just sent back has
+    // closerThanBefore(v, u)}, found from either side with the same arithmetic.
+    auto closerThanBefore = [&](std::uint32_t v, const glm::vec3& b, std::uint32_t u) {
+      const glm::vec3 d = glm::vec3(after[u]) - b;
+      const float dn = glm::dot(d, d);
+      if (dn >= r2) return false;
+      const glm::vec3 d0 = glm::vec3(before[u]) - b;
+      return dn < glm::dot(d0, d0) && !adjacent(v, u);
+    };
+    // When more vertices went back than stayed moved (a contracting mesh the guard stalls: on
+    // the 1M torus ~90% of the vertices from step 11 on), query from the moved side: index the
+    // sent-back vertices' old positions and look around each moved one (~10x fewer candidates;
+    // from the sent-back side these rounds cost ~120 ms per step there).
+    std::vector<std::uint32_t> open;
+    const bool manyBack = reverted.size() > nv / 8 && !roundsFromSentBackOnly.load(std::memory_order_relaxed);
+    if (manyBack) {
+      tbb::enumerable_thread_specific<std::vector<std::uint32_t>> openParts;
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+        auto& o = openParts.local();
+        for (std::size_t u = r.begin(); u < r.end(); ++u)
+          if ((flags[u] & kMoved) && flag(u).load(std::memory_order_relaxed) == 0) o.push_back(std::uint32_t(u));
+      });
+      for (auto& o : openParts) open.insert(open.end(), o.begin(), o.end());
+    }
+    if (manyBack && open.size() < reverted.size()) {  // none open: nothing more to flag
+      if (!backHash_) backHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
+      backPoints_.resize(reverted.size());
+      for (std::size_t k = 0; k < reverted.size(); ++k) backPoints_[k] = before[reverted[k]];
+      backHash_->build(std::span<const glm::vec4>(backPoints_), kCellPerRadius * radius);
+      const detail::SpatialHash& back = *backHash_;
+      movedSideRounds.fetch_add(1, std::memory_order_relaxed);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+        std::vector<std::uint32_t>& mine = found.local();
+        detail::SpatialHash::Cursor cur;  // `open` ascends: consecutive queries share blocks
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+          const std::uint32_t u = open[k];
+          bool hit = false;
+          // The indexed position is before[v] bit for bit (a copy).
+          back.forEachNearWithPosition(cur, glm::vec3(after[u]), [&](std::uint32_t i, const glm::vec3& b) {
+            if (!hit) hit = closerThanBefore(reverted[i], b, u);
+          });
+          if (hit) {
+            flag(u).store(1, std::memory_order_relaxed);  // only this task looks at u
+            mine.push_back(u);
+          }
+        }
+      });
+      take(reverted);
+      continue;
+    }
+    // Otherwise from the sent-back side (the hash still holds the moved ones at their new
+    // positions, which is current).
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, reverted.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
       std::vector<std::uint32_t>& mine = found.local();
       for (std::size_t k = r.begin(); k < r.end(); ++k) {
@@ -370,11 +425,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         const glm::vec3 b(before[v]);
         hash.forEachNear(b, [&](std::uint32_t u) {
           if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
-          const glm::vec3 d = glm::vec3(after[u]) - b;
-          const float dn = glm::dot(d, d);
-          if (dn >= r2) return;
-          const glm::vec3 d0 = glm::vec3(before[u]) - b;
-          if (dn >= glm::dot(d0, d0) || adjacent(v, u)) return;
+          if (!closerThanBefore(v, b, u)) return;
           std::uint8_t expected = 0;
           if (flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
         });

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <type_traits>
 
@@ -20,6 +21,21 @@ namespace {
 
 // Part k of [0, n) split into `parts` contiguous pieces.
 std::size_t partBegin(std::size_t n, std::size_t parts, std::size_t k) { return n * k / parts; }
+
+// f(v) for each v in [v0, v1) with flag[v] != 0, in ascending order: eight flags per load, so
+// a sparse array costs about one load per eight entries.
+template <class F> void forEachMarked(const std::uint8_t* flag, std::size_t v0, std::size_t v1, F&& f) {
+  std::size_t v = v0;
+  for (; v < v1 && v % 8 != 0; ++v)
+    if (flag[v]) f(v);
+  for (; v + 8 <= v1; v += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, flag + v, 8);
+    for (; w != 0; w &= w - 1) f(v + std::size_t(std::countr_zero(w) / 8));
+  }
+  for (; v < v1; ++v)
+    if (flag[v]) f(v);
+}
 
 template <class F> void parallelParts(std::size_t parts, F&& f) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, parts, 1), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -227,13 +243,19 @@ void SpatialHash::buildFrom(std::span<const Point> points, float cell, std::span
   static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
 #endif
   // Point v lies in dense block `at`: the block's first point is an atomic minimum (within a
-  // range v rises, so after the first point of a block only loads).
+  // range v rises, so after the first point of a block only loads). isFirst_[v] = 1 where v
+  // lowered the minimum: the block's first point is among those (when it is processed, the
+  // minimum is above it or unset), and they are few (about one per block and range), so the
+  // pass that finds the firsts reads the grid for them only.
+  isFirst_.resize(dense ? n : 0);
   auto denseBlock = [&](std::size_t v, std::uint32_t at) {
     pointBlock_[v] = at;
     std::atomic_ref<std::int32_t> first(dense_[at]);
     std::int32_t cur = first.load(std::memory_order_relaxed);
-    while ((cur < 0 || cur > std::int32_t(v)) && !first.compare_exchange_weak(cur, std::int32_t(v), std::memory_order_relaxed)) {
+    bool lowered = false;
+    while ((cur < 0 || cur > std::int32_t(v)) && !(lowered = first.compare_exchange_weak(cur, std::int32_t(v), std::memory_order_relaxed))) {
     }
+    isFirst_[v] = lowered;
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     std::size_t v = r.begin();
@@ -268,26 +290,24 @@ void SpatialHash::buildFrom(std::span<const Point> points, float cell, std::span
     // before its own: a parallel count-and-offset over the points.
     const std::size_t parts = std::clamp<std::size_t>(n / 16384, 1, 64);
     std::vector<std::uint32_t> partCount(parts + 1, 0);
-    isFirst_.resize(n);
     parallelParts(parts, [&](std::size_t k) {
       std::uint32_t c = 0;
-      for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v) {
+      forEachMarked(isFirst_.data(), partBegin(n, parts, k), partBegin(n, parts, k + 1), [&](std::size_t v) {
         const bool f = dense_[pointBlock_[v]] == std::int32_t(v);
         isFirst_[v] = f;
         c += f;
-      }
+      });
       partCount[k + 1] = c;
     });
     for (std::size_t k = 0; k < parts; ++k) partCount[k + 1] += partCount[k];
     blockCoord_.resize(partCount[parts]);
     parallelParts(parts, [&](std::size_t k) {
       std::uint32_t b = partCount[k];
-      for (std::size_t v = partBegin(n, parts, k), e = partBegin(n, parts, k + 1); v < e; ++v)
-        if (isFirst_[v]) {
-          dense_[pointBlock_[v]] = std::int32_t(b);
-          const glm::ivec3 q = cellOf(glm::vec3(points[v]));
-          blockCoord_[b++] = glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2);
-        }
+      forEachMarked(isFirst_.data(), partBegin(n, parts, k), partBegin(n, parts, k + 1), [&](std::size_t v) {
+        dense_[pointBlock_[v]] = std::int32_t(b);
+        const glm::ivec3 q = cellOf(glm::vec3(points[v]));
+        blockCoord_[b++] = glm::ivec3(q.x >> 2, q.y >> 2, q.z >> 2);
+      });
     });
     sortIntoSlots(points, marks, markBits, true);
     return;

@@ -39,6 +39,11 @@ inline void prefetchLine(const void* p) {
 /// available (both must give the same bits), so the path non-AVX2 machines run is tested.
 /// Set it between steps, not during one. Defined in deformer_guard.cpp.
 void forceGuardSse2ForTesting(bool force);
+/// Tests only: Prevent Intersections' later rounds always search from the vertices just sent
+/// back, never from the moved side (both must flag the same set), and how many rounds have
+/// searched from the moved side so far. Defined in deformer_guard.cpp.
+void forceGuardRoundsFromSentBackForTesting(bool force);
+std::size_t guardRoundsFromMovedSideForTesting();
 
 class SpatialHash {
 public:
@@ -291,7 +296,7 @@ private:
   std::vector<std::uint32_t> pointBlock_;   // per point: dense index, then block number
   std::vector<std::uint64_t> pointKey_;     // per point: hash key (hash table path)
   std::vector<std::uint8_t> pointLocal_;    // per point: cell within its block
-  std::vector<std::uint8_t> isFirst_;       // per point: first of its block (dense path)
+  std::vector<std::uint8_t> isFirst_;       // per point: may be / is the first of its block (dense path)
   std::vector<std::uint32_t> chunkCount_;   // scratch of the counting sort: per chunk and block
   std::vector<std::uint32_t> blockStart_;   // first slot per block (+ end)
   std::vector<std::uint32_t> byBlock_;      // points sorted by block only

@@ -247,8 +247,11 @@ TEST(IterationCacheTest, AnAppendThatRunsOutOfMemoryChangesNothing) {
       truth.pos.push_back(pos);
       truth.st.push_back(st);
     }
-    if (factor > 1e8) EXPECT_EQ(cache.keyframeCount(), 1u);
-    if (factor < 0.1) EXPECT_EQ(cache.keyframeCount(), cache.size() - 1);  // every step but the empty step 11
+    if (factor > 1e8) {
+      EXPECT_EQ(cache.keyframeCount(), 1u);
+    } else if (factor < 0.1) {
+      EXPECT_EQ(cache.keyframeCount(), cache.size() - 1);  // every step but the empty step 11
+    }
     for (std::size_t s = 0; s < truth.pos.size(); ++s) {
       std::vector<glm::vec3> p;
       std::vector<VertexState> q;

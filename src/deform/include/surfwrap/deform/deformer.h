@@ -149,6 +149,10 @@ private:
   };
   std::vector<BlockAcc> blockAcc_;
   std::unique_ptr<detail::SpatialHash, void (*)(detail::SpatialHash*)> guardHash_{nullptr, nullptr};
+  // Prevent Intersections' later rounds when most vertices went back: the sent-back ones' old
+  // positions, indexed (see guardIntersections).
+  std::unique_ptr<detail::SpatialHash, void (*)(detail::SpatialHash*)> backHash_{nullptr, nullptr};
+  std::vector<glm::vec4> backPoints_;
   detail::HugeVector<float> stepMotion_;  // Prevent Intersections: the batched step's |q - p| per vertex
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
 };
