@@ -1,7 +1,6 @@
 // Audit 8: reading options in the window. A DICOM folder with several series asks which
 // one; File > Open SEG-Y with Options reads a file whose inline/crossline numbers are not
 // at bytes 189/193 (VolumeReadOptions).
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -14,6 +13,7 @@
 #include <unistd.h>
 
 #include "dicom_series_fixture.h"
+#include "odd_segy_fixture.h"
 #include "temp_dirs.h"
 #include "main_window.h"
 #include "read_options_dialog.h"
@@ -23,44 +23,11 @@
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
+using guitest::writeOddByteSegy;
 namespace fs = std::filesystem;
 
 namespace {
 fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_readopt_", name); }
-
-void put16(std::string& b, std::size_t at, int v) {
-  b[at] = char((v >> 8) & 0xff);
-  b[at + 1] = char(v & 0xff);
-}
-void put32(std::string& b, std::size_t at, std::int32_t v) {
-  for (int i = 0; i < 4; ++i) b[at + std::size_t(i)] = char((std::uint32_t(v) >> (24 - 8 * i)) & 0xff);
-}
-
-// A big-endian IEEE-float (format 5) SEG-Y of nil x nxl traces, ns samples, whose inline
-// numbers sit at trace byte 9 and crossline numbers at byte 21; 189/193 stay zero.
-void writeOddByteSegy(const std::string& path, int nil, int nxl, int ns) {
-  std::string file(3600, '\0');
-  std::memset(file.data(), ' ', 3200);
-  put16(file, 3216, 4000);  // sample interval, microseconds (bytes 3217-3218)
-  put16(file, 3220, ns);    // samples per trace (3221-3222)
-  put16(file, 3224, 5);     // IEEE float (3225-3226)
-  for (int il = 0; il < nil; ++il)
-    for (int xl = 0; xl < nxl; ++xl) {
-      std::string t(240 + 4 * std::size_t(ns), '\0');
-      put32(t, 8, 100 + il);   // byte 9
-      put32(t, 20, 500 + xl);  // byte 21
-      put16(t, 114, ns);       // bytes 115-116
-      put16(t, 116, 4000);     // bytes 117-118
-      for (int k = 0; k < ns; ++k) {
-        const float v = float(il * 100 + xl + k);
-        std::uint32_t u;
-        std::memcpy(&u, &v, 4);
-        put32(t, 240 + 4 * std::size_t(k), std::int32_t(u));
-      }
-      file += t;
-    }
-  std::ofstream(path, std::ios::binary).write(file.data(), std::streamsize(file.size()));
-}
 }  // namespace
 
 TEST(ReadOptions, DicomFolderWithTwoSeriesAsksWhichOneAndOpensIt) {

@@ -26,11 +26,13 @@
 #include "surfwrap/io/project_io.h"
 #include "surfwrap/io/volume_io.h"
 #include "dicom_series_fixture.h"
+#include "odd_segy_fixture.h"
 #include "temp_dirs.h"
 #include "vdb_grids_fixture.h"
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
+using guitest::writeOddByteSegy;
 namespace fs = std::filesystem;
 
 namespace {
@@ -43,39 +45,35 @@ struct FreshRecent {
   ~FreshRecent() { QSettings().remove("files"); }
 };
 
-void put16(std::string& b, std::size_t at, int v) {
-  b[at] = char((v >> 8) & 0xff);
-  b[at + 1] = char(v & 0xff);
-}
-void put32(std::string& b, std::size_t at, std::int32_t v) {
-  for (int i = 0; i < 4; ++i) b[at + std::size_t(i)] = char((std::uint32_t(v) >> (24 - 8 * i)) & 0xff);
+// A window as these tests drive it: errors go to lastError(), no dialogs.
+struct TestWindow : MainWindow {
+  TestWindow() { setInteractive(false); }
+};
+
+QString pathIn(const fs::path& dir, const char* name) { return QString::fromStdString((dir / name).string()); }
+
+// An odd-byte SEG-Y (4 x 3 traces of 20 samples, inlines at byte 9, crosslines at 21) and
+// the sphere demo as NIfTI, in a fresh folder.
+struct SegyAndNifti {
+  fs::path dir;
+  QString segy, nifti;
+  explicit SegyAndNifti(const char* name)
+      : dir(tempDir(name)), segy(pathIn(dir, "odd.sgy")), nifti(pathIn(dir, "sphere.nii.gz")) {
+    writeOddByteSegy(segy.toStdString(), 4, 3, 20);
+    writeVolume(nifti.toStdString(), makeSynthetic("sphere").volume);
+  }
+};
+
+// A DICOM study folder of two series: "T1 axial" (3 slices, UID 1.2.3.111) and, in a
+// sub-folder, "T2 axial" (4 slices, UID 1.2.3.222). Returns the study folder.
+QString writeTwoSeriesStudy(const fs::path& dir) {
+  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
+  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
+  return pathIn(dir, "study");
 }
 
-// Big-endian IEEE-float SEG-Y of nil x nxl traces, ns samples, inline numbers at trace
-// byte 9 and crossline numbers at byte 21 (189/193 stay zero: the defaults refuse it).
-void writeOddByteSegy(const std::string& path, int nil, int nxl, int ns) {
-  std::string file(3600, '\0');
-  std::memset(file.data(), ' ', 3200);
-  put16(file, 3216, 4000);  // sample interval
-  put16(file, 3220, ns);    // samples per trace
-  put16(file, 3224, 5);     // IEEE float
-  for (int il = 0; il < nil; ++il)
-    for (int xl = 0; xl < nxl; ++xl) {
-      std::string t(240 + 4 * std::size_t(ns), '\0');
-      put32(t, 8, 100 + il);
-      put32(t, 20, 500 + xl);
-      put16(t, 114, ns);
-      put16(t, 116, 4000);
-      for (int k = 0; k < ns; ++k) {
-        const float v = float(il * 100 + xl + k);
-        std::uint32_t u;
-        std::memcpy(&u, &v, 4);
-        put32(t, 240 + 4 * std::size_t(k), std::int32_t(u));
-      }
-      file += t;
-    }
-  std::ofstream(path, std::ios::binary).write(file.data(), std::streamsize(file.size()));
-}
+// The series chooser's answer of a user who picks "T2 axial".
+int pickT2Axial(const QStringList& series) { return int(series.indexOf(QRegularExpression(".*T2 axial.*"))); }
 
 // Float grids named `grids[i].first` with `grids[i].second` active voxels along x (so the
 // volume read from each has that nx): the same file rewritten with other grids.
@@ -93,6 +91,48 @@ void writeFloatGrids(const std::string& path, const std::vector<std::pair<std::s
   f.close();
 }
 
+// A .vdb of float grids "density" (3 voxels) and "temperature" (2), opened in an earlier
+// session choosing "temperature" and saved as a project: what a later session reopens.
+struct TemperatureProject {
+  fs::path dir;
+  QString vdb, project;
+  explicit TemperatureProject(const char* name)
+      : dir(tempDir(name)), vdb(pathIn(dir, "grids.vdb")), project(pathIn(dir, "p.swproj")) {}
+};
+void saveTemperatureProject(const TemperatureProject& f) {
+  writeFloatGrids(f.vdb.toStdString(), {{"density", 3}, {"temperature", 2}});
+  TestWindow w;
+  w.setGridChooser([](const QStringList&) { return 1; });
+  ASSERT_TRUE(w.openVolume(f.vdb)) << w.lastError().toStdString();
+  ASSERT_EQ(w.targetReadOptions()->vdbGridName, "temperature");
+  ASSERT_TRUE(w.saveProjectTo(f.project)) << w.lastError().toStdString();
+}
+
+// The work in a window (the sphere demo: its target, paint and basis), taken before an open
+// that is refused or cancelled; expectKept() checks that none of it changed.
+struct KeptWork {
+  MainWindow& w;
+  bool loaded;
+  const Volume* target;
+  std::size_t cells, basisVertices;
+  explicit KeptWork(MainWindow& window)
+      : w(window),
+        loaded(window.loadDemo("sphere") && window.basisMesh()),
+        target(window.targetVolume()),
+        cells(window.paintedCellCount()),
+        basisVertices(loaded ? window.basisMesh()->positions.size() : 0) {}
+  void expectKept() const {
+    EXPECT_EQ(w.volumeCount(), 1);
+    EXPECT_EQ(w.targetVolume(), target);
+    ASSERT_NE(w.targetVolume(), nullptr);
+    EXPECT_EQ(w.targetVolume()->nx(), 64);
+    EXPECT_EQ(w.paintedCellCount(), cells);
+    ASSERT_NE(w.basisMesh(), nullptr);
+    EXPECT_EQ(w.basisMesh()->positions.size(), basisVertices);
+    EXPECT_FALSE(w.isDirty());
+  }
+};
+
 // The File > Open Recent entry for `path`, as the user clicks it (nullptr if absent).
 QAction* recentAction(MainWindow& w, const QString& path) {
   for (QMenu* m : w.findChildren<QMenu*>())
@@ -100,6 +140,12 @@ QAction* recentAction(MainWindow& w, const QString& path) {
       for (QAction* a : m->actions())
         if (a->toolTip() == path) return a;
   return nullptr;
+}
+// Clicks the File > Open Recent entry for `path`; false if there is none.
+bool clickRecent(MainWindow& w, const QString& path) {
+  QAction* a = recentAction(w, path);
+  if (a) a->trigger();
+  return a != nullptr;
 }
 
 void expectSameVolume(const Volume& a, const Volume& b) {
@@ -118,29 +164,22 @@ void expectSameVolume(const Volume& a, const Volume& b) {
 
 TEST(RecentFiles, SegyReopensWithTheOptionsItWasOpenedWith) {
   FreshRecent fresh;
-  const fs::path dir = tempDir("segy");
-  const QString segy = QString::fromStdString((dir / "odd.sgy").string());
-  const QString nifti = QString::fromStdString((dir / "sphere.nii.gz").string());
-  writeOddByteSegy(segy.toStdString(), 4, 3, 20);
-  writeVolume(nifti.toStdString(), makeSynthetic("sphere").volume);
+  const SegyAndNifti files("segy");
+  const QString &segy = files.segy, &nifti = files.nifti;
   VolumeReadOptions o;
   o.inlineByte = 9;
   o.crosslineByte = 21;
   o.segyDepth = true;
   Volume first;
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     ASSERT_TRUE(w.openVolume(segy, o)) << w.lastError().toStdString();
     first = w.targetVolume()->clone();
     ASSERT_TRUE(w.openVolume(nifti)) << w.lastError().toStdString();  // a second entry, default options
   }
   // A new session: the menu lists both; the SEG-Y reopens with bytes 9/21 and depth.
-  MainWindow w;
-  w.setInteractive(false);
-  QAction* a = recentAction(w, segy);
-  ASSERT_NE(a, nullptr);
-  a->trigger();
+  TestWindow w;
+  ASSERT_TRUE(clickRecent(w, segy)) << "no Open Recent entry for " << segy.toStdString();
   ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
   const VolumeReadOptions* r = w.targetReadOptions();
   ASSERT_NE(r, nullptr);
@@ -154,14 +193,12 @@ TEST(RecentFiles, SegyReopensWithTheOptionsItWasOpenedWith) {
   EXPECT_DOUBLE_EQ(w.targetVolume()->value(2, 1, 5), 2 * 100 + 1 + 5);
   EXPECT_EQ(w.targetVolume()->axes()[2].name, "Depth");  // not the default "Time"
   // ... and a project saved now keeps them.
-  const QString project = QString::fromStdString((dir / "p.swproj").string());
+  const QString project = pathIn(files.dir, "p.swproj");
   ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
   EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).crosslineByte, 21);
 
   // The NIfTI entry has no options: defaults.
-  QAction* b = recentAction(w, nifti);
-  ASSERT_NE(b, nullptr);
-  b->trigger();
+  ASSERT_TRUE(clickRecent(w, nifti)) << "no Open Recent entry for " << nifti.toStdString();
   ASSERT_EQ(w.volumeCount(), 2) << w.lastError().toStdString();
   EXPECT_EQ(w.targetVolume()->nx(), 64);
   EXPECT_EQ(w.targetReadOptions()->inlineByte, 189);
@@ -174,19 +211,13 @@ TEST(RecentFiles, SegyReopensWithTheOptionsItWasOpenedWith) {
 
 TEST(RecentFiles, OldEntriesAndBadStoredOptionsOpenWithDefaults) {
   FreshRecent fresh;
-  const fs::path dir = tempDir("old");
-  const QString segy = QString::fromStdString((dir / "odd.sgy").string());
-  const QString nifti = QString::fromStdString((dir / "sphere.nii.gz").string());
-  writeOddByteSegy(segy.toStdString(), 4, 3, 20);
-  writeVolume(nifti.toStdString(), makeSynthetic("sphere").volume);
+  const SegyAndNifti files("old");
+  const QString &segy = files.segy, &nifti = files.nifti;
   // The list as older versions wrote it: paths only.
   QSettings().setValue("files/recent", QStringList{nifti, segy});
   {
-    MainWindow w;
-    w.setInteractive(false);
-    QAction* a = recentAction(w, nifti);
-    ASSERT_NE(a, nullptr);
-    a->trigger();
+    TestWindow w;
+    ASSERT_TRUE(clickRecent(w, nifti)) << "no Open Recent entry for " << nifti.toStdString();
     ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
     EXPECT_EQ(w.targetVolume()->nx(), 64);
     EXPECT_EQ(w.targetReadOptions()->vdbGridName, "");
@@ -194,12 +225,9 @@ TEST(RecentFiles, OldEntriesAndBadStoredOptionsOpenWithDefaults) {
   // Hand-edited options no reader accepts: ignored, so the SEG-Y gets the defaults and is
   // refused with the usual pointer to Open SEG-Y with Options; nothing else changes.
   QSettings().setValue("files/recentOptions", QStringList{"segy-inline-byte 999\t" + segy});
-  MainWindow w;
-  w.setInteractive(false);
+  TestWindow w;
   ASSERT_TRUE(w.openVolume(nifti)) << w.lastError().toStdString();
-  QAction* a = recentAction(w, segy);
-  ASSERT_NE(a, nullptr);
-  a->trigger();
+  ASSERT_TRUE(clickRecent(w, segy)) << "no Open Recent entry for " << segy.toStdString();
   EXPECT_EQ(w.volumeCount(), 1);
   EXPECT_EQ(w.targetVolume()->nx(), 64);
   EXPECT_NE(w.lastError().indexOf("Open SEG-Y with Options"), -1) << w.lastError().toStdString();
@@ -207,24 +235,17 @@ TEST(RecentFiles, OldEntriesAndBadStoredOptionsOpenWithDefaults) {
 
 TEST(RecentFiles, DicomSeriesIsRememberedAndNotAskedAgain) {
   FreshRecent fresh;
-  const fs::path dir = tempDir("dicom");
-  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
-  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
-  const QString folder = QString::fromStdString((dir / "study").string());
+  const QString folder = writeTwoSeriesStudy(tempDir("dicom"));
   {
-    MainWindow w;
-    w.setInteractive(false);
-    w.setSeriesChooser([](const QStringList& s) { return int(s.indexOf(QRegularExpression(".*T2 axial.*"))); });
+    TestWindow w;
+    w.setSeriesChooser(pickT2Axial);
     ASSERT_TRUE(w.openVolume(folder)) << w.lastError().toStdString();
     ASSERT_EQ(w.targetVolume()->nz(), 4);
   }
-  MainWindow w;
-  w.setInteractive(false);
+  TestWindow w;
   int asked = 0;
   w.setSeriesChooser([&](const QStringList&) { return ++asked, 0; });
-  QAction* a = recentAction(w, folder);
-  ASSERT_NE(a, nullptr);
-  a->trigger();
+  ASSERT_TRUE(clickRecent(w, folder)) << "no Open Recent entry for " << folder.toStdString();
   ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
   EXPECT_EQ(asked, 0);
   EXPECT_EQ(w.targetVolume()->nz(), 4);  // T2 again, not the first series
@@ -234,12 +255,11 @@ TEST(RecentFiles, DicomSeriesIsRememberedAndNotAskedAgain) {
 TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
   FreshRecent fresh;
   const fs::path dir = tempDir("vdb");
-  const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
+  const QString vdb = pathIn(dir, "grids.vdb");
   testfixtures::writeMixedVdbGrids(vdb.toStdString());
   QString project;
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     QStringList offered;
     w.setGridChooser([&](const QStringList& grids) {
       offered = grids;
@@ -256,7 +276,7 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
     EXPECT_EQ(t->nz(), 2);
     EXPECT_DOUBLE_EQ(t->value(1, 0, 0), 25.0);  // temperature at x = 5
     EXPECT_EQ(w.targetReadOptions()->vdbGridName, "temperature");
-    project = QString::fromStdString((dir / "vdb.swproj").string());
+    project = pathIn(dir, "vdb.swproj");
     ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
     EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).vdbGridName, "temperature");
   }
@@ -264,19 +284,15 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
   int asked = 0;
   const auto countAsks = [&](const QStringList&) { return ++asked, 0; };
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     w.setGridChooser(countAsks);
     ASSERT_TRUE(w.openProject(project)) << w.lastError().toStdString();
     EXPECT_DOUBLE_EQ(w.targetVolume()->value(1, 0, 0), 25.0);
   }
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     w.setGridChooser(countAsks);
-    QAction* a = recentAction(w, vdb);
-    ASSERT_NE(a, nullptr);
-    a->trigger();
+    ASSERT_TRUE(clickRecent(w, vdb)) << "no Open Recent entry for " << vdb.toStdString();
     ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
     EXPECT_EQ(w.targetReadOptions()->vdbGridName, "temperature");
     EXPECT_EQ(w.targetVolume()->nx(), 2);
@@ -285,11 +301,10 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
   // An older project names no grid: it asks, like opening the file.
   ProjectFile old = loadProject(project.toStdString());
   old.volumeOptions.clear();
-  const QString oldProject = QString::fromStdString((dir / "old.swproj").string());
+  const QString oldProject = pathIn(dir, "old.swproj");
   saveProject(oldProject.toStdString(), old);
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     w.setGridChooser(countAsks);  // answers the first grid
     ASSERT_TRUE(w.openProject(oldProject)) << w.lastError().toStdString();
     EXPECT_EQ(asked, 1);
@@ -297,10 +312,9 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
     EXPECT_EQ(w.targetReadOptions()->vdbGridName, "density");
   }
   // One float grid (and an int grid): nothing to ask.
-  const QString single = QString::fromStdString((dir / "single.vdb").string());
+  const QString single = pathIn(dir, "single.vdb");
   testfixtures::writeMixedVdbGrids(single.toStdString(), false);
-  MainWindow w;
-  w.setInteractive(false);
+  TestWindow w;
   w.setGridChooser(countAsks);
   ASSERT_TRUE(w.openVolume(single)) << w.lastError().toStdString();
   EXPECT_EQ(asked, 1);
@@ -310,52 +324,32 @@ TEST(VdbGridChooser, AsksWhichFloatGridAndRemembersIt) {
 TEST(VdbGridChooser, CancelOpensNothingAndKeepsTheWork) {
   FreshRecent fresh;
   const fs::path dir = tempDir("vdbcancel");
-  const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
+  const QString vdb = pathIn(dir, "grids.vdb");
   testfixtures::writeMixedVdbGrids(vdb.toStdString());
-  MainWindow w;
-  w.setInteractive(false);
-  ASSERT_TRUE(w.loadDemo("sphere"));
-  ASSERT_NE(w.basisMesh(), nullptr);
-  const Volume* before = w.targetVolume();
-  const std::size_t cells = w.paintedCellCount();
-  const std::size_t basisVertices = w.basisMesh()->positions.size();
+  TestWindow w;
+  const KeptWork work(w);
+  ASSERT_TRUE(work.loaded) << w.lastError().toStdString();
   w.setGridChooser([](const QStringList&) { return -1; });
   EXPECT_FALSE(w.openVolume(vdb));
   EXPECT_NE(w.lastError().indexOf("several float grids and none was chosen"), -1) << w.lastError().toStdString();
-  EXPECT_EQ(w.volumeCount(), 1);
-  EXPECT_EQ(w.targetVolume(), before);
-  EXPECT_EQ(w.targetVolume()->nx(), 64);
-  EXPECT_EQ(w.paintedCellCount(), cells);
-  ASSERT_NE(w.basisMesh(), nullptr);
-  EXPECT_EQ(w.basisMesh()->positions.size(), basisVertices);
-  EXPECT_FALSE(w.isDirty());
+  ASSERT_NO_FATAL_FAILURE(work.expectKept());
   EXPECT_FALSE(QSettings().value("files/recent").toStringList().contains(vdb));  // not opened, not recent
 
   // A corrupt .vdb: one clear error from the listing, nothing changes either.
-  const QString junk = QString::fromStdString((dir / "junk.vdb").string());
+  const QString junk = pathIn(dir, "junk.vdb");
   std::ofstream(junk.toStdString()) << "not an OpenVDB file";
   EXPECT_FALSE(w.openVolume(junk));
   EXPECT_NE(w.lastError().indexOf("junk.vdb"), -1) << w.lastError().toStdString();
-  EXPECT_EQ(w.volumeCount(), 1);
-  EXPECT_EQ(w.targetVolume(), before);
+  work.expectKept();
 }
 
 // Review s3, finding 4: a grid remembered by Open Recent or a project that the file no
 // longer holds asks again with the current grids (saying why); the answer replaces it.
 TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
   FreshRecent fresh;
-  const fs::path dir = tempDir("vdbgone");
-  const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
-  const QString project = QString::fromStdString((dir / "p.swproj").string());
-  writeFloatGrids(vdb.toStdString(), {{"density", 3}, {"temperature", 2}});
-  {
-    MainWindow w;
-    w.setInteractive(false);
-    w.setGridChooser([](const QStringList&) { return 1; });
-    ASSERT_TRUE(w.openVolume(vdb)) << w.lastError().toStdString();
-    ASSERT_EQ(w.targetReadOptions()->vdbGridName, "temperature");
-    ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
-  }
+  const TemperatureProject files("vdbgone");
+  const QString &vdb = files.vdb, &project = files.project;
+  ASSERT_NO_FATAL_FAILURE(saveTemperatureProject(files));
   // The file is rewritten: "temperature" has gone, "pressure" is new.
   writeFloatGrids(vdb.toStdString(), {{"density", 3}, {"pressure", 4}});
   QStringList offered;
@@ -370,12 +364,9 @@ TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
     });
   };
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     pickPressure(w);
-    QAction* a = recentAction(w, vdb);
-    ASSERT_NE(a, nullptr);
-    a->trigger();
+    ASSERT_TRUE(clickRecent(w, vdb)) << "no Open Recent entry for " << vdb.toStdString();
     ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
     EXPECT_EQ(asked, 1);
     EXPECT_EQ(offered, (QStringList{"density (float, 3 active voxels)", "pressure (float, 4 active voxels)"}));
@@ -387,18 +378,16 @@ TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
   }
   {
     // The Recent entry now names "pressure": no question the next time.
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     pickPressure(w);
-    recentAction(w, vdb)->trigger();
+    ASSERT_TRUE(clickRecent(w, vdb)) << "no Open Recent entry for " << vdb.toStdString();
     ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
     EXPECT_EQ(asked, 1);
     EXPECT_EQ(w.targetVolume()->nx(), 4);
   }
   {
     // Not interactive and no chooser: the reader's one error, naming the grids there are.
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     EXPECT_FALSE(w.openProject(project));
     EXPECT_NE(w.lastError().indexOf("no grid named 'temperature'"), -1) << w.lastError().toStdString();
     EXPECT_NE(w.lastError().indexOf("pressure"), -1) << w.lastError().toStdString();
@@ -406,8 +395,7 @@ TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
   }
   // The project (volopt vdb-grid temperature) asks too; the answer is an unsaved change
   // that the next save keeps.
-  MainWindow w;
-  w.setInteractive(false);
+  TestWindow w;
   pickPressure(w);
   ASSERT_TRUE(w.openProject(project)) << w.lastError().toStdString();
   EXPECT_EQ(asked, 2);
@@ -417,8 +405,7 @@ TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
   EXPECT_TRUE(w.isDirty());
   ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
   EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).vdbGridName, "pressure");
-  MainWindow again;
-  again.setInteractive(false);
+  TestWindow again;
   pickPressure(again);
   ASSERT_TRUE(again.openProject(project)) << again.lastError().toStdString();
   EXPECT_EQ(asked, 2);
@@ -427,44 +414,25 @@ TEST(VdbGridChooser, RememberedGridThatLeftTheFileAsksAgain) {
 
 TEST(VdbGridChooser, CancellingTheQuestionForAGoneGridKeepsTheWork) {
   FreshRecent fresh;
-  const fs::path dir = tempDir("vdbgonecancel");
-  const QString vdb = QString::fromStdString((dir / "grids.vdb").string());
-  const QString project = QString::fromStdString((dir / "p.swproj").string());
-  writeFloatGrids(vdb.toStdString(), {{"density", 3}, {"temperature", 2}});
-  {
-    MainWindow w;
-    w.setInteractive(false);
-    w.setGridChooser([](const QStringList&) { return 1; });
-    ASSERT_TRUE(w.openVolume(vdb)) << w.lastError().toStdString();
-    ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
-  }
+  const TemperatureProject files("vdbgonecancel");
+  const QString &vdb = files.vdb, &project = files.project;
+  ASSERT_NO_FATAL_FAILURE(saveTemperatureProject(files));
   // Even a single grid left is asked about, not opened in place of the remembered one.
   writeFloatGrids(vdb.toStdString(), {{"pressure", 4}});
   const QStringList recentBefore = QSettings().value("files/recentOptions").toStringList();
   ASSERT_EQ(recentBefore.filter("vdb-grid temperature\t").size(), 1);
-  MainWindow w;
-  w.setInteractive(false);
-  ASSERT_TRUE(w.loadDemo("sphere"));
-  const Volume* before = w.targetVolume();
-  const std::size_t cells = w.paintedCellCount();
-  const std::size_t basisVertices = w.basisMesh()->positions.size();
+  TestWindow w;
+  const KeptWork work(w);
+  ASSERT_TRUE(work.loaded) << w.lastError().toStdString();
   QStringList offered;
   w.setGridChooser([&](const QStringList& grids) { return offered = grids, -1; });
-  QAction* a = recentAction(w, vdb);
-  ASSERT_NE(a, nullptr);
-  a->trigger();
+  ASSERT_TRUE(clickRecent(w, vdb)) << "no Open Recent entry for " << vdb.toStdString();
   EXPECT_EQ(offered, QStringList{"pressure (float, 4 active voxels)"});
   EXPECT_NE(w.lastError().indexOf("the grid 'temperature' remembered for this file is no longer in it and none was chosen"), -1)
       << w.lastError().toStdString();
   EXPECT_FALSE(w.openProject(project));
   EXPECT_NE(w.lastError().indexOf("cancelled"), -1) << w.lastError().toStdString();
-  EXPECT_EQ(w.volumeCount(), 1);
-  EXPECT_EQ(w.targetVolume(), before);
-  EXPECT_EQ(w.targetVolume()->nx(), 64);
-  EXPECT_EQ(w.paintedCellCount(), cells);
-  ASSERT_NE(w.basisMesh(), nullptr);
-  EXPECT_EQ(w.basisMesh()->positions.size(), basisVertices);
-  EXPECT_FALSE(w.isDirty());
+  ASSERT_NO_FATAL_FAILURE(work.expectKept());
   EXPECT_EQ(QSettings().value("files/recentOptions").toStringList(), recentBefore);  // still "temperature"
   EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).vdbGridName, "temperature");
 }
@@ -473,14 +441,11 @@ TEST(VdbGridChooser, CancellingTheQuestionForAGoneGridKeepsTheWork) {
 TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
   FreshRecent fresh;
   const fs::path dir = tempDir("dicomgone");
-  testfixtures::writeDicomSeries(dir / "study", 3, "1.2.3.111", "T1 axial");
-  testfixtures::writeDicomSeries(dir / "study" / "sub", 4, "1.2.3.222", "T2 axial");
-  const QString folder = QString::fromStdString((dir / "study").string());
-  const QString project = QString::fromStdString((dir / "p.swproj").string());
+  const QString folder = writeTwoSeriesStudy(dir);
+  const QString project = pathIn(dir, "p.swproj");
   {
-    MainWindow w;
-    w.setInteractive(false);
-    w.setSeriesChooser([](const QStringList& s) { return int(s.indexOf(QRegularExpression(".*T2 axial.*"))); });
+    TestWindow w;
+    w.setSeriesChooser(pickT2Axial);
     ASSERT_TRUE(w.openVolume(folder)) << w.lastError().toStdString();
     ASSERT_EQ(w.targetReadOptions()->dicomSeriesUid, "1.2.3.222");
     ASSERT_TRUE(w.saveProjectTo(project)) << w.lastError().toStdString();
@@ -500,12 +465,9 @@ TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
     });
   };
   {
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     pickNewT2(w);
-    QAction* a = recentAction(w, folder);
-    ASSERT_NE(a, nullptr);
-    a->trigger();
+    ASSERT_TRUE(clickRecent(w, folder)) << "no Open Recent entry for " << folder.toStdString();
     ASSERT_NE(w.targetVolume(), nullptr) << w.lastError().toStdString();
     EXPECT_EQ(asked, 1);
     ASSERT_EQ(offered.size(), 2);
@@ -518,32 +480,25 @@ TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
   }
   {
     // Not interactive and no chooser: the reader's error, naming the series there are.
-    MainWindow w;
-    w.setInteractive(false);
+    TestWindow w;
     EXPECT_FALSE(w.openProject(project));
     EXPECT_NE(w.lastError().indexOf("no series 1.2.3.222"), -1) << w.lastError().toStdString();
     EXPECT_EQ(w.volumeCount(), 0);
   }
   {
     // Cancel: the work stays, and so does what the project remembers.
-    MainWindow w;
-    w.setInteractive(false);
-    ASSERT_TRUE(w.loadDemo("sphere"));
-    const Volume* before = w.targetVolume();
-    const std::size_t cells = w.paintedCellCount();
+    TestWindow w;
+    const KeptWork work(w);
+    ASSERT_TRUE(work.loaded) << w.lastError().toStdString();
     pickNewT2(w, true);
     EXPECT_FALSE(w.openProject(project));
     EXPECT_EQ(asked, 2);
     EXPECT_NE(w.lastError().indexOf("cancelled"), -1) << w.lastError().toStdString();
-    EXPECT_EQ(w.volumeCount(), 1);
-    EXPECT_EQ(w.targetVolume(), before);
-    EXPECT_EQ(w.paintedCellCount(), cells);
-    EXPECT_FALSE(w.isDirty());
+    ASSERT_NO_FATAL_FAILURE(work.expectKept());
     EXPECT_EQ(loadProject(project.toStdString()).volumeOptions.at(0).dicomSeriesUid, "1.2.3.222");
   }
   // The project asks again; the next save keeps the new series.
-  MainWindow w;
-  w.setInteractive(false);
+  TestWindow w;
   pickNewT2(w);
   ASSERT_TRUE(w.openProject(project)) << w.lastError().toStdString();
   EXPECT_EQ(asked, 3);
@@ -558,7 +513,7 @@ TEST(RecentFiles, DicomSeriesThatLeftTheFolderAsksAgain) {
   const QStringList recentBefore = QSettings().value("files/recentOptions").toStringList();
   const int volumes = w.volumeCount();
   pickNewT2(w, true);
-  recentAction(w, folder)->trigger();
+  ASSERT_TRUE(clickRecent(w, folder)) << "no Open Recent entry for " << folder.toStdString();
   EXPECT_EQ(asked, 4);
   EXPECT_NE(w.lastError().indexOf("the series 1.2.3.333 remembered for this folder is no longer in it and none was chosen"), -1)
       << w.lastError().toStdString();

@@ -214,6 +214,47 @@ std::string errorOf(const std::function<void()>& f) {
   return {};
 }
 
+// Random corruption rounds of one file (deterministic seed): each round flips 1..maxFlips
+// bytes in [flipFrom, flipTo) of the good file, and every truncateEvery-th round also cuts
+// it to a random length in [cutFrom, its size).
+struct Corruption {
+  unsigned seed;
+  int rounds;
+  std::size_t flipFrom, flipTo;
+  int maxFlips;
+  int truncateEvery;
+  std::size_t cutFrom;
+};
+
+// Every corrupted copy (written to `scratch`, read with optionsFor(round), default options
+// if none) is a volume or a typed Error, never a foreign exception; some are errors, and
+// no round makes a huge allocation.
+void expectVolumesOrTypedErrors(const std::string& good, const std::string& scratch, const Corruption& c,
+                                const std::function<VolumeReadOptions(int round)>& optionsFor = {}) {
+  std::mt19937 rng(c.seed);
+  int errors = 0, reads = 0;
+  const std::uint64_t before = iotest::rssAnonBytes();
+  for (int round = 0; round < c.rounds; ++round) {
+    std::string b = good;
+    for (int n = 0, flips = 1 + int(rng() % c.maxFlips); n < flips; ++n)
+      b[c.flipFrom + rng() % (c.flipTo - c.flipFrom)] = char(rng() & 0xff);
+    if (round % c.truncateEvery == 0) b.resize(c.cutFrom + rng() % (b.size() - c.cutFrom));
+    writeAll(scratch, b);
+    try {
+      const Volume v = detail::readVdb(scratch, optionsFor ? optionsFor(round) : VolumeReadOptions{}, nullptr);
+      EXPECT_GT(v.voxelCount(), 0);
+      ++reads;
+    } catch (const Error&) {
+      ++errors;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "round " << round << ": untyped " << e.what();
+    }
+  }
+  EXPECT_GT(errors, 0);
+  EXPECT_EQ(errors + reads, c.rounds);
+  EXPECT_LT(iotest::rssAnonBytes(), before + (256ull << 20));
+}
+
 }  // namespace
 
 // Fuzz finding 10: a corrupt 32-bit metadata length made OpenVDB allocate ~1.1 GB for a
@@ -374,27 +415,8 @@ TEST_F(VdbTest, RandomHeaderCorruptionsGiveTypedErrors) {
   const std::string good = readAll(path("a.vdb"));
   const std::size_t walked = good.find("UniformScaleTranslateMap") + 24;
   ASSERT_LT(walked, good.size());
-  std::mt19937 rng(8);
-  int errors = 0, reads = 0;
-  const std::uint64_t before = iotest::rssAnonBytes();
-  for (int round = 0; round < 200; ++round) {
-    std::string b = good;
-    for (int n = 0, flips = 1 + int(rng() % 4); n < flips; ++n) b[rng() % walked] = char(rng() & 0xff);
-    if (round % 10 == 0) b.resize(rng() % b.size());
-    writeAll(path("r.vdb"), b);
-    try {
-      const Volume v = detail::readVdb(path("r.vdb"), nullptr);
-      EXPECT_GT(v.voxelCount(), 0);
-      ++reads;
-    } catch (const Error&) {
-      ++errors;
-    } catch (const std::exception& e) {
-      ADD_FAILURE() << "round " << round << ": untyped " << e.what();
-    }
-  }
-  EXPECT_GT(errors, 0);
-  EXPECT_EQ(errors + reads, 200);
-  EXPECT_LT(iotest::rssAnonBytes(), before + (256ull << 20));
+  // 200 rounds of 1-4 flipped bytes in the walked part, every 10th cut anywhere.
+  expectVolumesOrTypedErrors(good, path("r.vdb"), {8, 200, 0, walked, 4, 10, 0});
 }
 
 // One round of the test above under ASan: a corrupt byte made a leaf's stored compressed
@@ -619,32 +641,14 @@ TEST_F(VdbTest, CorruptLeafDataGivesTypedErrors) {
   // (robustness.md), with or without delayed loading.
   const std::size_t leavesStart = good.size() / 2;
   ASSERT_GT(good.size(), 40000u);
-  std::mt19937 rng(11);
-  int errors = 0, reads = 0;
-  const std::uint64_t before = iotest::rssAnonBytes();
-  for (int round = 0; round < 120; ++round) {
-    std::string b = good;
-    for (int n = 0, flips = 1 + int(rng() % 6); n < flips; ++n)
-      b[leavesStart + rng() % (b.size() - leavesStart)] = char(rng() & 0xff);
-    if (round % 8 == 0) b.resize(leavesStart + rng() % (b.size() - leavesStart));
-    writeAll(path("r.vdb"), b);
+  // 120 rounds of 1-6 flipped bytes in the leaf half, every 8th cut inside it.
+  expectVolumesOrTypedErrors(good, path("r.vdb"), {11, 120, leavesStart, good.size(), 6, 8, leavesStart}, [&](int round) {
     VolumeReadOptions o;
     if (round % 2) {  // through the cache, 5 planes per pass
       o.volumeCacheMinBytes = 0;
       o.volumeCacheSlabBytes = 24 * 24 * 4 * 5;
       o.volumeCacheDir = path("cache");
     }
-    try {
-      const Volume v = detail::readVdb(path("r.vdb"), o, nullptr);
-      EXPECT_GT(v.voxelCount(), 0);
-      ++reads;
-    } catch (const Error&) {
-      ++errors;
-    } catch (const std::exception& e) {
-      ADD_FAILURE() << "round " << round << ": untyped " << e.what();
-    }
-  }
-  EXPECT_GT(errors, 0);
-  EXPECT_EQ(errors + reads, 120);
-  EXPECT_LT(iotest::rssAnonBytes(), before + (256ull << 20));
+    return o;
+  });
 }
