@@ -218,7 +218,7 @@ TEST(ProjectDisplay, MutatedDisplayLinesRoundTripOrFailCleanly) {
     switch (next() % 4) {
       case 0: t[at] = char(next() % 256); break;
       case 1: t.erase(at, 1 + next() % 6); break;
-      case 2: t.insert(at, std::string(1, "#:0 1-.e9"[next() % 9])); break;
+      case 2: t.insert(at, std::size_t(1), "#:0 1-.e9"[next() % 9]); break;
       default: t.insert(at, std::size_t(1), '\n'); break;
     }
     ProjectFile p;
