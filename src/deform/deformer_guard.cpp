@@ -155,6 +155,33 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
 }
 #endif
 
+// f(s) for the slots s in [s0, s1) of h whose indexed position q has !(|q - p|^2 >= r2), the
+// same float operations as the rounds' scalar test (d = q - p, (dx dx + dy dy) + dz dz), so
+// no slot that test would accept is skipped: four slots per SSE step (the hash's arrays are
+// readable past their end), the few that pass one by one.
+template <class F>
+inline void slotsWithin(const SpatialHash& h, std::uint32_t s0, std::uint32_t s1, const glm::vec3& p, float r2, F&& f) {
+  const float* const X = h.xs();
+  const float* const Y = h.ys();
+  const float* const Z = h.zs();
+#if defined(__SSE2__)
+  const __m128 px = _mm_set1_ps(p.x), py = _mm_set1_ps(p.y), pz = _mm_set1_ps(p.z), rr = _mm_set1_ps(r2);
+  for (std::uint32_t s = s0; s < s1; s += 4) {
+    const __m128 dx = _mm_sub_ps(_mm_loadu_ps(X + s), px), dy = _mm_sub_ps(_mm_loadu_ps(Y + s), py),
+                 dz = _mm_sub_ps(_mm_loadu_ps(Z + s), pz);
+    const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    unsigned mask = unsigned(_mm_movemask_ps(_mm_cmpnge_ps(dn, rr)));
+    if (s1 - s < 4) mask &= (1u << (s1 - s)) - 1u;
+    for (; mask != 0; mask &= mask - 1) f(s + unsigned(std::countr_zero(mask)));
+  }
+#else
+  for (std::uint32_t s = s0; s < s1; ++s) {
+    const glm::vec3 d = glm::vec3(X[s], Y[s], Z[s]) - p;
+    if (!(glm::dot(d, d) >= r2)) f(s);
+  }
+#endif
+}
+
 // See forceGuardSse2ForTesting and forceGuardRoundsFromSentBackForTesting (spatial_hash.h).
 std::atomic<bool> forceSse2{false};
 std::atomic<bool> roundsFromSentBackOnly{false};
@@ -191,17 +218,42 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
       if (w == u) return true;
     return false;
   };
-  // Vertices flagged (0 -> 1) are collected per task and sorted: the set is a pure function of
-  // the positions, so the sorted list is the same for any thread count, and each round costs
-  // what it flags instead of a scan of every vertex.
+  // Vertices flagged (0 -> 1) are collected per task and sorted (or, when many, read off the
+  // flags): the set is a pure function of the positions, so the sorted list is the same for
+  // any thread count, and a round that flags few costs what it flags, not a scan of every vertex.
   tbb::enumerable_thread_specific<std::vector<std::uint32_t>> found;
   auto take = [&](std::vector<std::uint32_t>& out) {
     out.clear();
-    for (auto& f : found) {
-      out.insert(out.end(), f.begin(), f.end());
-      f.clear();
+    std::size_t count = 0;
+    for (const auto& f : found) count += f.size();
+    if (count <= nv / 64) {
+      for (auto& f : found) {
+        out.insert(out.end(), f.begin(), f.end());
+        f.clear();
+      }
+      std::sort(out.begin(), out.end());
+      return;
     }
-    std::sort(out.begin(), out.end());
+    // Many flagged (a stalled contraction flags ~90% of the vertices in round 1): their flags
+    // (1 = flagged in this round; those of earlier rounds are 2) list them in ascending order,
+    // a parallel scan instead of a serial sort (~60 ms for 900k entries here).
+    for (auto& f : found) f.clear();
+    const std::size_t parts = std::clamp<std::size_t>(nv / 65536, 1, 64);
+    std::vector<std::size_t> at(parts + 1, 0);
+    const std::uint8_t* const gf = guardFlags_.data();
+    auto part = [&](std::size_t k) { return std::pair(nv * k / parts, nv * (k + 1) / parts); };
+    tbb::parallel_for(std::size_t(0), parts, [&](std::size_t k) {
+      std::size_t c = 0;
+      for (auto [v, e] = part(k); v < e; ++v) c += gf[v] == 1;
+      at[k + 1] = c;
+    });
+    for (std::size_t k = 0; k < parts; ++k) at[k + 1] += at[k];
+    out.resize(at[parts]);  // = count: each vertex is flagged (0 -> 1) and listed once
+    tbb::parallel_for(std::size_t(0), parts, [&](std::size_t k) {
+      std::uint32_t* o = out.data() + at[k];
+      for (auto [v, e] = part(k); v < e; ++v)
+        if (gf[v] == 1) *o++ = std::uint32_t(v);
+    });
   };
   // Round 1, cell by cell, each pair of points in neighbouring cells once (the test is
   // symmetric: pu - pv = -(pv - pu) exactly): a pair where at least one vertex moved, closer
@@ -402,10 +454,15 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         detail::SpatialHash::Cursor cur;  // `open` ascends: consecutive queries share blocks
         for (std::size_t k = r.begin(); k < r.end(); ++k) {
           const std::uint32_t u = open[k];
+          const glm::vec3 a(after[u]);
           bool hit = false;
-          // The indexed position is before[v] bit for bit (a copy).
-          back.forEachNearWithPosition(cur, glm::vec3(after[u]), [&](std::uint32_t i, const glm::vec3& b) {
-            if (!hit) hit = closerThanBefore(reverted[i], b, u);
+          // Slot s holds before[v] bit for bit (a copy), v = reverted[pointAt(s)]; the filter's
+          // d = before[v] - after[u] is the test's d negated, the same squares.
+          back.forEachRunNear(cur, a, [&](std::uint32_t s0, std::uint32_t s1) {
+            if (hit) return;
+            slotsWithin(back, s0, s1, a, r2, [&](std::uint32_t s) {
+              if (!hit) hit = closerThanBefore(reverted[back.pointAt(s)], glm::vec3(back.xs()[s], back.ys()[s], back.zs()[s]), u);
+            });
           });
           if (hit) {
             flag(u).store(1, std::memory_order_relaxed);  // only this task looks at u
@@ -420,14 +477,20 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
     // positions, which is current).
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, reverted.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
       std::vector<std::uint32_t>& mine = found.local();
+      detail::SpatialHash::Cursor cur;  // `reverted` ascends: consecutive queries share blocks
       for (std::size_t k = r.begin(); k < r.end(); ++k) {
         const std::uint32_t v = reverted[k];
         const glm::vec3 b(before[v]);
-        hash.forEachNear(b, [&](std::uint32_t u) {
-          if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
-          if (!closerThanBefore(v, b, u)) return;
-          std::uint8_t expected = 0;
-          if (flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+        // The hash holds each still-moved u at after[u] (a copy): the filter on its positions
+        // passes every u the test accepts (sent-back or unmoved ones, stale there, are skipped).
+        hash.forEachRunNear(cur, b, [&](std::uint32_t s0, std::uint32_t s1) {
+          slotsWithin(hash, s0, s1, b, r2, [&](std::uint32_t s) {
+            const std::uint32_t u = hash.pointAt(s);
+            if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
+            if (!closerThanBefore(v, b, u)) return;
+            std::uint8_t expected = 0;
+            if (flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+          });
         });
       }
     });

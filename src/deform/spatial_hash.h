@@ -75,7 +75,14 @@ public:
 
   /// Same candidates, also passing the indexed position of u (as given to build()).
   template <class F> void forEachNearWithPosition(Cursor& cur, const glm::vec3& p, F&& fn) const {
-    forEachSlot(cur, p, [&](std::uint32_t s) { fn(order_[s], glm::vec3(x_[s], y_[s], z_[s])); });
+    forEachRunNear(cur, p, [&](std::uint32_t s0, std::uint32_t s1) {
+      for (std::uint32_t s = s0; s < s1; ++s) fn(order_[s], glm::vec3(x_[s], y_[s], z_[s]));
+    });
+  }
+  /// The same candidates as runs of slots [s0, s1) (see xs(), ys(), zs(), pointAt()), so a
+  /// caller can test several at a time.
+  template <class F> void forEachRunNear(Cursor& cur, const glm::vec3& p, F&& fn) const {
+    forEachRun(cur, p, fn);
   }
 
   struct SlotRange {
@@ -160,7 +167,7 @@ public:
 
 
 private:
-  template <class F> void forEachSlot(Cursor& cur, const glm::vec3& p, F&& fn) const {
+  template <class F> void forEachRun(Cursor& cur, const glm::vec3& p, F&& fn) const {
     const glm::ivec3 c = cellOf(p);
     // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
     const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
@@ -193,8 +200,8 @@ private:
           const std::int32_t block = cur.blocks[(qz >> 2) - b0.z][(qy >> 2) - b0.y][(x >> 2) - b0.x];
           if (block >= 0) {
             const std::size_t base = std::size_t(block) * 64 + std::size_t(((qy & 3) << 2) | ((qz & 3) << 4));
-            for (std::uint32_t s = cellStart_[base + std::size_t(x & 3)], e = cellStart_[base + std::size_t(xEnd & 3) + 1]; s < e; ++s)
-              fn(s);
+            const std::uint32_t s0 = cellStart_[base + std::size_t(x & 3)], s1 = cellStart_[base + std::size_t(xEnd & 3) + 1];
+            if (s0 < s1) fn(s0, s1);
           }
           x = xEnd + 1;
         }
