@@ -1561,6 +1561,11 @@ void MainWindow::onRunThreadFinished() {
   if (session_->startedInsideTarget() > 0)
     msg += QString("; warning: %1 basis vertices started on target voxels").arg(session_->startedInsideTarget());
   statusBar()->showMessage(msg, 15000);
+  if (job->summary.outOfMemory)  // the steps before stay on the slider (WrapSession::run)
+    reportError(QString("Memory ran out in step %1: the run stopped there. The %2 steps computed before it are kept; "
+                        "close other data or lower Max Steps to run further.")
+                    .arg(job->summary.stepsComputed + 1)
+                    .arg(job->summary.stepsComputed));
   markDirty();
   autosaveNow();
   emit runFinished(!job->cancelled);

@@ -15,6 +15,7 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QScrollArea>
+#include <QSlider>
 #include <QStatusBar>
 #include <QSignalSpy>
 #include <QTest>
@@ -26,6 +27,7 @@
 #include "modal_answer.h"
 #include "main_window.h"
 #include "surfwrap/core/synth.h"
+#include "surfwrap/deform/iteration_cache.h"
 #include "surfwrap/io/project_io.h"
 #include "surfwrap/io/volume_io.h"
 
@@ -183,6 +185,34 @@ TEST(MainWindowPolish, ProgressBarSaysWhatToDoAndNeverShowsStaleSteps) {
   EXPECT_EQ(w.session(), nullptr);
   EXPECT_FALSE(progress->format().contains("cached")) << progress->format().toStdString();
   EXPECT_EQ(progress->value(), 0);
+}
+
+// Memory running out in the middle of a run: the steps computed before it stay on the Wrapping
+// Steps slider and can be shown, and one message says what happened.
+TEST(MainWindowPolish, RunOutOfMemoryKeepsTheStepsAndSaysSo) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  detail::failCacheAllocationForTesting(5);  // the session's and the run's basis, then a block per step
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  detail::failCacheAllocationForTesting(-1);
+  ASSERT_NE(w.session(), nullptr) << w.lastError().toStdString();
+  EXPECT_TRUE(w.session()->lastRun().outOfMemory);
+  const int steps = int(w.session()->stepCount());
+  EXPECT_GE(steps, 3);
+  EXPECT_LE(steps, 6);
+  EXPECT_TRUE(w.lastError().contains("Memory ran out in step")) << w.lastError().toStdString();
+  EXPECT_TRUE(w.lastError().contains(QString("The %1 steps computed before it are kept").arg(steps - 1)))
+      << w.lastError().toStdString();
+  auto* slider = w.processPanel()->findChild<QSlider*>("stepsSlider");
+  ASSERT_NE(slider, nullptr);
+  EXPECT_EQ(slider->maximum(), steps - 1);
+  slider->setValue(1);
+  EXPECT_EQ(slider->value(), 1);
 }
 
 TEST(MainWindowPolish, ShortcutHelpListsEveryMenuShortcut) {
