@@ -39,6 +39,16 @@ template <class T> inline void copy8(T* dst, const T* src) {
 #endif
 }
 
+// Flags a vertex to send back (0 -> 1); true for the one call that does. A plain load first:
+// in a stalled contraction most pairs hit vertices flagged already, and a failing
+// compare-exchange costs a locked instruction all the same.
+inline bool flagOnce(std::uint8_t& f) {
+  std::atomic_ref<std::uint8_t> a(f);
+  if (a.load(std::memory_order_relaxed) != 0) return false;
+  std::uint8_t expected = 0;
+  return a.compare_exchange_strong(expected, 1, std::memory_order_relaxed);
+}
+
 // A cell's candidates, gathered contiguously per coordinate (see round 1 below).
 struct Buffer {
   std::vector<float> x, y, z;
@@ -143,13 +153,11 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
         const glm::vec3 d0 = glm::vec3(cp.B[u]) - glm::vec3(cp.B[v]);
         if (dns[k] >= glm::dot(d0, d0)) continue;
         hit = true;
-        std::uint8_t expected = 0;
-        if (tg[c + k] < 0 && std::atomic_ref<std::uint8_t>(cp.guardFlags[u]).compare_exchange_strong(expected, 1, std::memory_order_relaxed))
+        if (tg[c + k] < 0 && flagOnce(cp.guardFlags[u]))
           mine.push_back(u);
       } while (mask);
     }
-    std::uint8_t expected = 0;
-    if (hit && vMoved && std::atomic_ref<std::uint8_t>(cp.guardFlags[v]).compare_exchange_strong(expected, 1, std::memory_order_relaxed))
+    if (hit && vMoved && flagOnce(cp.guardFlags[v]))
       mine.push_back(v);
   }
 }
@@ -352,8 +360,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
           const glm::vec3 d0 = glm::vec3(B[u]) - glm::vec3(B[v]);
           if (dn >= glm::dot(d0, d0)) return;
           hit = true;
-          std::uint8_t expected = 0;
-          if (tg[j] < 0 && flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+          if (tg[j] < 0 && flagOnce(guardFlags_[u])) mine.push_back(u);
         };
 #if defined(__SSE2__)
         // dn = (dx dx + dy dy) + dz dz, as glm::dot evaluates it.
@@ -389,8 +396,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
           candidate(j, dn);
         }
 #endif
-        std::uint8_t expected = 0;
-        if (hit && vMoved && flag(v).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(v);
+        if (hit && vMoved && flagOnce(guardFlags_[v])) mine.push_back(v);
       }
     },
     // The points' offsets in the edge list two blocks ahead, then their edge rows one block
@@ -488,8 +494,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
             const std::uint32_t u = hash.pointAt(s);
             if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
             if (!closerThanBefore(v, b, u)) return;
-            std::uint8_t expected = 0;
-            if (flag(u).compare_exchange_strong(expected, 1, std::memory_order_relaxed)) mine.push_back(u);
+            if (flagOnce(guardFlags_[u])) mine.push_back(u);
           });
         });
       }

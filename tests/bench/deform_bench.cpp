@@ -136,6 +136,9 @@ struct Runner {
     warmPos = d.positions();
     warmStates = d.states();
   }
+  // Runs from a given state instead.
+  Runner(const TorusCase& t, const DeformParams& p, std::vector<glm::vec3> pos, std::vector<VertexState> st)
+      : d(t.basis, t.volume, t.labels, p), warmPos(std::move(pos)), warmStates(std::move(st)) {}
   void run(RunTimes& best) {
     IterationCache cache;
     d.setState(warmPos, warmStates);
@@ -215,6 +218,21 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   state.counters["ns_per_vertex_plain"] = plain.total * 1e9 / nv;
   state.counters["guard_cost_ratio"] = guarded.total / plain.total;
   state.counters["guard_step_only_ratio"] = guarded.step / plain.step;
+  // The same from the state after 30 guarded steps. The tube has shrunk, so the free diagonals
+  // of its quads are shorter than the guard radius, and the guard stalls the contraction:
+  // ~90% of the vertices go back in every step (as documented for contracting bases). The
+  // figures above are the first steps of a wrap, these its stalled tail; the plain runs start
+  // from the same state.
+  {
+    Deformer warm(t.basis, t.volume, t.labels, on);
+    for (int k = 0; k < 30; ++k) warm.step();
+    Runner plainStalled(t, off, warm.positions(), warm.states()), guardedStalled(t, on, warm.positions(), warm.states());
+    RunTimes p, g;
+    for (int r = 0; r < kRuns; ++r) plainStalled.run(p), guardedStalled.run(g);
+    state.counters["reverted_stalled"] = double(g.last.reverted);
+    state.counters["ns_per_vertex_guard_stalled"] = g.total * 1e9 / nv;
+    state.counters["guard_cost_ratio_stalled"] = g.total / p.total;
+  }
 }
 BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
 
