@@ -141,6 +141,7 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
   checkStartOnTarget(session.startedInsideTarget(), session.basis().vertexCount(),
                      "shift the surface off the event with --shift", err);
   const RunSummary run = session.run();
+  warnGuardStall(run.guardStalledAt, err);
   const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // A run that converged before step N ends on the state N would show (nothing moves on).
   std::size_t stepUsed = session.stepCount() - 1;
@@ -179,6 +180,7 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
       << ",\n  \"triangles\": " << result.triangleCount() << ",\n  \"steps_computed\": " << run.stepsComputed
       << ",\n  \"step_used\": " << stepUsed << ",\n  \"converged\": " << (run.converged ? "true" : "false")
       << ",\n  \"out_of_memory\": " << (run.outOfMemory ? "true" : "false")
+      << ",\n  \"guard_stalled_at_step\": " << run.guardStalledAt
       << ",\n  \"fixed_fraction\": " << jsonNumber(fixedFraction)
       << ",\n  \"seconds_preprocess\": " << jsonNumber(secondsPreprocess)
       << ",\n  \"seconds_run\": " << jsonNumber(run.seconds) << ",\n  \"peak_cache_bytes\": " << session.peakCacheBytes()

@@ -92,6 +92,7 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
   checkStartOnTarget(session.startedInsideTarget(), session.basis().vertexCount(),
                      "the basis should enclose the target (or lie inside it with --expand)", err);
   const RunSummary sum = session.run();
+  warnGuardStall(sum.guardStalledAt, err);
   const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   std::size_t stepUsed = session.stepCount() - 1;
@@ -137,6 +138,7 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << "  \"started_inside_target\": " << session.startedInsideTarget() << ",\n"
       << "  \"converged\": " << (sum.converged ? "true" : "false") << ",\n"
       << "  \"out_of_memory\": " << (sum.outOfMemory ? "true" : "false") << ",\n"
+      << "  \"guard_stalled_at_step\": " << sum.guardStalledAt << ",\n"
       << "  \"label_voxels\": " << labelVoxels << ",\n"
       << "  \"params\": {\"expand\": " << (params.expand ? "true" : "false") << ", \"elasticity\": " << params.elasticity
       << ", \"permeability\": " << params.permeability << ", \"constraint\": \"" << toString(params.constraint)

@@ -43,4 +43,12 @@ void checkStartOnTarget(std::size_t startedOnTarget, std::size_t vertices, const
       << hint << "\n";
 }
 
+void warnGuardStall(std::size_t stalledAt, std::ostream& err) {
+  if (stalledAt == 0) return;
+  err << "surfwrap: warning: from step " << stalledAt
+      << " on, Prevent Intersections sent back over half the vertices in every step, so the mesh stalled (the guard's "
+         "radius is fixed by the basis' edge length); run without --prevent-intersections, or from a basis nearer the "
+         "target\n";
+}
+
 }  // namespace surfwrap::cli

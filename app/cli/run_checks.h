@@ -25,4 +25,7 @@ long stepsFlag(const Args& args, DeformParams& params);
 /// warning line on `err`. `hint` ends the message ("the basis should enclose the target").
 void checkStartOnTarget(std::size_t startedOnTarget, std::size_t vertices, const std::string& hint, std::ostream& err);
 
+/// One warning line if Prevent Intersections stalled the run (RunSummary::guardStalledAt).
+void warnGuardStall(std::size_t stalledAt, std::ostream& err);
+
 }  // namespace surfwrap::cli

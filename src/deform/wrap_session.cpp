@@ -79,11 +79,16 @@ RunSummary WrapSession::run(Progress* progress) {
     sum.fixedFraction = cache.statsAt(cache.size() - 1).fixedFraction;
     sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
+  const std::size_t nv = basis.positions.size();
+  std::size_t stalledRun = 0;  // consecutive steps that sent back over half the vertices
   try {
     for (int s = 1; s <= maxSteps; ++s) {
       reportProgress(progress, double(s - 1) / double(maxSteps), "wrapping");
       const StepStats st = d.step();
       cache.append(d.positions4(), d.states(), d.moved(), d.restated(), st);
+      stalledRun = 2 * st.reverted > nv ? stalledRun + 1 : 0;
+      if (stalledRun == RunSummary::kGuardStallSteps && sum.guardStalledAt == 0)
+        sum.guardStalledAt = std::size_t(s) + 1 - RunSummary::kGuardStallSteps;
       if (st.maxMotion <= d.params().convergence) {
         sum.converged = true;
         break;

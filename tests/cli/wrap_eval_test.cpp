@@ -20,6 +20,7 @@
 #include "surfwrap/deform/iteration_cache.h"
 #include "surfwrap/io/mesh_io.h"
 #include "surfwrap/io/volume_io.h"
+#include "../deform/test_meshes.h"
 
 using namespace surfwrap;
 namespace fs = std::filesystem;
@@ -237,6 +238,32 @@ TEST_F(WrapEvalCli, OutOfMemoryMidRunWritesTheLastStepAndFails) {
   const CliRun ok = run(args);
   EXPECT_EQ(ok.code, 0) << ok.err;
   EXPECT_EQ(jsonNumber(slurp(path("report.json")), "out_of_memory"), 0.0);
+}
+
+// Prevent Intersections stalling a contracting basis is warned about (one line, with the step),
+// reported, and the run still succeeds.
+TEST_F(WrapEvalCli, GuardStallIsWarnedAndReported) {
+  const test::ContractingTorus t;
+  writeVolume(path("torus.nii.gz"), t.volume);
+  writeMesh(path("torus.ply"), t.basis, t.volume.indexToWorld());
+  const std::vector<std::string> base{"wrap", "--target", path("torus.nii.gz"), "--range", "128:255", "--basis",
+                                      path("torus.ply"), "--max-steps", "20", "--out", path("t.ply"), "--report",
+                                      path("t.json")};
+  auto guarded = base;
+  guarded.push_back("--prevent-intersections");
+  const CliRun r = run(guarded);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("surfwrap: warning: from step "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("without --prevent-intersections"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const double at = jsonNumber(slurp(path("t.json")), "guard_stalled_at_step");
+  EXPECT_GT(at, 0.0);
+  EXPECT_LT(at, 15.0);
+  EXPECT_NE(r.err.find("from step " + std::to_string(int(at)) + " on"), std::string::npos) << r.err;
+  const CliRun plain = run(base);
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_TRUE(plain.err.empty()) << plain.err;
+  EXPECT_EQ(jsonNumber(slurp(path("t.json")), "guard_stalled_at_step"), 0.0);
 }
 
 TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {

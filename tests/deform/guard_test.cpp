@@ -189,35 +189,10 @@ TEST(GuardTest, SameBitsForAnyThreadCount) {
 // searching from the sent-back side flags (that search is checked against the brute-force
 // reference above), step by step, on one and two threads.
 TEST(GuardTest, RoundsFromTheMovedSideFlagTheSameVertices) {
-  const int nu = 320, nv = 80;
-  const float R = 20.0f, r = 6.0f;
-  const glm::vec3 c(27.5f, 27.5f, 9.5f);
-  Volume volume(Dims{56, 56, 20}, VoxelType::UInt8);
-  for (std::int64_t k = 0; k < 20; ++k)
-    for (std::int64_t j = 0; j < 56; ++j)
-      for (std::int64_t i = 0; i < 56; ++i) {
-        const double q = std::hypot(double(i) - c.x, double(j) - c.y) - R, z = double(k) - c.z;
-        volume.setValue(i, j, k, q * q + z * z <= 16.0 ? 200.0 : 30.0);
-      }
+  const test::ContractingTorus t;
+  const TriMesh& torus = t.basis;
+  const Volume& volume = t.volume;
   const Volume labels = classify(volume, Classifier(TargetRange{128, 255}));
-  TriMesh torus;
-  for (int a = 0; a < nu; ++a)
-    for (int b = 0; b < nv; ++b) {
-      const double u = 2.0 * 3.14159265358979 * a / nu, w = 2.0 * 3.14159265358979 * b / nv;
-      torus.positions.push_back(c + glm::vec3(float((R + r * std::cos(w)) * std::cos(u)), float((R + r * std::cos(w)) * std::sin(u)),
-                                              float(r * std::sin(w))));
-    }
-  // Jittered (fixed seed), so the sent-back vertices' neighbours sit at all distances and the
-  // later rounds have vertices to flag.
-  std::mt19937 rng(23);
-  std::uniform_real_distribution<float> jitter(-0.12f, 0.12f);
-  for (auto& p : torus.positions) p += glm::vec3(jitter(rng), jitter(rng), jitter(rng));
-  auto id = [&](int a, int b) { return std::uint32_t(((a + nu) % nu) * nv + (b + nv) % nv); };
-  for (int a = 0; a < nu; ++a)
-    for (int b = 0; b < nv; ++b) {
-      torus.triangles.push_back({id(a, b), id(a + 1, b), id(a + 1, b + 1)});
-      torus.triangles.push_back({id(a, b), id(a + 1, b + 1), id(a, b + 1)});
-    }
   DeformParams on;
   on.preventIntersections = true;
   for (int threads : {1, 2}) {

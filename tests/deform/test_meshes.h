@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <random>
 #include <tuple>
 
 #include <glm/glm.hpp>
@@ -85,6 +86,42 @@ inline TriMesh sheetMesh(float x0, float y0, float z, int nx, int ny, float h) {
     }
   return m;
 }
+
+/// A torus basis (ring radius 20, tube 6, 320 x 80 vertices, jittered by up to 0.12 voxel with a
+/// fixed seed) around a thinner target torus (tube 4, values 200 against 30) in a 56 x 56 x 20
+/// volume. Contracting, the tube's quads' free diagonals become shorter than Prevent
+/// Intersections' radius (1.1 x the basis' mean edge), and from about the ninth step on the guard
+/// sends most vertices back in every step: the stall documented for contracting bases.
+struct ContractingTorus {
+  Volume volume;
+  TriMesh basis;
+  ContractingTorus() : volume(Dims{56, 56, 20}, VoxelType::UInt8) {
+    const int nu = 320, nv = 80;
+    const float R = 20.0f, r = 6.0f;
+    const glm::vec3 c(27.5f, 27.5f, 9.5f);
+    for (std::int64_t k = 0; k < 20; ++k)
+      for (std::int64_t j = 0; j < 56; ++j)
+        for (std::int64_t i = 0; i < 56; ++i) {
+          const double q = std::hypot(double(i) - c.x, double(j) - c.y) - R, z = double(k) - c.z;
+          volume.setValue(i, j, k, q * q + z * z <= 16.0 ? 200.0 : 30.0);
+        }
+    for (int a = 0; a < nu; ++a)
+      for (int b = 0; b < nv; ++b) {
+        const double u = 2.0 * 3.14159265358979 * a / nu, w = 2.0 * 3.14159265358979 * b / nv;
+        basis.positions.push_back(c + glm::vec3(float((R + r * std::cos(w)) * std::cos(u)),
+                                                float((R + r * std::cos(w)) * std::sin(u)), float(r * std::sin(w))));
+      }
+    std::mt19937 rng(23);
+    std::uniform_real_distribution<float> jitter(-0.12f, 0.12f);
+    for (auto& p : basis.positions) p += glm::vec3(jitter(rng), jitter(rng), jitter(rng));
+    auto id = [&](int a, int b) { return std::uint32_t(((a + nu) % nu) * nv + (b + nv) % nv); };
+    for (int a = 0; a < nu; ++a)
+      for (int b = 0; b < nv; ++b) {
+        basis.triangles.push_back({id(a, b), id(a + 1, b), id(a + 1, b + 1)});
+        basis.triangles.push_back({id(a, b), id(a + 1, b + 1), id(a, b + 1)});
+      }
+  }
+};
 
 inline double distanceToSphere(const glm::vec3& p, glm::dvec3 c, double r) { return std::abs(glm::length(glm::dvec3(p) - c) - r); }
 

@@ -263,6 +263,28 @@ TEST_F(SphereWrap, RunOutOfMemoryKeepsTheStepsBefore) {
   EXPECT_TRUE(sameBits(a, b));
 }
 
+// The run says when Prevent Intersections stalls a contracting mesh (over half the vertices
+// sent back, step after step), and only then.
+TEST(WrapGuardStall, RunReportsWhereTheGuardStalledTheMesh) {
+  const test::ContractingTorus t;
+  DeformParams on;
+  on.preventIntersections = true;
+  on.maxSteps = 20;
+  WrapSession s(t.basis, t.volume, Classifier(TargetRange{128, 255}), on);
+  const RunSummary sum = s.run();
+  ASSERT_GT(sum.guardStalledAt, 0u);
+  // The five steps from there each sent back over half the vertices, the step before did not.
+  const std::size_t nv = t.basis.positions.size();
+  for (std::size_t k = sum.guardStalledAt; k < sum.guardStalledAt + RunSummary::kGuardStallSteps; ++k)
+    EXPECT_GT(2 * s.statsAt(k).reverted, nv) << "step " << k;
+  EXPECT_LE(2 * s.statsAt(sum.guardStalledAt - 1).reverted, nv);
+  EXPECT_LT(sum.guardStalledAt, 15u);
+  DeformParams off = on;
+  off.preventIntersections = false;
+  WrapSession plain(t.basis, t.volume, Classifier(TargetRange{128, 255}), off);
+  EXPECT_EQ(plain.run().guardStalledAt, 0u);
+}
+
 TEST_F(SphereWrap, BadInputGivesClearErrors) {
   DeformParams p;
   p.elasticity = 2.0;

@@ -30,6 +30,7 @@
 #include "surfwrap/deform/iteration_cache.h"
 #include "surfwrap/io/project_io.h"
 #include "surfwrap/io/volume_io.h"
+#include "../deform/test_meshes.h"
 
 using namespace surfwrap;
 using namespace surfwrap::gui;
@@ -213,6 +214,36 @@ TEST(MainWindowPolish, RunOutOfMemoryKeepsTheStepsAndSaysSo) {
   EXPECT_EQ(slider->maximum(), steps - 1);
   slider->setValue(1);
   EXPECT_EQ(slider->value(), 1);
+}
+
+// Prevent Intersections stalling a contracting basis is named in the run's status message.
+TEST(MainWindowPolish, GuardStallIsWarnedInTheStatusBar) {
+  const test::ContractingTorus t;
+  const std::string dir = std::string(SURFWRAP_BINARY_DIR) + "/test-output";
+  std::filesystem::create_directories(dir);
+  const std::string volumePath = dir + "/stall_torus_" + std::to_string(::getpid()) + ".nii.gz";
+  writeVolume(volumePath, t.volume);
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.openVolume(QString::fromStdString(volumePath))) << w.lastError().toStdString();
+  w.setBasis(t.basis, 0, "contracting torus");
+  w.processPanel()->setTargetRanges(TargetRange{128, 255}, std::nullopt);
+  DeformParams p;
+  p.preventIntersections = true;
+  p.maxSteps = 20;
+  w.processPanel()->setParams(p);
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun()) << w.lastError().toStdString();
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  ASSERT_NE(w.session(), nullptr) << w.lastError().toStdString();
+  const std::size_t at = w.session()->lastRun().guardStalledAt;
+  ASSERT_GT(at, 0u);
+  const QString msg = w.statusBar()->currentMessage();
+  EXPECT_TRUE(msg.contains(QString("from step %1 on, Prevent Intersections sent back over half the vertices").arg(at)))
+      << msg.toStdString();
+  std::filesystem::remove(volumePath);
 }
 
 TEST(MainWindowPolish, ShortcutHelpListsEveryMenuShortcut) {

@@ -26,6 +26,11 @@ struct RunSummary {
   std::size_t stepsComputed = 0;     ///< iterations run (states M_1..M_n)
   bool converged = false;            ///< stopped because nothing moved more than `convergence`
   bool outOfMemory = false;          ///< stopped early: memory ran out (the steps before it stay)
+  /// Prevent Intersections stalled the mesh: the first of kGuardStallSteps or more steps in a
+  /// row that each sent back over half the vertices (0 = never). Its radius is fixed by the
+  /// basis' edge length (thesis 3.6.3), so a contracting mesh soon cannot move (a warning).
+  std::size_t guardStalledAt = 0;
+  static constexpr std::size_t kGuardStallSteps = 5;
   double seconds = 0.0;
   double fixedFraction = 0.0;        ///< at the last step
   std::size_t startedInsideTarget = 0;  ///< basis vertices that began on target voxels (a warning)
