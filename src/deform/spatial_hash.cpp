@@ -28,7 +28,8 @@ template <class F> void forEachMarked(const std::uint8_t* flag, std::size_t v0, 
   std::size_t v = v0;
   for (; v < v1 && v % 8 != 0; ++v)
     if (flag[v]) f(v);
-  for (; v + 8 <= v1; v += 8) {
+  // Flags are 0 or 1, so each set bit is one flag, at byte countr_zero / 8 of a little-endian load.
+  for (; std::endian::native == std::endian::little && v + 8 <= v1; v += 8) {
     std::uint64_t w;
     std::memcpy(&w, flag + v, 8);
     for (; w != 0; w &= w - 1) f(v + std::size_t(std::countr_zero(w) / 8));
