@@ -451,13 +451,15 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
     if (manyBack && open.size() < reverted.size()) {  // none open: nothing more to flag
       if (!backHash_) backHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
       backPoints_.resize(reverted.size());
-      for (std::size_t k = 0; k < reverted.size(); ++k) backPoints_[k] = before[reverted[k]];
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, reverted.size(), 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) backPoints_[k] = before[reverted[k]];
+      });
       backHash_->build(std::span<const glm::vec4>(backPoints_), kCellPerRadius * radius);
       const detail::SpatialHash& back = *backHash_;
       movedSideRounds.fetch_add(1, std::memory_order_relaxed);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
         std::vector<std::uint32_t>& mine = found.local();
-        detail::SpatialHash::Cursor cur;  // `open` ascends: consecutive queries share blocks
+        detail::SpatialHash::Cursor cur;  // `open` comes in ascending runs: consecutive queries share blocks
         for (std::size_t k = r.begin(); k < r.end(); ++k) {
           const std::uint32_t u = open[k];
           const glm::vec3 a(after[u]);
