@@ -79,11 +79,6 @@ public:
       for (std::uint32_t s = s0; s < s1; ++s) fn(order_[s], glm::vec3(x_[s], y_[s], z_[s]));
     });
   }
-  /// The same candidates as runs of slots [s0, s1) (see xs(), ys(), zs(), pointAt()), so a
-  /// caller can test several at a time.
-  template <class F> void forEachRunNear(Cursor& cur, const glm::vec3& p, F&& fn) const {
-    forEachRun(cur, p, fn);
-  }
 
   struct SlotRange {
     std::uint32_t begin, end;
@@ -166,8 +161,9 @@ public:
   }
 
 
-private:
-  template <class F> void forEachRun(Cursor& cur, const glm::vec3& p, F&& fn) const {
+  /// The same candidates as runs of slots [s0, s1) (see xs(), ys(), zs(), pointAt()), so a
+  /// caller can test several at a time.
+  template <class F> void forEachRunNear(Cursor& cur, const glm::vec3& p, F&& fn) const {
     const glm::ivec3 c = cellOf(p);
     // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
     const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
@@ -208,6 +204,7 @@ private:
       }
   }
 
+private:
   static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
   // Cell indices are clamped to [-2^22, 2^22 - 1] (review s3, finding 2): blocks then fit
   // pack()'s 21 bits per axis exactly (no two blocks share a key), and no index arithmetic
