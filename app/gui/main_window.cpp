@@ -1600,6 +1600,16 @@ bool MainWindow::tighten() {
     markDirty();
     return true;
   } catch (const Error& e) {
+    // Out of memory while storing the result leaves the session at the step it started from
+    // (WrapSession::tighten): the slider follows what the session holds.
+    const int count = int(session_->stepCount());
+    if (count != panel_->stepCount()) {
+      std::vector<StepStats> stats;
+      for (int i = 0; i < count; ++i) stats.push_back(session_->statsAt(std::size_t(i)));
+      panel_->setSteps(count, count - 1, std::move(stats));
+      onStepChanged(count - 1);
+      markDirty();
+    }
     reportError(e.what());
     return false;
   }

@@ -135,10 +135,23 @@ std::size_t WrapSession::tighten(std::size_t fromStep, int passes) {
   cache.positionsAt(fromStep, pos);  // throws for a step out of range
   cache.statesAt(fromStep, st);
   auto& d = *impl_->deformer;
-  d.setState(pos, st);
-  const StepStats stats = d.tighten(passes);
-  cache.truncate(fromStep);
-  cache.append(d.positions4(), d.states(), d.moved(), d.restated(), stats);
+  StepStats stats;
+  try {
+    d.setState(pos, st);
+    stats = d.tighten(passes);
+  } catch (const std::bad_alloc&) {
+    throw ResourceError("out of memory: Tighten Mesh could not run on step " + std::to_string(fromStep) +
+                        "; nothing changed");
+  }
+  // Memory running out from here on leaves the cache at step fromStep (truncate() and append()
+  // keep it consistent): the later steps are gone, as every Tighten discards them.
+  try {
+    cache.truncate(fromStep);
+    cache.append(d.positions4(), d.states(), d.moved(), d.restated(), stats);
+  } catch (const std::bad_alloc&) {
+    throw ResourceError("out of memory: Tighten Mesh could not store its result; the steps after step " +
+                        std::to_string(fromStep) + " were discarded");
+  }
   return cache.size() - 1;
 }
 

@@ -5,6 +5,7 @@
 
 #include <tbb/global_control.h>
 
+#include "surfwrap/core/error.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/deform/iteration_cache.h"
 #include "surfwrap/deform/wrap_session.h"
@@ -265,6 +266,29 @@ TEST_F(SphereWrap, RunOutOfMemoryKeepsTheStepsBefore) {
 
 // The run says when Prevent Intersections stalls a contracting mesh (over half the vertices
 // sent back, step after step), and only then.
+// Tighten Mesh running out of memory while storing its result: one typed error that says what
+// is left, the session consistent at the step it started from, and the next Tighten works.
+TEST_F(SphereWrap, TightenOutOfMemoryIsAResourceErrorAndKeepsTheStepItStartedFrom) {
+  WrapSession s(basis(), sv_->volume, classifier(), {});
+  s.run();
+  ASSERT_GT(s.stepCount(), 12u);
+  std::vector<glm::vec3> before, after;
+  s.positionsAt(10, before);
+  detail::failCacheAllocationForTesting(0);
+  try {
+    s.tighten(10);
+    ADD_FAILURE() << "no error";
+  } catch (const ResourceError& e) {
+    EXPECT_NE(std::string(e.what()).find("the steps after step 10 were discarded"), std::string::npos) << e.what();
+  }
+  detail::failCacheAllocationForTesting(-1);
+  ASSERT_EQ(s.stepCount(), 11u);
+  s.positionsAt(10, after);
+  EXPECT_TRUE(sameBits(before, after));
+  EXPECT_EQ(s.tighten(10), 11u);
+  EXPECT_EQ(s.stepCount(), 12u);
+}
+
 TEST(WrapGuardStall, RunReportsWhereTheGuardStalledTheMesh) {
   const test::ContractingTorus t;
   DeformParams on;

@@ -216,6 +216,35 @@ TEST(MainWindowPolish, RunOutOfMemoryKeepsTheStepsAndSaysSo) {
   EXPECT_EQ(slider->value(), 1);
 }
 
+// Tighten Mesh running out of memory: one message, and the slider ends where the session does
+// (at the step it started from), so scrubbing and the next Tighten work.
+TEST(MainWindowPolish, TightenOutOfMemorySaysSoAndTheSliderFollowsTheSession) {
+  MainWindow w;
+  w.setInteractive(false);
+  w.setAutosavePath(QString());
+  w.show();
+  ASSERT_TRUE(w.loadDemo("salt-dome"));
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun());
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  auto* slider = w.processPanel()->findChild<QSlider*>("stepsSlider");
+  ASSERT_NE(slider, nullptr);
+  ASSERT_GT(slider->maximum(), 12);
+  slider->setValue(10);
+  detail::failCacheAllocationForTesting(0);
+  EXPECT_FALSE(w.tighten());
+  detail::failCacheAllocationForTesting(-1);
+  EXPECT_TRUE(w.lastError().contains("out of memory")) << w.lastError().toStdString();
+  EXPECT_EQ(w.session()->stepCount(), 11u);
+  EXPECT_EQ(slider->maximum(), 10);
+  EXPECT_EQ(slider->value(), 10);
+  slider->setValue(3);
+  EXPECT_EQ(slider->value(), 3);
+  slider->setValue(10);
+  EXPECT_TRUE(w.tighten());
+  EXPECT_EQ(slider->maximum(), 11);
+}
+
 // Prevent Intersections stalling a contracting basis is named in the run's status message.
 TEST(MainWindowPolish, GuardStallIsWarnedInTheStatusBar) {
   const test::ContractingTorus t;

@@ -62,7 +62,8 @@ public:
 
   /// Tighten Mesh on state `fromStep`: `passes` centring-only passes on its unfixed
   /// vertices. Discards the states after `fromStep`, appends the result and returns its
-  /// index (the new last step).
+  /// index (the new last step). If memory runs out: ResourceError, and the session ends at
+  /// `fromStep` (or, if it ran out before anything changed, stays as it was; the message says which).
   std::size_t tighten(std::size_t fromStep, int passes = 1);
 
   const TriMesh& basis() const;
