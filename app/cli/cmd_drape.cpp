@@ -146,7 +146,8 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
   // A run that converged before step N ends on the state N would show (nothing moves on).
   std::size_t stepUsed = session.stepCount() - 1;
   if (steps >= 0 && std::size_t(steps) < stepUsed) stepUsed = std::size_t(steps);
-  if (tightenPasses > 0) stepUsed = session.tighten(stepUsed, int(tightenPasses));
+  std::string tightenError;  // memory ran out in Tighten: the outputs hold the step left
+  if (tightenPasses > 0) stepUsed = tightenOrKeep(session, stepUsed, int(tightenPasses), tightenError);
   const TriMesh result = session.meshAt(stepUsed);
 
   MeshToZGridInfo zi;
@@ -179,7 +180,7 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
     f << "{\n  \"command\": \"drape\",\n  \"vertices\": " << result.vertexCount()
       << ",\n  \"triangles\": " << result.triangleCount() << ",\n  \"steps_computed\": " << run.stepsComputed
       << ",\n  \"step_used\": " << stepUsed << ",\n  \"converged\": " << (run.converged ? "true" : "false")
-      << ",\n  \"out_of_memory\": " << (run.outOfMemory ? "true" : "false")
+      << ",\n  \"out_of_memory\": " << (run.outOfMemory || !tightenError.empty() ? "true" : "false")
       << ",\n  \"guard_stalled_at_step\": " << run.guardStalledAt
       << ",\n  \"fixed_fraction\": " << jsonNumber(fixedFraction)
       << ",\n  \"seconds_preprocess\": " << jsonNumber(secondsPreprocess)
@@ -196,12 +197,7 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
     f << "\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
   }
-  if (run.outOfMemory) {  // as in `wrap`: the outputs hold the last step computed
-    err << "surfwrap: error: memory ran out in step " << run.stepsComputed + 1 << "; the outputs hold step " << stepUsed
-        << "\n";
-    return 1;
-  }
-  return 0;
+  return outOfMemoryExit(run, tightenError, stepUsed, err);  // as in `wrap`
 }
 
 }  // namespace surfwrap::cli

@@ -97,7 +97,8 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
 
   std::size_t stepUsed = session.stepCount() - 1;
   if (steps >= 0 && std::size_t(steps) < stepUsed) stepUsed = std::size_t(steps);
-  if (tightenPasses > 0) stepUsed = session.tighten(stepUsed, int(tightenPasses));
+  std::string tightenError;  // memory ran out in Tighten: the outputs hold the step left
+  if (tightenPasses > 0) stepUsed = tightenOrKeep(session, stepUsed, int(tightenPasses), tightenError);
   const TriMesh mesh = session.meshAt(stepUsed);
   writeMesh(outPath, mesh, target.indexToWorld(), meshFileOptionsFor(target));
   const std::size_t intersecting = findSelfIntersections(mesh).size();
@@ -137,7 +138,7 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << "  \"intersecting_triangles\": " << intersecting << ",\n"
       << "  \"started_inside_target\": " << session.startedInsideTarget() << ",\n"
       << "  \"converged\": " << (sum.converged ? "true" : "false") << ",\n"
-      << "  \"out_of_memory\": " << (sum.outOfMemory ? "true" : "false") << ",\n"
+      << "  \"out_of_memory\": " << (sum.outOfMemory || !tightenError.empty() ? "true" : "false") << ",\n"
       << "  \"guard_stalled_at_step\": " << sum.guardStalledAt << ",\n"
       << "  \"label_voxels\": " << labelVoxels << ",\n"
       << "  \"params\": {\"expand\": " << (params.expand ? "true" : "false") << ", \"elasticity\": " << params.elasticity
@@ -151,13 +152,8 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << ", \"tangential_substeps\": " << params.tangentialSubsteps << "}\n}\n";
     if (!f) throw IoError("cannot write the report " + *reportPath);
   }
-  // The outputs above hold the last step computed; the run itself did not finish.
-  if (sum.outOfMemory) {
-    err << "surfwrap: error: memory ran out in step " << sum.stepsComputed + 1 << "; the outputs hold step " << stepUsed
-        << "\n";
-    return 1;
-  }
-  return 0;
+  // The outputs above hold the last step computed (or Tighten's): the run did not finish.
+  return outOfMemoryExit(sum, tightenError, stepUsed, err);
 }
 
 }  // namespace surfwrap::cli

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <ostream>
 
+#include "surfwrap/core/error.h"
+
 namespace surfwrap::cli {
 
 void checkRangeSelectsVoxels(const Volume& volume, const Classifier& classifier, const std::string& volumePath) {
@@ -49,6 +51,28 @@ void warnGuardStall(std::size_t stalledAt, std::ostream& err) {
       << " on, Prevent Intersections sent back over half the vertices in every step, so the mesh stalled (the guard's "
          "radius is fixed by the basis' edge length); run without --prevent-intersections, or from a basis nearer the "
          "target\n";
+}
+
+std::size_t tightenOrKeep(WrapSession& session, std::size_t step, int passes, std::string& error) {
+  try {
+    return session.tighten(step, passes);
+  } catch (const ResourceError& e) {
+    error = e.what();
+    return session.stepCount() - 1;
+  }
+}
+
+int outOfMemoryExit(const RunSummary& run, const std::string& tightenError, std::size_t stepUsed, std::ostream& err) {
+  if (run.outOfMemory) {
+    err << "surfwrap: error: memory ran out in step " << run.stepsComputed + 1 << "; the outputs hold step " << stepUsed
+        << "\n";
+    return 1;
+  }
+  if (!tightenError.empty()) {
+    err << "surfwrap: error: " << tightenError << "; the outputs hold step " << stepUsed << "\n";
+    return 1;
+  }
+  return 0;
 }
 
 }  // namespace surfwrap::cli

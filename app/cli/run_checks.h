@@ -9,6 +9,7 @@
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/volume.h"
 #include "surfwrap/deform/params.h"
+#include "surfwrap/deform/wrap_session.h"
 
 namespace surfwrap::cli {
 
@@ -27,5 +28,14 @@ void checkStartOnTarget(std::size_t startedOnTarget, std::size_t vertices, const
 
 /// One warning line if Prevent Intersections stalled the run (RunSummary::guardStalledAt).
 void warnGuardStall(std::size_t stalledAt, std::ostream& err);
+
+/// --tighten K on `step`: the step to write. If memory runs out (ResourceError from
+/// WrapSession::tighten), the step the session then ends at, with the message in `error`: the
+/// command writes its outputs from it and then fails with that line.
+std::size_t tightenOrKeep(WrapSession& session, std::size_t step, int passes, std::string& error);
+
+/// After the outputs are written: the one error line of a run or a Tighten that ran out of
+/// memory, and the exit code (1), or 0 when neither did.
+int outOfMemoryExit(const RunSummary& run, const std::string& tightenError, std::size_t stepUsed, std::ostream& err);
 
 }  // namespace surfwrap::cli

@@ -240,6 +240,30 @@ TEST_F(WrapEvalCli, OutOfMemoryMidRunWritesTheLastStepAndFails) {
   EXPECT_EQ(jsonNumber(slurp(path("report.json")), "out_of_memory"), 0.0);
 }
 
+// Tighten running out of memory (--tighten K): the outputs are written from the step the
+// session is left at (the run's step, untightened), the report says out_of_memory, and the
+// command fails with one line.
+TEST_F(WrapEvalCli, TightenOutOfMemoryWritesTheUntightenedStepAndFails) {
+  writeSphere();
+  auto args = wrapArgs();
+  args.insert(args.end(), {"--steps", "10", "--tighten", "3", "--report", path("report.json")});
+  detail::failCacheAllocationForTesting(12);  // two basis keyframes, ten steps, then Tighten's block
+  const CliRun r = run(args);
+  detail::failCacheAllocationForTesting(-1);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("out of memory: Tighten Mesh"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("the outputs hold step 10"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const std::string json = slurp(path("report.json"));
+  EXPECT_EQ(jsonNumber(json, "out_of_memory"), 1.0) << json;
+  EXPECT_EQ(jsonNumber(json, "step_used"), 10.0);
+  EXPECT_EQ(jsonNumber(json, "steps_computed"), 10.0);
+  EXPECT_TRUE(fs::exists(path("wrapped.ply")));
+  const CliRun ok = run(args);
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_EQ(jsonNumber(slurp(path("report.json")), "step_used"), 11.0);
+}
+
 // Prevent Intersections stalling a contracting basis is warned about (one line, with the step),
 // reported, and the run still succeeds.
 TEST_F(WrapEvalCli, GuardStallIsWarnedAndReported) {
