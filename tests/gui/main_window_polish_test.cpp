@@ -168,18 +168,29 @@ TEST(MainWindowPolish, ProcessButtonsNameTheShortcutsOfTheirMenuActions) {
   }
 }
 
-TEST(MainWindowPolish, ProgressBarSaysWhatToDoAndNeverShowsStaleSteps) {
-  MainWindow w;
+namespace {
+// A window without dialogs or autosave, shown.
+void quietWindow(MainWindow& w) {
   w.setInteractive(false);
   w.setAutosavePath(QString());
   w.show();
+}
+// Run, and wait until it has finished.
+void runAndWait(MainWindow& w) {
+  QSignalSpy done(&w, &MainWindow::runFinished);
+  ASSERT_TRUE(w.startRun()) << w.lastError().toStdString();
+  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+}
+}  // namespace
+
+TEST(MainWindowPolish, ProgressBarSaysWhatToDoAndNeverShowsStaleSteps) {
+  MainWindow w;
+  quietWindow(w);
   ASSERT_TRUE(w.loadDemo("salt-dome"));
   auto* progress = w.processPanel()->findChild<QProgressBar*>("progress");
   ASSERT_NE(progress, nullptr);
   EXPECT_TRUE(progress->format().contains("Ctrl+R")) << progress->format().toStdString();
-  QSignalSpy done(&w, &MainWindow::runFinished);
-  ASSERT_TRUE(w.startRun());
-  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  ASSERT_NO_FATAL_FAILURE(runAndWait(w));
   EXPECT_TRUE(progress->format().endsWith("steps cached")) << progress->format().toStdString();
   // A new basis throws the steps away: the bar must not keep claiming them.
   ASSERT_TRUE(w.basisFromBox());
@@ -192,15 +203,12 @@ TEST(MainWindowPolish, ProgressBarSaysWhatToDoAndNeverShowsStaleSteps) {
 // Steps slider and can be shown, and one message says what happened.
 TEST(MainWindowPolish, RunOutOfMemoryKeepsTheStepsAndSaysSo) {
   MainWindow w;
-  w.setInteractive(false);
-  w.setAutosavePath(QString());
-  w.show();
+  quietWindow(w);
   ASSERT_TRUE(w.loadDemo("salt-dome"));
-  QSignalSpy done(&w, &MainWindow::runFinished);
   detail::failCacheAllocationForTesting(5);  // the session's and the run's basis, then a block per step
-  ASSERT_TRUE(w.startRun());
-  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  runAndWait(w);
   detail::failCacheAllocationForTesting(-1);
+  ASSERT_FALSE(HasFatalFailure());
   ASSERT_NE(w.session(), nullptr) << w.lastError().toStdString();
   EXPECT_TRUE(w.session()->lastRun().outOfMemory);
   const int steps = int(w.session()->stepCount());
@@ -220,13 +228,9 @@ TEST(MainWindowPolish, RunOutOfMemoryKeepsTheStepsAndSaysSo) {
 // (at the step it started from), so scrubbing and the next Tighten work.
 TEST(MainWindowPolish, TightenOutOfMemorySaysSoAndTheSliderFollowsTheSession) {
   MainWindow w;
-  w.setInteractive(false);
-  w.setAutosavePath(QString());
-  w.show();
+  quietWindow(w);
   ASSERT_TRUE(w.loadDemo("salt-dome"));
-  QSignalSpy done(&w, &MainWindow::runFinished);
-  ASSERT_TRUE(w.startRun());
-  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  ASSERT_NO_FATAL_FAILURE(runAndWait(w));
   auto* slider = w.processPanel()->findChild<QSlider*>("stepsSlider");
   ASSERT_NE(slider, nullptr);
   ASSERT_GT(slider->maximum(), 12);
@@ -253,9 +257,7 @@ TEST(MainWindowPolish, GuardStallIsWarnedInTheStatusBar) {
   const std::string volumePath = dir + "/stall_torus_" + std::to_string(::getpid()) + ".nii.gz";
   writeVolume(volumePath, t.volume);
   MainWindow w;
-  w.setInteractive(false);
-  w.setAutosavePath(QString());
-  w.show();
+  quietWindow(w);
   ASSERT_TRUE(w.openVolume(QString::fromStdString(volumePath))) << w.lastError().toStdString();
   w.setBasis(t.basis, 0, "contracting torus");
   w.processPanel()->setTargetRanges(TargetRange{128, 255}, std::nullopt);
@@ -263,9 +265,7 @@ TEST(MainWindowPolish, GuardStallIsWarnedInTheStatusBar) {
   p.preventIntersections = true;
   p.maxSteps = 20;
   w.processPanel()->setParams(p);
-  QSignalSpy done(&w, &MainWindow::runFinished);
-  ASSERT_TRUE(w.startRun()) << w.lastError().toStdString();
-  ASSERT_TRUE(done.count() == 1 || done.wait(60000));
+  ASSERT_NO_FATAL_FAILURE(runAndWait(w));
   ASSERT_NE(w.session(), nullptr) << w.lastError().toStdString();
   const std::size_t at = w.session()->lastRun().guardStalledAt;
   ASSERT_GT(at, 0u);
