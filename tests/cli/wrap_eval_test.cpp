@@ -2,6 +2,7 @@
 // report fields of the command-line contract, and accuracy on synthetic and real data.
 #include <gtest/gtest.h>
 
+#include "file_text.h"
 #include "fixtures.h"
 #include <unistd.h>
 
@@ -31,12 +32,7 @@ using surfwrap::testing::CliRun;
 using surfwrap::testing::runSurfwrap;
 CliRun run(const std::vector<std::string>& argv) { return runSurfwrap(argv); }
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using testfiles::readAll;
 
 // The number after "key": in a flat JSON report (NaN if missing).
 double jsonNumber(const std::string& json, const std::string& key) {
@@ -105,7 +101,7 @@ TEST_F(WrapEvalCli, WrapsTheSphereWritesMeshLabelsAndReport) {
   args.insert(args.end(), {"--out-labels", path("labels.nii.gz"), "--report", path("report.json")});
   const CliRun r = run(args);
   ASSERT_EQ(r.code, 0) << r.err;
-  const std::string json = slurp(path("report.json"));
+  const std::string json = readAll(path("report.json"));
   for (const char* key : {"vertices", "triangles", "steps_computed", "step_used", "fixed_fraction", "seconds_preprocess",
                           "peak_cache_bytes", "intersecting_triangles", "started_inside_target", "converged"})
     EXPECT_FALSE(std::isnan(jsonNumber(json, key))) << key << " missing from " << json;
@@ -131,7 +127,7 @@ TEST_F(WrapEvalCli, WrapsTheSphereWritesMeshLabelsAndReport) {
   EXPECT_NE(e.out.find("dice: "), std::string::npos);
   EXPECT_NE(e.out.find("hausdorff95: "), std::string::npos);
   EXPECT_NE(e.out.find("mean_surface_distance: "), std::string::npos);
-  const std::string ej = slurp(path("eval.json"));
+  const std::string ej = readAll(path("eval.json"));
   EXPECT_GT(jsonNumber(ej, "dice"), 0.93);
   EXPECT_LT(jsonNumber(ej, "mean_surface_distance"), 0.8);  // world units: voxels are 0.8..2 wide
 
@@ -152,7 +148,7 @@ TEST_F(WrapEvalCli, BasisMeshFileWorksLikeThePaint) {
   auto args = wrapArgs();
   args.insert(args.end(), {"--report", path("from_paint.json")});
   ASSERT_EQ(run(args).code, 0);
-  const std::string a = slurp(path("from_mesh.json")), p = slurp(path("from_paint.json"));
+  const std::string a = readAll(path("from_mesh.json")), p = readAll(path("from_paint.json"));
   EXPECT_EQ(jsonNumber(a, "vertices"), jsonNumber(p, "vertices"));
   EXPECT_NEAR(jsonNumber(a, "fixed_fraction"), jsonNumber(p, "fixed_fraction"), 0.02);
   EXPECT_NEAR(jsonNumber(a, "steps_computed"), jsonNumber(p, "steps_computed"), 2.0);
@@ -164,7 +160,7 @@ TEST_F(WrapEvalCli, StepsAndTightenSelectTheState) {
   args.insert(args.end(), {"--steps", "3", "--tighten", "2", "--report", path("r3.json")});
   const CliRun r = run(args);
   ASSERT_EQ(r.code, 0) << r.err;
-  const std::string json = slurp(path("r3.json"));
+  const std::string json = readAll(path("r3.json"));
   EXPECT_EQ(jsonNumber(json, "steps_computed"), 3.0);
   EXPECT_EQ(jsonNumber(json, "step_used"), 4.0);  // the tightened state is appended
   EXPECT_EQ(jsonNumber(json, "tighten_passes"), 2.0);
@@ -182,11 +178,11 @@ TEST_F(WrapEvalCli, BasisOnTargetVoxelsIsWarnedWithItsCount) {
   const CliRun r = run({"wrap", "--target", path("sphere.nii.gz"), "--range", range_, "--paint", path("inner.nii.gz"),
                         "--cell-size", "2", "--steps", "2", "--out", path("inner.ply"), "--report", path("inner.json")});
   ASSERT_EQ(r.code, 0) << r.err;
-  const double count = jsonNumber(slurp(path("inner.json")), "started_inside_target");
+  const double count = jsonNumber(readAll(path("inner.json")), "started_inside_target");
   EXPECT_GT(count, 10.0);
   // A warning goes to stderr (one line); the results stay on stdout.
   EXPECT_EQ(r.err, "surfwrap: warning: " + std::to_string(long(count)) + " of " +
-                       std::to_string(long(jsonNumber(slurp(path("inner.json")), "vertices"))) +
+                       std::to_string(long(jsonNumber(readAll(path("inner.json")), "vertices"))) +
                        " basis vertices start on target voxels; the basis should enclose the target (or lie inside "
                        "it with --expand)\n");
   EXPECT_EQ(r.out.find("warning"), std::string::npos) << r.out;
@@ -226,7 +222,7 @@ TEST_F(WrapEvalCli, OutOfMemoryMidRunWritesTheLastStepAndFails) {
   EXPECT_NE(r.err.find("memory ran out in step"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.out.find("(memory ran out)"), std::string::npos) << r.out;
-  const std::string json = slurp(path("report.json"));
+  const std::string json = readAll(path("report.json"));
   EXPECT_EQ(jsonNumber(json, "out_of_memory"), 1.0) << json;
   EXPECT_EQ(jsonNumber(json, "converged"), 0.0);
   EXPECT_GE(jsonNumber(json, "steps_computed"), 3.0);
@@ -237,7 +233,7 @@ TEST_F(WrapEvalCli, OutOfMemoryMidRunWritesTheLastStepAndFails) {
   // Without the failure the same command finishes.
   const CliRun ok = run(args);
   EXPECT_EQ(ok.code, 0) << ok.err;
-  EXPECT_EQ(jsonNumber(slurp(path("report.json")), "out_of_memory"), 0.0);
+  EXPECT_EQ(jsonNumber(readAll(path("report.json")), "out_of_memory"), 0.0);
 }
 
 // Tighten running out of memory (--tighten K): the outputs are written from the step the
@@ -254,14 +250,14 @@ TEST_F(WrapEvalCli, TightenOutOfMemoryWritesTheUntightenedStepAndFails) {
   EXPECT_NE(r.err.find("out of memory: Tighten Mesh"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("the outputs hold step 10"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  const std::string json = slurp(path("report.json"));
+  const std::string json = readAll(path("report.json"));
   EXPECT_EQ(jsonNumber(json, "out_of_memory"), 1.0) << json;
   EXPECT_EQ(jsonNumber(json, "step_used"), 10.0);
   EXPECT_EQ(jsonNumber(json, "steps_computed"), 10.0);
   EXPECT_TRUE(fs::exists(path("wrapped.ply")));
   const CliRun ok = run(args);
   EXPECT_EQ(ok.code, 0) << ok.err;
-  EXPECT_EQ(jsonNumber(slurp(path("report.json")), "step_used"), 11.0);
+  EXPECT_EQ(jsonNumber(readAll(path("report.json")), "step_used"), 11.0);
 }
 
 // Prevent Intersections stalling a contracting basis is warned about (one line, with the step),
@@ -280,14 +276,14 @@ TEST_F(WrapEvalCli, GuardStallIsWarnedAndReported) {
   EXPECT_NE(r.err.find("surfwrap: warning: from step "), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("without --prevent-intersections"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  const double at = jsonNumber(slurp(path("t.json")), "guard_stalled_at_step");
+  const double at = jsonNumber(readAll(path("t.json")), "guard_stalled_at_step");
   EXPECT_GT(at, 0.0);
   EXPECT_LT(at, 15.0);
   EXPECT_NE(r.err.find("from step " + std::to_string(int(at)) + " on"), std::string::npos) << r.err;
   const CliRun plain = run(base);
   ASSERT_EQ(plain.code, 0) << plain.err;
   EXPECT_TRUE(plain.err.empty()) << plain.err;
-  EXPECT_EQ(jsonNumber(slurp(path("t.json")), "guard_stalled_at_step"), 0.0);
+  EXPECT_EQ(jsonNumber(readAll(path("t.json")), "guard_stalled_at_step"), 0.0);
 }
 
 TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {
@@ -372,8 +368,8 @@ TEST_F(WrapEvalCli, Ch2BrainFromRoughBasis) {
   const CliRun eb = run({"eval", "--labels", path("ch2_basis_labels.nii.gz"), "--truth", path("ch2_truth.nii.gz"),
                          "--report", path("ch2_basis_eval.json")});
   ASSERT_EQ(eb.code, 0) << eb.err;
-  const std::string ej = slurp(path("ch2_eval.json")), bj = slurp(path("ch2_basis_eval.json"));
-  const std::string rj = slurp(path("ch2_report.json"));
+  const std::string ej = readAll(path("ch2_eval.json")), bj = readAll(path("ch2_basis_eval.json"));
+  const std::string rj = readAll(path("ch2_report.json"));
   std::printf("ch2 wrap: %.1f s, %s\nwrapped vs ch2bet: %sbasis vs ch2bet: %s", seconds, r.out.c_str(), e.out.c_str(),
               eb.out.c_str());
   EXPECT_GT(jsonNumber(ej, "dice"), jsonNumber(bj, "dice"));

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <string>
 
+#include "file_text.h"
 #include "surfwrap/core/error.h"
 #include "surfwrap/core/volume.h"
 #include "surfwrap/core/zgrid.h"
@@ -34,12 +35,7 @@ void writeFile(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
 }
 
-std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testfiles::readAll;
 
 /// A small seismic-like grid: inline 100, 102, ...; crossline numbers DEcreasing; 4 ms samples.
 Volume surveyGrid(glm::dmat4 indexToWorld = glm::dmat4(glm::dvec4(25, 0, 0, 0), glm::dvec4(0, -12.5, 0, 0),
@@ -93,7 +89,7 @@ TEST(ZGridXyz, SurveyRoundTripKeepsHoles) {
   const ZGrid z = testSurface(g);
   const std::string path = tmp("survey.xyz");
   writeZGrid(path, z, g);
-  const std::string text = readFile(path);
+  const std::string text = readAll(path);
   EXPECT_EQ(text.rfind("# inline crossline z\n", 0), 0u) << text.substr(0, 80);
   // Survey numbers, not indices: column (1, 2) is inline 102, crossline 698, Z = 200 + 4 k ms.
   const double k12 = 10.0 + 0.37 - 1.22 + 0.125;
@@ -122,7 +118,7 @@ TEST(ZGridXyz, WorldRoundTripOnRotatedSurvey) {
   o.coordinates = ZGridCoordinates::World;
   o.writeUndefined = false;
   writeZGrid(path, z, g, o);
-  EXPECT_EQ(readFile(path).rfind("# x y z\n", 0), 0u);
+  EXPECT_EQ(readAll(path).rfind("# x y z\n", 0), 0u);
   ZGridReadInfo info;
   const ZGrid back = readZGrid(path, g, &info);
   EXPECT_EQ(info.coordinates, ZGridCoordinates::World);
@@ -198,7 +194,7 @@ TEST(ZGridZmap, WorldRoundTripWithNegativeStepAndHoles) {
   const ZGrid z = testSurface(g);
   const std::string path = tmp("grid.zmap");
   writeZGrid(path, z, g);
-  const std::string text = readFile(path);
+  const std::string text = readAll(path);
   // Header: 5 values per line, width 15, 1E30 null, node-registered lattice of the column centres.
   EXPECT_NE(text.find("@SURFWRAP HEADER, GRID, 5\n15, 1.0E+30, , 4, 1\n6, 9, 1000, 1200, 8937.5, 9000\n"
                       "0.0, 0.0, 0.0\n@\n"),
@@ -233,7 +229,7 @@ TEST(ZGridZmap, SwappedAxesAndRotatedSurveyRoundTrip) {
                                                glm::dvec4(0, 0, 4, 0), glm::dvec4(5000, 100, 200, 1)));
   const ZGrid z = testSurface(swapped);
   writeZGrid(tmp("swapped.zmap"), z, swapped);
-  EXPECT_NE(readFile(tmp("swapped.zmap")).find("! COORDINATES: WORLD X Y"), std::string::npos);
+  EXPECT_NE(readAll(tmp("swapped.zmap")).find("! COORDINATES: WORLD X Y"), std::string::npos);
   expectSameGrid(z, readZGrid(tmp("swapped.zmap"), swapped), 1e-4);
 
   // Rotated survey: no world lattice exists, so the lattice is inline/crossline numbers.
@@ -241,7 +237,7 @@ TEST(ZGridZmap, SwappedAxesAndRotatedSurveyRoundTrip) {
   const Volume rotated = surveyGrid(glm::dmat4(glm::dvec4(25 * c, 25 * s, 0, 0), glm::dvec4(-25 * s, 25 * c, 0, 0),
                                                glm::dvec4(0, 0, 4, 0), glm::dvec4(5000, 100, 200, 1)));
   writeZGrid(tmp("rotated.zmap"), z, rotated);
-  EXPECT_NE(readFile(tmp("rotated.zmap")).find("! COORDINATES: INLINE CROSSLINE"), std::string::npos);
+  EXPECT_NE(readAll(tmp("rotated.zmap")).find("! COORDINATES: INLINE CROSSLINE"), std::string::npos);
   ZGridReadInfo info;
   expectSameGrid(z, readZGrid(tmp("rotated.zmap"), rotated, &info), 1e-4);
   EXPECT_EQ(info.coordinates, ZGridCoordinates::Survey);

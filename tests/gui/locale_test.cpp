@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "file_text.h"
 #include "temp_dirs.h"
 #include "surfwrap/io/project_io.h"
 
@@ -34,12 +35,7 @@ fs::path buildGermanLocale(const fs::path& dir) {
   return fs::exists(out / "LC_NUMERIC") ? out : fs::path();
 }
 
-std::string readAll(const fs::path& p) {
-  std::ifstream f(p);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using testfiles::readAll;
 
 }  // namespace
 

@@ -19,6 +19,7 @@
 
 #include <gtest/gtest.h>
 
+#include "file_text.h"
 #include "main_window.h"
 #include "surfwrap/io/project_io.h"
 #include "temp_dirs.h"
@@ -71,12 +72,7 @@ void answerColourDialog(QObject* context, QColor colour) {
   timer->start();
 }
 
-std::string readAll(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testfiles::readAll;
 
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include "file_text.h"
 #include "temp_dirs.h"
 #include "project_params.h"
 #include "surfwrap/core/error.h"
@@ -17,12 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 fs::path tempDir(const char* name) { return testdirs::fresh("surfwrap_project_", name); }
-std::string readAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testfiles::readAll;
 ProjectFile sample() {
   ProjectFile p;
   p.volumePaths = {"demo:salt-dome", "/data/with space/ct.nii.gz"};

@@ -20,6 +20,7 @@
 #include <malloc.h>
 #include <unistd.h>
 
+#include "file_text.h"
 #include "../../src/io/formats.h"
 #include "io_test_util.h"
 #include "../../src/io/vdb_check.h"
@@ -188,10 +189,7 @@ TEST_F(VdbTest, CorruptTruncatedAndMissingFiles) {
 
 namespace {
 
-std::string readAll(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), {}};
-}
+using testfiles::readAll;
 void writeAll(const std::string& p, const std::string& bytes) {
   std::ofstream(p, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
 }
