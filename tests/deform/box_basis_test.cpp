@@ -186,6 +186,37 @@ TEST(BoxBasis, FoldGuardSubstepsObeyTheConstraintAndTheOneVoxelCap) {
 
 // A basis in the wrong units (e.g. world millimetres of a far-away origin read as voxels):
 // one clear error instead of an overflow in the guard's hash.
+// Prevent Intersections on top of the fold guard. The thesis radius (1.1 x the basis' edge)
+// stalls these contracting boxes far from the target; the local radius
+// (DeformParams::localGuardRadius) wraps them as well as the fold guard alone, with no
+// intersecting triangle. Measured (thesis radius -> local): sphere cell 2 Dice 0.507 -> 0.992
+// (stalled from step 222 -> never), cell 4 0.415 -> 0.988 (step 40 -> never), salt dome cell 4
+// 0.524 -> 0.985.
+TEST(BoxBasis, LocalGuardRadiusWrapsTheContractingBoxesWithPreventIntersections) {
+  const SynthVolume salt = makeSynthetic("salt-dome");
+  struct Case {
+    const SynthVolume* sv;
+    int cell;
+    double dice, msd;
+    bool thesisStalls;
+  };
+  for (const Case& c : {Case{&sphere(), 2, 0.98, 0.25, true}, Case{&sphere(), 4, 0.98, 0.25, true}, Case{&salt, 4, 0.975, 0.45, false}}) {
+    DeformParams p = foldGuard();
+    p.preventIntersections = true;
+    const BoxWrap thesis = wrapVolumeBox(*c.sv, c.cell, p);
+    EXPECT_LT(thesis.metrics.dice, 0.8) << "cell " << c.cell;
+    if (c.thesisStalls) EXPECT_GT(thesis.summary.guardStalledAt, 0u) << "cell " << c.cell;
+    p.localGuardRadius = true;
+    const BoxWrap w = wrapVolumeBox(*c.sv, c.cell, p);
+    EXPECT_TRUE(w.summary.converged) << "cell " << c.cell;
+    EXPECT_EQ(w.summary.guardStalledAt, 0u) << "cell " << c.cell;
+    EXPECT_EQ(w.intersecting, 0u) << "cell " << c.cell;
+    EXPECT_GT(w.metrics.dice, c.dice) << "cell " << c.cell;
+    EXPECT_LT(w.metrics.meanSurfaceDistance, c.msd) << "cell " << c.cell;
+    EXPECT_LE(w.metrics.hausdorff95, 1.0) << "cell " << c.cell;
+  }
+}
+
 TEST(BoxBasis, BasisFarOutsideTheVolumeIsRefused) {
   TriMesh m = volumeBoxBasis(sphere().volume, 4);
   m.positions[3].y = 1e12f;
@@ -239,3 +270,4 @@ TEST(BoxBasis, FoldGuardParametersAreValidated) {
 
 }  // namespace
 }  // namespace surfwrap
+

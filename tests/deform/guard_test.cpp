@@ -35,11 +35,12 @@ bool sameBits(const glm::vec3& a, const glm::vec3& b) { return std::memcmp(&a, &
 // The rule, pair by pair over all vertices: round 1 sends back every moved vertex that came
 // closer than the radius to a vertex it shares no edge with; each further round, a moved vertex
 // that came that close to one sent back in the round before (now at its previous position).
+// pairRadius2(v, u): the squared radius of the pair (the same for (u, v)).
+template <class PairRadius2>
 std::vector<glm::vec3> referenceGuard(const std::vector<glm::vec3>& before, const std::vector<glm::vec3>& proposal,
-                                      const std::set<std::pair<std::uint32_t, std::uint32_t>>& edges, float radius,
-                                      std::size_t& reverted) {
+                                      const std::set<std::pair<std::uint32_t, std::uint32_t>>& edges,
+                                      const PairRadius2& pairRadius2, std::size_t& reverted) {
   const std::size_t n = before.size();
-  const float r2 = radius * radius;
   std::vector<glm::vec3> after = proposal;
   std::vector<int> status(n, 0);  // 0 = moved and kept, 1 = sent back, 2 = did not move
   for (std::size_t v = 0; v < n; ++v)
@@ -47,7 +48,7 @@ std::vector<glm::vec3> referenceGuard(const std::vector<glm::vec3>& before, cons
   auto tooClose = [&](std::uint32_t v, std::uint32_t u, const glm::vec3& pv) {
     const glm::vec3 d = after[u] - pv;
     const float dn = glm::dot(d, d);
-    if (dn >= r2) return false;
+    if (dn >= pairRadius2(v, u)) return false;
     const glm::vec3 d0 = before[u] - before[v];
     if (dn >= glm::dot(d0, d0)) return false;
     return edges.count({std::min(u, v), std::max(u, v)}) == 0;
@@ -83,6 +84,43 @@ std::vector<glm::vec3> referenceGuard(const std::vector<glm::vec3>& before, cons
   return after;
 }
 
+std::vector<glm::vec3> referenceGuard(const std::vector<glm::vec3>& before, const std::vector<glm::vec3>& proposal,
+                                      const std::set<std::pair<std::uint32_t, std::uint32_t>>& edges, float radius,
+                                      std::size_t& reverted) {
+  const float r2 = radius * radius;
+  return referenceGuard(before, proposal, edges, [r2](std::uint32_t, std::uint32_t) { return r2; }, reverted);
+}
+
+// DeformParams::localGuardRadius, written out: per vertex 1.1 x its mean edge in `before` (summed
+// in the topology's row order, as the engine sums) and 1.1 x its step; a pair's radius is the
+// mean of the two spacings, at least the longer step, at most the basis' radius `cap`.
+std::vector<glm::vec3> referenceLocalGuard(const MeshTopology& topo, const std::vector<glm::vec3>& before,
+                                           const std::vector<glm::vec3>& proposal,
+                                           const std::set<std::pair<std::uint32_t, std::uint32_t>>& edges, float cap,
+                                           std::size_t& reverted) {
+  std::vector<glm::vec2> own(before.size());
+  for (std::size_t v = 0; v < before.size(); ++v) {
+    float sum = 0.0f;
+    for (auto u : topo.vertexNeighbours.row(v)) sum += glm::length(before[u] - before[v]);
+    own[v] = {std::min(cap, 1.1f * (sum / float(topo.vertexNeighbours.row(v).size()))), 1.1f * glm::length(proposal[v] - before[v])};
+  }
+  auto pair = [&](std::uint32_t v, std::uint32_t u) {
+    const float r = std::min(cap, std::max(0.5f * (own[v].x + own[u].x), std::max(own[v].y, own[u].y)));
+    return r * r;
+  };
+  return referenceGuard(before, proposal, edges, pair, reverted);
+}
+
+std::set<std::pair<std::uint32_t, std::uint32_t>> edgesOf(const TriMesh& mesh) {
+  std::set<std::pair<std::uint32_t, std::uint32_t>> edges;
+  for (const auto& t : mesh.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = t[k], b = t[(k + 1) % 3];
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  return edges;
+}
+
 struct Slab {
   Volume volume, labels;
   TriMesh mesh;
@@ -106,19 +144,34 @@ struct Slab {
     std::mt19937 rng(17);
     std::uniform_real_distribution<float> jitter(-0.2f, 0.2f);
     for (auto& p : mesh.positions) p += glm::vec3(jitter(rng), jitter(rng), jitter(rng));
-    for (const auto& t : mesh.triangles)
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t a = t[k], b = t[(k + 1) % 3];
-        edges.insert({std::min(a, b), std::max(a, b)});
-      }
+    edges = edgesOf(mesh);
+  }
+};
+
+// The contracting torus (test_meshes.h) small enough for the brute-force reference: 96 x 24
+// vertices, spacing ~1.3-1.6 voxels, so the thesis radius stalls its tube within a few steps.
+struct SmallTorus {
+  Volume volume, labels;
+  TriMesh mesh;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> edges;
+  SmallTorus() {
+    test::ContractingTorus t(96, 24);
+    volume = std::move(t.volume);
+    mesh = std::move(t.basis);
+    labels = classify(volume, Classifier(TargetRange{128, 255}));
+    edges = edgesOf(mesh);
   }
 };
 
 // Steps a guarded and an unguarded deformer from the same states; every guarded step must be
-// the reference applied to the unguarded proposal. Returns the vertices sent back in all.
-std::size_t checkAgainstReference(const Slab& s, int steps, double fixedShare) {
+// the reference applied to the unguarded proposal. Returns the vertices sent back in all (and
+// in `most` the most in one step). local: DeformParams::localGuardRadius.
+template <class Case>
+std::size_t checkAgainstReference(const Case& s, int steps, double fixedShare, bool local = false, std::size_t* most = nullptr) {
   DeformParams on, off;
   on.preventIntersections = true;
+  on.localGuardRadius = local;
+  const MeshTopology topo = MeshTopology::build(s.mesh);
   Deformer guarded(s.mesh, s.volume, s.labels, on), plain(s.mesh, s.volume, s.labels, off);
   std::vector<VertexState> states(s.mesh.positions.size(), VertexState::Free);
   std::mt19937 rng(3);
@@ -133,12 +186,14 @@ std::size_t checkAgainstReference(const Slab& s, int steps, double fixedShare) {
     const StepStats st = guarded.step();
     plain.step();
     std::size_t expectedCount = 0;
-    const auto expected = referenceGuard(positions, plain.positions(), s.edges, float(guarded.guardRadius()), expectedCount);
+    const auto expected = local ? referenceLocalGuard(topo, positions, plain.positions(), s.edges, float(guarded.guardRadius()), expectedCount)
+                                : referenceGuard(positions, plain.positions(), s.edges, float(guarded.guardRadius()), expectedCount);
     EXPECT_EQ(st.reverted, expectedCount) << "step " << k;
     std::size_t mismatches = 0;
     for (std::size_t v = 0; v < expected.size(); ++v) mismatches += !sameBits(expected[v], guarded.positions()[v]);
     EXPECT_EQ(mismatches, 0u) << "step " << k;
     total += st.reverted;
+    if (most) *most = std::max(*most, st.reverted);
     positions = guarded.positions();
     states = guarded.states();
   }
@@ -163,10 +218,33 @@ TEST(GuardTest, RevertedSetEqualsReferenceWithWidelySpreadPoints) {
   EXPECT_GT(checkAgainstReference(s, 4, 0.0), 100u);
 }
 
+// The local radius on the slab (spacing ~ the basis', so steps decide there) and on a
+// contracting torus, which the thesis radius stalls and the local radius lets contract.
+TEST(GuardTest, LocalRadiusEqualsBruteForceReference) {
+  const Slab s;
+  EXPECT_GT(checkAgainstReference(s, 6, 0.0, true), 100u);
+  EXPECT_GT(checkAgainstReference(s, 4, 0.3, true), 20u);
+  const SmallTorus t;
+  std::size_t thesisMost = 0, localMost = 0;
+  checkAgainstReference(t, 12, 0.0, false, &thesisMost);
+  checkAgainstReference(t, 12, 0.0, true, &localMost);
+  const std::size_t n = t.mesh.positions.size();
+  EXPECT_GT(thesisMost, n / 2) << "the thesis radius should stall the torus";
+  EXPECT_LT(localMost, n / 10) << "the local radius should let it contract";
+}
+
+TEST(GuardTest, LocalRadiusWithFixedVerticesAndSpreadPoints) {
+  EXPECT_GT(checkAgainstReference(Slab(true), 4, 0.0, true), 100u);
+  const SmallTorus t;
+  checkAgainstReference(t, 8, 0.3, true);
+}
+
 TEST(GuardTest, SameBitsForAnyThreadCount) {
+  for (bool local : {false, true}) {
   const Slab s;
   DeformParams on;
   on.preventIntersections = true;
+  on.localGuardRadius = local;
   auto run = [&](int threads) {
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
     Deformer d(s.mesh, s.volume, s.labels, on);
@@ -179,7 +257,8 @@ TEST(GuardTest, SameBitsForAnyThreadCount) {
   ASSERT_EQ(one.size(), two.size());
   std::size_t diff = 0;
   for (std::size_t v = 0; v < one.size(); ++v) diff += !sameBits(one[v], two[v]) + !sameBits(one[v], four[v]);
-  EXPECT_EQ(diff, 0u);
+  EXPECT_EQ(diff, 0u) << (local ? "local radius" : "thesis radius");
+  }
 }
 
 // A torus contracting onto a thinner one (tube radius 6 -> 4, as the benchmark's 24 -> 16): the
@@ -526,12 +605,16 @@ TEST(GuardTest, Sse2PathEqualsBruteForceReference) {
   EXPECT_GT(checkAgainstReference(s, 6, 0.0), 100u);
   EXPECT_GT(checkAgainstReference(s, 4, 0.3), 20u);
   EXPECT_GT(checkAgainstReference(far, 4, 0.0), 100u);
+  EXPECT_GT(checkAgainstReference(s, 6, 0.0, true), 100u);
+  checkAgainstReference(SmallTorus(), 12, 0.0, true);
 }
 
 TEST(GuardTest, Sse2PathSameBitsAsDefaultPath) {
+  for (bool local : {false, true}) {
   const Slab s;
   DeformParams on;
   on.preventIntersections = true;
+  on.localGuardRadius = local;
   auto run = [&](bool sse2) {
     detail::forceGuardSse2ForTesting(sse2);
     Deformer d(s.mesh, s.volume, s.labels, on);
@@ -546,5 +629,6 @@ TEST(GuardTest, Sse2PathSameBitsAsDefaultPath) {
   std::size_t diff = 0;
   for (std::size_t v = 0; v < def.first.size(); ++v)
     diff += !sameBits(def.first[v], sse.first[v]) + (def.second[v] != sse.second[v]);
-  EXPECT_EQ(diff, 0u);
+  EXPECT_EQ(diff, 0u) << (local ? "local radius" : "thesis radius");
+  }
 }

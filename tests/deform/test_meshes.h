@@ -95,8 +95,8 @@ inline TriMesh sheetMesh(float x0, float y0, float z, int nx, int ny, float h) {
 struct ContractingTorus {
   Volume volume;
   TriMesh basis;
-  ContractingTorus() : volume(Dims{56, 56, 20}, VoxelType::UInt8) {
-    const int nu = 320, nv = 80;
+  // nu x nv vertices around the ring and the tube (the default: 25,600).
+  explicit ContractingTorus(int nu = 320, int nv = 80) : volume(Dims{56, 56, 20}, VoxelType::UInt8) {
     const float R = 20.0f, r = 6.0f;
     const glm::vec3 c(27.5f, 27.5f, 9.5f);
     for (std::int64_t k = 0; k < 20; ++k)

@@ -21,6 +21,12 @@ struct DeformParams {
   double zScale = 1.0;          ///< Z Deformation Scale: multiplies the k component (constraint None only).
   bool solidBoundary = true;    ///< Solid Volume Boundary: outside the volume counts as target.
   bool preventIntersections = false;  ///< Prevent Intersections (3.6.3).
+  /// Prevent Intersections with a local radius (not in the thesis; docs/deformation.md
+  /// "Decisions"). The thesis' radius is fixed at 1.1 x the basis' mean edge, so a contracting
+  /// mesh soon has non-neighbours that close and stalls. With this on, a pair's radius is the
+  /// mean of its two vertices' 1.1 x mean edge length in M_i, at least 1.1 x the longer of their
+  /// two steps and at most the thesis radius. Default off (the thesis model).
+  bool localGuardRadius = false;
   SnapMode snapUp = SnapMode::None;    ///< for vertices whose normal points up (toward smaller k)
   SnapMode snapDown = SnapMode::None;  ///< for vertices whose normal points down
   double snapFwd = 8.0;         ///< Snap Fwd Window, voxels along the direction of motion
