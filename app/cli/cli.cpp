@@ -16,6 +16,8 @@ namespace {
   "  --z-scale S                    scales the k (time/depth) motion, constraint none only (1)\n"   \
   "  --no-solid-boundary            positions outside the volume are not target\n"                  \
   "  --prevent-intersections        undo moves that bring non-adjacent vertices too close\n"        \
+  "  --guard-radius basis|local     its radius: 1.1 x the basis' mean edge (thesis, default), or\n"  \
+  "                                 from the local spacing, so a contracting mesh does not stall\n" \
   "  --snap-up none|peak|trough     snapping of vertices whose normal points up\n"                  \
   "  --snap-down none|peak|trough   snapping of vertices whose normal points down\n"                \
   "  --snap-fwd W  --snap-bwd W     snapping search window, voxels\n"                               \
@@ -77,7 +79,8 @@ const std::vector<Command>& commands() {
       {"wrap", SURFWRAP_WRAP_SYNOPSIS,
        "usage: surfwrap " SURFWRAP_WRAP_SYNOPSIS "\n"
        "added: [--max-steps N] [--convergence D] [--fold-guard] [--forcing-limit K]\n"
-       "       [--tangential-relaxation T] [--tangential-substeps N] [volume flags]\n"
+       "       [--tangential-relaxation T] [--tangential-substeps N] [--guard-radius basis|local]\n"
+       "       [volume flags]\n"
        "Surface Wrapping (thesis 3.6): deforms a basis mesh onto the target voxels.\n"
        "  --target VOLUME                the volume to segment\n"
        "  --range LO:HI [--range2 LO:HI] target value range(s), inclusive\n"

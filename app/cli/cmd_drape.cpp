@@ -141,7 +141,7 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
   checkStartOnTarget(session.startedInsideTarget(), session.basis().vertexCount(),
                      "shift the surface off the event with --shift", err);
   const RunSummary run = session.run();
-  warnGuardStall(run.guardStalledAt, err);
+  warnGuardStall(run.guardStalledAt, p.preventIntersections && p.localGuardRadius, err);
   const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // A run that converged before step N ends on the state N would show (nothing moves on).
   std::size_t stepUsed = session.stepCount() - 1;
@@ -186,7 +186,8 @@ int cmdDrape(const Argv& argv, std::ostream& out, std::ostream& err) {
       << ",\n  \"seconds_preprocess\": " << jsonNumber(secondsPreprocess)
       << ",\n  \"seconds_run\": " << jsonNumber(run.seconds) << ",\n  \"peak_cache_bytes\": " << session.peakCacheBytes()
       << ",\n  \"started_inside_target\": " << run.startedInsideTarget << ",\n  \"constraint\": \""
-      << toString(p.constraint) << "\",\n  \"raise\": " << (raise ? "true" : "false")
+      << toString(p.constraint) << "\",\n  \"prevent_intersections\": " << (p.preventIntersections ? "true" : "false")
+      << ",\n  \"guard_radius\": \"" << (p.localGuardRadius ? "local" : "basis") << "\",\n  \"raise\": " << (raise ? "true" : "false")
       << ",\n  \"shift_samples\": " << jsonNumber(shiftK) << ",\n  \"columns\": " << zi.columnsHit
       << ",\n  \"multi_valued_columns\": " << zi.multiValuedColumns;
     if (cmp)

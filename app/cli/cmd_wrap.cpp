@@ -92,7 +92,7 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
   checkStartOnTarget(session.startedInsideTarget(), session.basis().vertexCount(),
                      "the basis should enclose the target (or lie inside it with --expand)", err);
   const RunSummary sum = session.run();
-  warnGuardStall(sum.guardStalledAt, err);
+  warnGuardStall(sum.guardStalledAt, params.preventIntersections && params.localGuardRadius, err);
   const double secondsPreprocess = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   std::size_t stepUsed = session.stepCount() - 1;
@@ -144,7 +144,8 @@ int cmdWrap(const Argv& argv, std::ostream& out, std::ostream& err) {
       << "  \"params\": {\"expand\": " << (params.expand ? "true" : "false") << ", \"elasticity\": " << params.elasticity
       << ", \"permeability\": " << params.permeability << ", \"constraint\": \"" << toString(params.constraint)
       << "\", \"z_scale\": " << params.zScale << ", \"solid_boundary\": " << (params.solidBoundary ? "true" : "false")
-      << ", \"prevent_intersections\": " << (params.preventIntersections ? "true" : "false") << ", \"snap_up\": \""
+      << ", \"prevent_intersections\": " << (params.preventIntersections ? "true" : "false")
+      << ", \"guard_radius\": \"" << (params.localGuardRadius ? "local" : "basis") << "\", \"snap_up\": \""
       << toString(params.snapUp) << "\", \"snap_down\": \"" << toString(params.snapDown)
       << "\", \"snap_fwd\": " << params.snapFwd << ", \"snap_bwd\": " << params.snapBwd
       << ", \"max_steps\": " << params.maxSteps << ", \"forcing_limit\": " << params.forcingLimit

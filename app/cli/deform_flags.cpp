@@ -9,7 +9,7 @@ namespace surfwrap::cli {
 std::set<std::string> withDeformValueFlags(std::set<std::string> flags) {
   flags.insert({"--elasticity", "--permeability", "--constraint", "--z-scale", "--snap-up", "--snap-down", "--snap-fwd",
                 "--snap-bwd", "--max-steps", "--convergence", "--forcing-limit", "--tangential-relaxation",
-                "--tangential-substeps"});
+                "--tangential-substeps", "--guard-radius"});
   return flags;
 }
 
@@ -25,6 +25,16 @@ void applyDeformFlags(const Args& args, DeformParams& p) {
   p.zScale = args.getDouble("--z-scale", p.zScale);
   if (args.has("--no-solid-boundary")) p.solidBoundary = false;
   if (args.has("--prevent-intersections")) p.preventIntersections = true;
+  // Prevent Intersections' radius (docs/deformation.md, Decisions): basis = the thesis' 1.1 x
+  // the basis' mean edge; local = from the spacing around each pair, for contracting meshes.
+  if (auto r = args.get("--guard-radius")) {
+    if (*r == "basis")
+      p.localGuardRadius = false;
+    else if (*r == "local")
+      p.localGuardRadius = true;
+    else
+      throw ValueError("--guard-radius must be basis or local (got \"" + *r + "\")");
+  }
   if (auto m = args.get("--snap-up")) p.snapUp = parseSnapMode(*m);
   if (auto m = args.get("--snap-down")) p.snapDown = parseSnapMode(*m);
   p.snapFwd = args.getDouble("--snap-fwd", p.snapFwd);

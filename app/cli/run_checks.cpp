@@ -45,12 +45,15 @@ void checkStartOnTarget(std::size_t startedOnTarget, std::size_t vertices, const
       << hint << "\n";
 }
 
-void warnGuardStall(std::size_t stalledAt, std::ostream& err) {
+void warnGuardStall(std::size_t stalledAt, bool localRadius, std::ostream& err) {
   if (stalledAt == 0) return;
   err << "surfwrap: warning: from step " << stalledAt
-      << " on, Prevent Intersections sent back over half the vertices in every step, so the mesh stalled (the guard's "
-         "radius is fixed by the basis' edge length); run without --prevent-intersections, or from a basis nearer the "
-         "target\n";
+      << " on, Prevent Intersections sent back over half the vertices in every step, so the mesh stalled";
+  if (localRadius)
+    err << "; run without --prevent-intersections, or from a basis nearer the target\n";
+  else
+    err << " (the guard's radius is fixed by the basis' edge length); run with --guard-radius local, without "
+           "--prevent-intersections, or from a basis nearer the target\n";
 }
 
 std::size_t tightenOrKeep(WrapSession& session, std::size_t step, int passes, std::string& error) {

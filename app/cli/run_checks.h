@@ -26,8 +26,9 @@ long stepsFlag(const Args& args, DeformParams& params);
 /// warning line on `err`. `hint` ends the message ("the basis should enclose the target").
 void checkStartOnTarget(std::size_t startedOnTarget, std::size_t vertices, const std::string& hint, std::ostream& err);
 
-/// One warning line if Prevent Intersections stalled the run (RunSummary::guardStalledAt).
-void warnGuardStall(std::size_t stalledAt, std::ostream& err);
+/// One warning line if Prevent Intersections stalled the run (RunSummary::guardStalledAt);
+/// localRadius: the run used DeformParams::localGuardRadius (else it suggests it).
+void warnGuardStall(std::size_t stalledAt, bool localRadius, std::ostream& err);
 
 /// --tighten K on `step`: the step to write. If memory runs out (ResourceError from
 /// WrapSession::tighten), the step the session then ends at, with the message in `error`: the

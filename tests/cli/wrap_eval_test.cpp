@@ -262,8 +262,10 @@ TEST_F(WrapEvalCli, TightenOutOfMemoryWritesTheUntightenedStepAndFails) {
 
 // Prevent Intersections stalling a contracting basis is warned about (one line, with the step),
 // reported, and the run still succeeds.
+// The contracting torus at 96 x 24 vertices (spacing 1.3-1.6 voxels, where the local radius
+// applies; on a mesh finer than the one-voxel step its floor, the step, is the thesis radius).
 TEST_F(WrapEvalCli, GuardStallIsWarnedAndReported) {
-  const test::ContractingTorus t;
+  const test::ContractingTorus t(96, 24);
   writeVolume(path("torus.nii.gz"), t.volume);
   writeMesh(path("torus.ply"), t.basis, t.volume.indexToWorld());
   const std::vector<std::string> base{"wrap", "--target", path("torus.nii.gz"), "--range", "128:255", "--basis",
@@ -280,6 +282,16 @@ TEST_F(WrapEvalCli, GuardStallIsWarnedAndReported) {
   EXPECT_GT(at, 0.0);
   EXPECT_LT(at, 15.0);
   EXPECT_NE(r.err.find("from step " + std::to_string(int(at)) + " on"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--guard-radius local"), std::string::npos) << r.err;
+  EXPECT_NE(readAll(path("t.json")).find("\"guard_radius\": \"basis\""), std::string::npos);
+  // The suggested radius: the same torus contracts without stalling, and the report says which.
+  auto local = guarded;
+  local.insert(local.end(), {"--guard-radius", "local"});
+  const CliRun l = run(local);
+  ASSERT_EQ(l.code, 0) << l.err;
+  EXPECT_TRUE(l.err.empty()) << l.err;
+  EXPECT_EQ(jsonNumber(readAll(path("t.json")), "guard_stalled_at_step"), 0.0);
+  EXPECT_NE(readAll(path("t.json")).find("\"guard_radius\": \"local\""), std::string::npos);
   const CliRun plain = run(base);
   ASSERT_EQ(plain.code, 0) << plain.err;
   EXPECT_TRUE(plain.err.empty()) << plain.err;
@@ -303,6 +315,7 @@ TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {
   expectError(with({"--permeability", "1.5"}), "permeability");
   expectError(with({"--constraint", "sideways"}), "constraint");
   expectError(with({"--snap-up", "ridge"}), "snap mode");
+  expectError(with({"--guard-radius", "wide"}), "--guard-radius must be basis or local");
   expectError(with({"--fold-guard", "--tangential-substeps", "65"}), "--tangential-substeps must be in 0..64 (got 65)");
   expectError(with({"--tangential-substeps", "two"}), "--tangential-substeps expects a whole number");
   expectError(with({"--basis", path("x.ply")}), "exactly one of --paint");
