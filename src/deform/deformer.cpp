@@ -1,6 +1,7 @@
 #include "surfwrap/deform/deformer.h"
 
 #include <algorithm>
+#include <limits>
 #include <bit>
 #include <atomic>
 #include <cmath>
@@ -36,6 +37,7 @@ template <class F> void parallelVertices(std::size_t n, F&& f) {
 }
 
 std::atomic<bool> scalarStep{false};
+std::atomic<bool> skipGuard{false};
 
 bool sameBits(const glm::vec3& a, const glm::vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
@@ -43,6 +45,7 @@ bool sameBits(const glm::vec3& a, const glm::vec3& b) { return a.x == b.x && a.y
 
 void detail::forceScalarStepForTesting(bool force) { scalarStep.store(force, std::memory_order_relaxed); }
 bool detail::scalarStepForced() { return scalarStep.load(std::memory_order_relaxed); }
+void detail::skipGuardForTesting(bool skip) { skipGuard.store(skip, std::memory_order_relaxed); }
 
 Deformer::Deformer(TriMesh basis, const Volume& volume, const Volume& labels, DeformParams params)
     : mesh_(std::move(basis)), volume_(volume), labels_(labels), params_(params) {
@@ -749,6 +752,30 @@ const glm::vec4* Deformer::relaxTangentially(int substeps) {
   return src;
 }
 
+void Deformer::computeMeanEdges() {
+  const std::size_t nv = mesh_.positions.size();
+  meanEdge_.resize(nv);
+  const glm::vec4* const P = positions_.data();
+  tbb::enumerable_thread_specific<float> smallest(std::numeric_limits<float>::infinity());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    float& m = smallest.local();
+    for (std::size_t v = r.begin(); v < r.end(); ++v) {
+      const auto row = topo_.vertexNeighbours.row(v);
+      float mean = std::numeric_limits<float>::infinity();  // no edge: no cap, the thesis radius
+      if (!row.empty()) {
+        const glm::vec3 p(P[v]);
+        float sum = 0.0f;
+        for (auto u : row) sum += glm::length(glm::vec3(P[u]) - p);
+        mean = sum / float(row.size());
+      }
+      meanEdge_[v] = mean;
+      if (mean < m) m = mean;  // NaN never
+    }
+  });
+  meanEdgeMin_ = std::numeric_limits<float>::infinity();
+  for (float m : smallest) meanEdgeMin_ = std::min(meanEdgeMin_, m);
+}
+
 StepStats Deformer::pass(const PassOptions& opt) {
   ensureNormals();
   const std::size_t nv = mesh_.positions.size();
@@ -773,6 +800,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // there from step 530). The motion of the step is still measured from M_i.
   const glm::vec4* const R = relaxTangentially(canFold ? params_.tangentialSubsteps : 0);
   const bool relaxed = R != positions_.data();
+  // Prevent Intersections with the local radius: each vertex's mean edge in M_i, for its radius
+  // and, where it is under a voxel, as its step's cap (eq. 3.5's one voxel): a vertex must not
+  // move farther than the radius in one step (thesis 3.6.3), which the one-voxel cap only
+  // ensures on meshes at least a voxel apart.
+  const bool localGuard = params_.preventIntersections && params_.localGuardRadius;
+  if (localGuard) computeMeanEdges();
+  const float* const stepCap = localGuard && meanEdgeMin_ < 1.0f ? meanEdge_.data() : nullptr;
 
   // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
   // members the compiler would reload every vector's data pointer after each of them.
@@ -863,7 +897,10 @@ StepStats Deformer::pass(const PassOptions& opt) {
       case DeformationConstraint::TimeOnly: r.x = r.y = 0.0f; break;
     }
     const float rlen = glm::length(r);
-    if (rlen > 1.0f) r /= rlen;  // eq. 3.5: at most one voxel per iteration
+    if (stepCap && stepCap[v] < 1.0f && rlen > stepCap[v])
+      r *= stepCap[v] / rlen;  // at most the mean edge (the local radius, see above)
+    else if (rlen > 1.0f)
+      r /= rlen;  // eq. 3.5: at most one voxel per iteration
     glm::vec3 q = p0 + r;
     if (!solid) q = glm::clamp(q, glm::vec3(0.0f), hi);
     // Voxel test at the new position: nearest voxel, either target range.
@@ -882,7 +919,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // order, so the same bits as vertexStep); the voxel test and the stores per vertex. One vertex
   // (or one group) is a chain of sqrt, divide, sqrt, compare, divide and a voxel load too long
   // for the core to overlap with the next one; in separate loops the iterations overlap.
-  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced() &&
+  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !stepCap && !detail::scalarStepForced() &&
       targetBricks_.size() < (std::size_t(1) << 32)) {  // 32-bit word indices in the lanes
     const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
@@ -975,7 +1012,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     parallelVertices(nv, vertexStep);
 
   // Prevent Intersections sends vertices back to their positions in M_i.
-  if (params_.preventIntersections)
+  if (params_.preventIntersections && !skipGuard.load(std::memory_order_relaxed))
     guardIntersections(positions_.data(), nextPositions_.data(), nextStates_, states_, movedFlags_);
 
   // Normals of the new state (permeability needs them now, the next step reuses them), fused

@@ -13,6 +13,10 @@ void forceScalarStepForTesting(bool force);
 /// bits. Set it between steps.
 void forceLaneWidthForTesting(int maxWidth);
 bool scalarStepForced();
+/// Tests only: step() proposes as with its parameters but skips Prevent Intersections' guard
+/// itself (the proposal the guard would test, e.g. with the local radius's step cap). Set it
+/// between steps.
+void skipGuardForTesting(bool skip);
 
 constexpr std::uint8_t kMoved = 1, kSnapped = 2, kStateChanged = 4, kReverted = 8, kReleased = 16;
 

@@ -219,15 +219,9 @@ const glm::vec2* Deformer::localGuardRadii(const glm::vec4* before, const glm::v
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     float& m = largest.local();
     for (std::size_t v = r.begin(); v < r.end(); ++v) {
-      const auto row = topo_.vertexNeighbours.row(v);
       const glm::vec3 p(before[v]);
-      float spacing = basisRadius;
-      if (!row.empty()) {
-        float sum = 0.0f;
-        for (auto u : row) sum += glm::length(glm::vec3(before[u]) - p);
-        spacing = std::min(basisRadius, 1.1f * (sum / float(row.size())));
-        if (!(spacing >= 0.0f)) spacing = basisRadius;  // NaN: the basis' radius
-      }
+      float spacing = std::min(basisRadius, 1.1f * meanEdge_[v]);  // inf (no edge): the basis'
+      if (!(spacing >= 0.0f)) spacing = basisRadius;               // NaN: the basis' radius
       float step = 1.1f * glm::length(glm::vec3(after[v]) - p);
       if (!(step >= 0.0f)) step = basisRadius;
       guardLocal_[v] = glm::vec2(spacing, step);

@@ -233,6 +233,28 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
     state.counters["ns_per_vertex_guard_stalled"] = g.total * 1e9 / nv;
     state.counters["guard_cost_ratio_stalled"] = g.total / p.total;
   }
+  // The local radius (DeformParams::localGuardRadius, docs/deformation.md Decisions), which
+  // does not stall this torus: its first steps, and from the state after 30 of its own steps
+  // (where the thesis radius has stalled). Its steps take the per-vertex path (the cap at the
+  // mean edge, under a voxel here); the plain runs are the thesis model's batched step.
+  {
+    DeformParams local = on;
+    local.localGuardRadius = true;
+    Runner plainRunner(t, off), localRunner(t, local);
+    RunTimes p, g;
+    for (int r = 0; r < kRuns; ++r) plainRunner.run(p), localRunner.run(g);
+    state.counters["reverted_local"] = double(g.last.reverted);
+    state.counters["ns_per_vertex_guard_local"] = g.total * 1e9 / nv;
+    state.counters["guard_cost_ratio_local"] = g.total / p.total;
+    Deformer warm(t.basis, t.volume, t.labels, local);
+    for (int k = 0; k < 30; ++k) warm.step();
+    Runner plainTail(t, off, warm.positions(), warm.states()), localTail(t, local, warm.positions(), warm.states());
+    RunTimes pt, gt;
+    for (int r = 0; r < kRuns; ++r) plainTail.run(pt), localTail.run(gt);
+    state.counters["reverted_local_tail"] = double(gt.last.reverted);
+    state.counters["ns_per_vertex_guard_local_tail"] = gt.total * 1e9 / nv;
+    state.counters["guard_cost_ratio_local_tail"] = gt.total / pt.total;
+  }
 }
 BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
 

@@ -20,6 +20,7 @@
 
 #include <tbb/global_control.h>
 
+#include "../../src/deform/deformer_flags.h"
 #include "../../src/deform/spatial_hash.h"
 #include "surfwrap/core/classification.h"
 #include "surfwrap/core/error.h"
@@ -163,14 +164,16 @@ struct SmallTorus {
   }
 };
 
-// Steps a guarded and an unguarded deformer from the same states; every guarded step must be
-// the reference applied to the unguarded proposal. Returns the vertices sent back in all (and
+// Steps a guarded deformer and one with the same parameters whose guard is skipped
+// (detail::skipGuardForTesting: the same proposal, including the local radius's step cap) from
+// the same states; every guarded step must be the reference applied to that proposal. Returns the vertices sent back in all (and
 // in `most` the most in one step). local: DeformParams::localGuardRadius.
 template <class Case>
 std::size_t checkAgainstReference(const Case& s, int steps, double fixedShare, bool local = false, std::size_t* most = nullptr) {
-  DeformParams on, off;
+  DeformParams on;
   on.preventIntersections = true;
   on.localGuardRadius = local;
+  const DeformParams off = on;
   const MeshTopology topo = MeshTopology::build(s.mesh);
   Deformer guarded(s.mesh, s.volume, s.labels, on), plain(s.mesh, s.volume, s.labels, off);
   std::vector<VertexState> states(s.mesh.positions.size(), VertexState::Free);
@@ -184,7 +187,9 @@ std::size_t checkAgainstReference(const Case& s, int steps, double fixedShare, b
     guarded.setState(positions, states);
     plain.setState(positions, states);
     const StepStats st = guarded.step();
+    detail::skipGuardForTesting(true);
     plain.step();
+    detail::skipGuardForTesting(false);
     std::size_t expectedCount = 0;
     const auto expected = local ? referenceLocalGuard(topo, positions, plain.positions(), s.edges, float(guarded.guardRadius()), expectedCount)
                                 : referenceGuard(positions, plain.positions(), s.edges, float(guarded.guardRadius()), expectedCount);
@@ -231,6 +236,59 @@ TEST(GuardTest, LocalRadiusEqualsBruteForceReference) {
   const std::size_t n = t.mesh.positions.size();
   EXPECT_GT(thesisMost, n / 2) << "the thesis radius should stall the torus";
   EXPECT_LT(localMost, n / 10) << "the local radius should let it contract";
+}
+
+// A mesh finer than the one-voxel step: the contracting torus at 320 x 80 without jitter (edges
+// ~0.27-0.5 voxel, the benchmark torus's spacing). Steps `steps` times; returns the fixed share
+// at the end, and counts the vertex steps longer than their mean edge in M_i (or than a voxel)
+// and those at that cap.
+struct FineTorusRun {
+  double fixedFraction = 0.0;
+  std::size_t tooFar = 0, atCap = 0;
+};
+FineTorusRun runFineTorus(bool local, double elasticity, int steps) {
+  const test::ContractingTorus t(320, 80, 0.0f);
+  const Volume labels = classify(t.volume, Classifier(TargetRange{128, 255}));
+  const MeshTopology topo = MeshTopology::build(t.basis);
+  DeformParams on;
+  on.preventIntersections = true;
+  on.localGuardRadius = local;
+  on.elasticity = elasticity;
+  Deformer d(t.basis, t.volume, labels, on);
+  FineTorusRun out;
+  for (int k = 0; k < steps; ++k) {
+    const std::vector<glm::vec3> before = d.positions();
+    out.fixedFraction = d.step().fixedFraction;
+    const std::vector<glm::vec3>& after = d.positions();
+    for (std::size_t v = 0; v < before.size(); ++v) {
+      float sum = 0.0f;
+      for (auto u : topo.vertexNeighbours.row(v)) sum += glm::length(before[u] - before[v]);
+      const float cap = std::min(1.0f, sum / float(topo.vertexNeighbours.row(v).size()));
+      const float moved = glm::length(after[v] - before[v]);
+      out.tooFar += moved > cap * 1.0001f;
+      out.atCap += moved > cap * 0.9999f && cap < 1.0f;
+    }
+  }
+  return out;
+}
+
+// A radius from the local spacing is sound only if no vertex moves farther than it in one step
+// (thesis 3.6.3): with the local radius each step is capped at the vertex's mean edge where
+// that is under the one-voxel cap. Elasticity 0.9 pushes ~0.45 voxel per step, more than the
+// edges here.
+TEST(GuardTest, LocalRadiusCapsEachStepAtTheMeanEdgeOnAFineMesh) {
+  const FineTorusRun thesis = runFineTorus(false, 0.9, 8), local = runFineTorus(true, 0.9, 8);
+  EXPECT_GT(thesis.tooFar, 0u) << "the one-voxel cap alone lets these steps pass the mean edge";
+  EXPECT_EQ(local.tooFar, 0u);
+  EXPECT_GT(local.atCap, 1000u) << "the cap should have limited steps";
+}
+
+// With that cap, the local radius does not stall the fine torus either (measured at 20 steps:
+// thesis radius 27% fixed, 61% of the vertices sent back in the last step; local 87%, 11%).
+TEST(GuardTest, LocalRadiusDoesNotStallAFineMesh) {
+  const FineTorusRun thesis = runFineTorus(false, 0.5, 20), local = runFineTorus(true, 0.5, 20);
+  EXPECT_LT(thesis.fixedFraction, 0.4);
+  EXPECT_GT(local.fixedFraction, 0.8);
 }
 
 TEST(GuardTest, LocalRadiusWithFixedVerticesAndSpreadPoints) {

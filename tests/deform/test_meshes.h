@@ -95,8 +95,9 @@ inline TriMesh sheetMesh(float x0, float y0, float z, int nx, int ny, float h) {
 struct ContractingTorus {
   Volume volume;
   TriMesh basis;
-  // nu x nv vertices around the ring and the tube (the default: 25,600).
-  explicit ContractingTorus(int nu = 320, int nv = 80) : volume(Dims{56, 56, 20}, VoxelType::UInt8) {
+  // nu x nv vertices around the ring and the tube (the default: 25,600), each coordinate
+  // jittered by up to `jitter` voxels.
+  explicit ContractingTorus(int nu = 320, int nv = 80, float jitter = 0.12f) : volume(Dims{56, 56, 20}, VoxelType::UInt8) {
     const float R = 20.0f, r = 6.0f;
     const glm::vec3 c(27.5f, 27.5f, 9.5f);
     for (std::int64_t k = 0; k < 20; ++k)
@@ -112,8 +113,8 @@ struct ContractingTorus {
                                                 float((R + r * std::cos(w)) * std::sin(u)), float(r * std::sin(w))));
       }
     std::mt19937 rng(23);
-    std::uniform_real_distribution<float> jitter(-0.12f, 0.12f);
-    for (auto& p : basis.positions) p += glm::vec3(jitter(rng), jitter(rng), jitter(rng));
+    std::uniform_real_distribution<float> offset(-jitter, jitter);
+    for (auto& p : basis.positions) p += glm::vec3(offset(rng), offset(rng), offset(rng));
     auto id = [&](int a, int b) { return std::uint32_t(((a + nu) % nu) * nv + (b + nv) % nv); };
     for (int a = 0; a < nu; ++a)
       for (int b = 0; b < nv; ++b) {

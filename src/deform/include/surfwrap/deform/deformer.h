@@ -97,8 +97,11 @@ private:
   const glm::vec4* relaxTangentially(int substeps);
   std::size_t guardIntersections(const glm::vec4* before, glm::vec4* after, std::vector<VertexState>& afterStates,
                                  const std::vector<VertexState>& beforeStates, std::vector<std::uint8_t>& movedFlags);
-  /// localGuardRadius: fills guardLocal_ and localGuardMaxR2_ from the step; returns guardLocal_.
+  /// localGuardRadius: fills guardLocal_ and localGuardMaxR2_ from the step (and meanEdge_);
+  /// returns guardLocal_.
   const glm::vec2* localGuardRadii(const glm::vec4* before, const glm::vec4* after, float basisRadius);
+  /// localGuardRadius: meanEdge_ and meanEdgeMin_ of positions_ (M_i).
+  void computeMeanEdges();
   bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
   void buildTargetBricks();
   std::size_t brickWord(std::int64_t i, std::int64_t j, std::int64_t k) const {
@@ -159,6 +162,8 @@ private:
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
   std::vector<glm::vec2> guardLocal_;        // localGuardRadius: per vertex (1.1 x mean edge, 1.1 x step)
   float localGuardMaxR2_ = 0.0f;          // the largest pair radius of the step, squared
+  std::vector<float> meanEdge_;           // localGuardRadius: per vertex its mean edge in M_i (inf: none)
+  float meanEdgeMin_ = 0.0f;              // and the smallest of them
 };
 
 }  // namespace surfwrap
