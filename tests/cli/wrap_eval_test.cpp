@@ -262,8 +262,8 @@ TEST_F(WrapEvalCli, TightenOutOfMemoryWritesTheUntightenedStepAndFails) {
 
 // Prevent Intersections stalling a contracting basis is warned about (one line, with the step),
 // reported, and the run still succeeds.
-// The contracting torus at 96 x 24 vertices (spacing 1.3-1.6 voxels, where the local radius
-// applies; on a mesh finer than the one-voxel step its floor, the step, is the thesis radius).
+// The contracting torus at 96 x 24 vertices (spacing 1.3-1.6 voxels): the thesis radius stalls
+// it, the local radius does not.
 TEST_F(WrapEvalCli, GuardStallIsWarnedAndReported) {
   const test::ContractingTorus t(96, 24);
   writeVolume(path("torus.nii.gz"), t.volume);
