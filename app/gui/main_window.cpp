@@ -1560,10 +1560,14 @@ void MainWindow::onRunThreadFinished() {
                                      .arg(job->summary.converged ? ", converged" : "");
   if (session_->startedInsideTarget() > 0)
     msg += QString("; warning: %1 basis vertices started on target voxels").arg(session_->startedInsideTarget());
-  if (job->summary.guardStalledAt > 0)
+  if (job->summary.guardStalledAt > 0) {
     msg += QString("; warning: from step %1 on, Prevent Intersections sent back over half the vertices in every step "
                    "(the mesh stalled): run without it, or from a basis nearer the target")
                .arg(job->summary.guardStalledAt);
+    // The thesis radius (1.1 x the basis' mean edge) is what stalls a contracting mesh.
+    if (!job->params.localGuardRadius)
+      msg += "; or switch on Local Guard Radius, which lets a contracting mesh go on";
+  }
   statusBar()->showMessage(msg, 15000);
   if (job->summary.outOfMemory)  // the steps before stay on the slider (WrapSession::run)
     reportError(QString("Memory ran out in step %1: the run stopped there. The %2 steps computed before it are kept; "

@@ -182,6 +182,15 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   preventIntersections_->setToolTip("Stops the mesh from passing through itself (C.5.3). Slows the "
                                     "pre-processing; try Show Intersections first. Default Off.");
   form->addRow(preventIntersections_);
+  // Not in Table C.1: the engine's opt-in local guard radius (DeformParams::localGuardRadius),
+  // a refinement of Prevent Intersections, so it only acts (and is enabled) with it.
+  localGuardRadius_ = new QCheckBox("Local Guard Radius");
+  localGuardRadius_->setObjectName("localGuardRadius");
+  localGuardRadius_->setToolTip("Prevent Intersections measures closeness by the local vertex spacing instead of the "
+                                "basis' edge length, so a contracting mesh (e.g. the volume box) keeps moving "
+                                "instead of stalling once its vertices draw closer. Not in the thesis. "
+                                "Only with Prevent Intersections. Default Off.");
+  form->addRow(localGuardRadius_);
   // Not in Table C.1: the engine's opt-in fold guard (docs/deformation.md "Decisions"), for a
   // coarse basis far from the target such as the volume box. Off = the thesis model.
   preventFolding_ = new QCheckBox("Prevent Folding");
@@ -294,12 +303,13 @@ ProcessPanel::ProcessPanel(QWidget* parent) : QWidget(parent) {
   connect(stepsSpin_, &QSpinBox::valueChanged, stepsSlider_, &QSlider::setValue);
   for (auto* s : {permeability_, elasticity_, zScale_, snapFwd_, snapBwd_})
     connect(s, &QDoubleSpinBox::valueChanged, this, &ProcessPanel::parametersChanged);
-  for (auto* c : {expand_, solidBoundary_, preventIntersections_, preventFolding_})
+  for (auto* c : {expand_, solidBoundary_, preventIntersections_, localGuardRadius_, preventFolding_})
     connect(c, &QCheckBox::toggled, this, &ProcessPanel::parametersChanged);
   for (auto* c : {constraint_, snapUp_, snapDown_})
     connect(c, &QComboBox::currentIndexChanged, this, &ProcessPanel::parametersChanged);
   connect(maxSteps_, &QSpinBox::valueChanged, this, &ProcessPanel::parametersChanged);
   connect(constraint_, &QComboBox::currentIndexChanged, this, &ProcessPanel::updateEnabled);
+  connect(preventIntersections_, &QCheckBox::toggled, this, &ProcessPanel::updateEnabled);
   for (auto* s : {range1Lo_, range1Hi_, range2Lo_, range2Hi_})
     connect(s, &QDoubleSpinBox::valueChanged, this, [this] {
       updateRangePreview();
@@ -350,6 +360,7 @@ DeformParams ProcessPanel::params() const {
   p.zScale = zScale_->value();
   p.solidBoundary = solidBoundary_->isChecked();
   p.preventIntersections = preventIntersections_->isChecked();
+  p.localGuardRadius = localGuardRadius_->isChecked();
   if (preventFolding_->isChecked()) p.enableFoldGuard();
   p.snapUp = SnapMode(snapUp_->currentData().toInt());
   p.snapDown = SnapMode(snapDown_->currentData().toInt());
@@ -373,6 +384,7 @@ void ProcessPanel::setParams(const DeformParams& p) {
   zScale_->setValue(p.zScale);
   solidBoundary_->setChecked(p.solidBoundary);
   preventIntersections_->setChecked(p.preventIntersections);
+  localGuardRadius_->setChecked(p.localGuardRadius);
   preventFolding_->setChecked(p.foldGuard());
   snapUp_->setCurrentIndex(snapUp_->findData(int(p.snapUp)));
   snapDown_->setCurrentIndex(snapDown_->findData(int(p.snapDown)));
@@ -541,6 +553,8 @@ void ProcessPanel::updateEnabled() {
   range2Hi_->setEnabled(idle && range2Enabled_->isChecked());
   // Z Deformation Scale only acts with constraint None (C.5.5).
   zScale_->setEnabled(DeformationConstraint(constraint_->currentData().toInt()) == DeformationConstraint::None);
+  // Local Guard Radius only changes what Prevent Intersections does (it keeps its state).
+  localGuardRadius_->setEnabled(preventIntersections_->isChecked());
   runButton_->setEnabled(idle && basisAvailable_);
   cancelButton_->setEnabled(running_);
   // Table C.1/C.2: the steps slider and Tighten Mesh are disabled until the process has run.

@@ -114,6 +114,7 @@ private:
   QDoubleSpinBox* zScale_;
   QCheckBox* solidBoundary_;
   QCheckBox* preventIntersections_;
+  QCheckBox* localGuardRadius_;
   QCheckBox* preventFolding_;
   QComboBox* snapUp_;
   QComboBox* snapDown_;

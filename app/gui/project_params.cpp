@@ -37,6 +37,7 @@ ParamWords paramsToWords(const DeformParams& p) {
           {"z-scale", num(p.zScale)},
           {"solid-boundary", p.solidBoundary ? "on" : "off"},
           {"prevent-intersections", p.preventIntersections ? "on" : "off"},
+          {"guard-radius", p.localGuardRadius ? "local" : "basis"},
           {"fold-guard", p.foldGuard() ? "on" : "off"},
           {"snap-up", toString(p.snapUp)},
           {"snap-down", toString(p.snapDown)},
@@ -57,6 +58,11 @@ DeformParams paramsFromWords(const ParamWords& words, DeformParams p) {
     else if (k == "z-scale") p.zScale = toDouble(k, v);
     else if (k == "solid-boundary") p.solidBoundary = toBool(k, v);
     else if (k == "prevent-intersections") p.preventIntersections = toBool(k, v);
+    else if (k == "guard-radius") {  // absent in projects from before it: the thesis radius (base)
+      if (v == "basis") p.localGuardRadius = false;
+      else if (v == "local") p.localGuardRadius = true;
+      else throw ValueError("parameter guard-radius: expected basis/local, got '" + v + "'");
+    }
     else if (k == "fold-guard") {
       if (toBool(k, v)) p.enableFoldGuard();
       else p.disableFoldGuard();

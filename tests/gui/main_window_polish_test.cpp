@@ -26,6 +26,7 @@
 
 #include "modal_answer.h"
 #include "main_window.h"
+#include "mesh_tools.h"
 #include "surfwrap/core/synth.h"
 #include "surfwrap/deform/iteration_cache.h"
 #include "surfwrap/io/project_io.h"
@@ -272,6 +273,50 @@ TEST(MainWindowPolish, GuardStallIsWarnedInTheStatusBar) {
   const QString msg = w.statusBar()->currentMessage();
   EXPECT_TRUE(msg.contains(QString("from step %1 on, Prevent Intersections sent back over half the vertices").arg(at)))
       << msg.toStdString();
+  // The thesis radius stalled it: the message names the option that lets it go on.
+  EXPECT_TRUE(msg.contains("Local Guard Radius, which lets a contracting mesh go on")) << msg.toStdString();
+  std::filesystem::remove(volumePath);
+}
+
+// With Local Guard Radius a mesh can still stall (here a slab whose two faces are closer than
+// its vertex spacing, next to a box that goes on moving): the warning stays, the hint to switch
+// the option on does not.
+TEST(MainWindowPolish, GuardStallWithTheLocalRadiusGivesNoLocalRadiusHint) {
+  Volume v(Dims{40, 40, 24}, VoxelType::UInt8);
+  for (std::int64_t k = 0; k < 24; ++k)
+    for (std::int64_t j = 0; j < 40; ++j)
+      for (std::int64_t i = 0; i < 40; ++i) v.setValue(i, j, k, i < 3 && j < 3 && k < 3 ? 200.0 : 30.0);
+  const std::string dir = std::string(SURFWRAP_BINARY_DIR) + "/test-output";
+  std::filesystem::create_directories(dir);
+  const std::string volumePath = dir + "/stall_slab_" + std::to_string(::getpid()) + ".nii.gz";
+  writeVolume(volumePath, v);
+  // The slab: top and bottom 0.6 voxels apart, vertices 2 voxels apart (one cell across the
+  // thickness), 450 of the 562 vertices. Had all of them stalled, the run would have ended as
+  // converged (nothing moved).
+  TriMesh basis = makeBoxMesh(glm::vec3(6, 6, 5.7f), glm::vec3(34, 34, 6.3f), 2.0f);
+  const TriMesh box = makeBoxMesh(glm::vec3(10, 10, 10), glm::vec3(30, 30, 20), 4.0f);
+  const auto offset = std::uint32_t(basis.positions.size());
+  basis.positions.insert(basis.positions.end(), box.positions.begin(), box.positions.end());
+  for (glm::uvec3 t : box.triangles) basis.triangles.push_back(t + glm::uvec3(offset));
+  MainWindow w;
+  quietWindow(w);
+  ASSERT_TRUE(w.openVolume(QString::fromStdString(volumePath))) << w.lastError().toStdString();
+  w.setBasis(basis, 0, "thin slab and a box");
+  w.processPanel()->setTargetRanges(TargetRange{128, 255}, std::nullopt);
+  DeformParams p;
+  p.preventIntersections = true;
+  p.localGuardRadius = true;
+  p.maxSteps = 12;
+  w.processPanel()->setParams(p);
+  ASSERT_NO_FATAL_FAILURE(runAndWait(w));
+  ASSERT_NE(w.session(), nullptr) << w.lastError().toStdString();
+  ASSERT_TRUE(w.session()->params().localGuardRadius);
+  const std::size_t at = w.session()->lastRun().guardStalledAt;
+  ASSERT_GT(at, 0u);
+  const QString msg = w.statusBar()->currentMessage();
+  EXPECT_TRUE(msg.contains(QString("from step %1 on, Prevent Intersections sent back over half the vertices").arg(at)))
+      << msg.toStdString();
+  EXPECT_FALSE(msg.contains("Local Guard Radius")) << msg.toStdString();
   std::filesystem::remove(volumePath);
 }
 

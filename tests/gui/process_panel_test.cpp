@@ -3,6 +3,7 @@
 #include <QComboBox>
 #include <QDialogButtonBox>
 #include <QDoubleSpinBox>
+#include <QFormLayout>
 #include <QPushButton>
 #include <QSignalSpy>
 #include <QSlider>
@@ -36,6 +37,8 @@ TEST(ProcessPanel, WrappingDefaultsAreTableC1) {
   EXPECT_FALSE(child<QCheckBox>(p, "preventIntersections")->isChecked());
   EXPECT_FALSE(child<QCheckBox>(p, "preventFolding")->isChecked());  // not in C.1: the thesis model by default
   EXPECT_FALSE(p.params().foldGuard());
+  EXPECT_FALSE(child<QCheckBox>(p, "localGuardRadius")->isChecked());  // not in C.1 either: the thesis radius
+  EXPECT_FALSE(p.params().localGuardRadius);
   EXPECT_EQ(child<QComboBox>(p, "snapUp")->currentText(), "None");
   EXPECT_EQ(child<QComboBox>(p, "snapDown")->currentText(), "None");
   EXPECT_DOUBLE_EQ(child<QDoubleSpinBox>(p, "snapFwd")->value(), 8.0);
@@ -82,7 +85,7 @@ TEST(ProcessPanel, RangesClampToTheThesisLimits) {
 TEST(ProcessPanel, EveryParameterHasATooltip) {
   ProcessPanel p;
   for (const char* name : {"expand", "permeability", "elasticity", "constraint", "zScale", "solidBoundary",
-                           "preventIntersections", "preventFolding", "snapUp", "snapDown", "snapFwd", "snapBwd", "stepsSlider",
+                           "preventIntersections", "localGuardRadius", "preventFolding", "snapUp", "snapDown", "snapFwd", "snapBwd", "stepsSlider",
                            "tightenButton", "runButton", "paintButton"}) {
     QWidget* w = p.findChild<QWidget*>(name);
     ASSERT_NE(w, nullptr) << name;
@@ -139,6 +142,71 @@ TEST(ProcessPanel, ZScaleOnlyWithConstraintNone) {
   EXPECT_FALSE(z->isEnabled());
   c->setCurrentIndex(0);
   EXPECT_TRUE(z->isEnabled());
+}
+
+// Local Guard Radius (DeformParams::localGuardRadius) refines Prevent Intersections: it sits
+// right under it and is only enabled while it is checked.
+TEST(ProcessPanel, LocalGuardRadiusOnlyWithPreventIntersections) {
+  ProcessPanel p;
+  auto* pi = child<QCheckBox>(p, "preventIntersections");
+  auto* local = child<QCheckBox>(p, "localGuardRadius");
+  EXPECT_EQ(local->text(), "Local Guard Radius");
+  EXPECT_TRUE(local->toolTip().contains("Not in the thesis")) << local->toolTip().toStdString();
+  EXPECT_TRUE(local->toolTip().contains("Default Off")) << local->toolTip().toStdString();
+  EXPECT_FALSE(pi->isChecked());
+  EXPECT_FALSE(local->isEnabled()) << "Prevent Intersections is off by default";
+  pi->setChecked(true);
+  EXPECT_TRUE(local->isEnabled());
+  pi->setChecked(false);
+  EXPECT_FALSE(local->isEnabled());
+  DeformParams in;
+  in.preventIntersections = true;
+  p.setParams(in);
+  EXPECT_TRUE(local->isEnabled()) << "setParams enables it with Prevent Intersections";
+  in.preventIntersections = false;
+  p.setParams(in);
+  EXPECT_FALSE(local->isEnabled());
+  // Directly under Prevent Intersections in the parameter form.
+  auto* form = qobject_cast<QFormLayout*>(pi->parentWidget()->layout());
+  ASSERT_NE(form, nullptr);
+  int piRow = -1, localRow = -1;
+  QFormLayout::ItemRole role;
+  form->getWidgetPosition(pi, &piRow, &role);
+  form->getWidgetPosition(local, &localRow, &role);
+  EXPECT_GE(piRow, 0);
+  EXPECT_EQ(localRow, piRow + 1);
+  // Running locks it with the other parameters.
+  pi->setChecked(true);
+  p.setRunning(true);
+  EXPECT_FALSE(local->isEnabled());
+  p.setRunning(false);
+  EXPECT_TRUE(local->isEnabled());
+}
+
+TEST(ProcessPanel, LocalGuardRadiusRoundTripsAndMarksParametersChanged) {
+  ProcessPanel p;
+  auto* local = child<QCheckBox>(p, "localGuardRadius");
+  DeformParams in;
+  in.preventIntersections = true;
+  in.localGuardRadius = true;
+  p.setParams(in);
+  EXPECT_TRUE(local->isChecked());
+  EXPECT_TRUE(p.params().localGuardRadius);
+  EXPECT_TRUE(p.params().preventIntersections);
+  in.localGuardRadius = false;
+  p.setParams(in);
+  EXPECT_FALSE(local->isChecked());
+  EXPECT_FALSE(p.params().localGuardRadius);
+  QSignalSpy changed(&p, &ProcessPanel::parametersChanged);
+  local->setChecked(true);  // the user's click: the project becomes dirty
+  EXPECT_EQ(changed.count(), 1);
+  EXPECT_TRUE(p.params().localGuardRadius);
+  // Switching the process resets it with the other parameters to the thesis defaults.
+  p.setMode(ProcessMode::Draping);
+  EXPECT_FALSE(p.params().localGuardRadius);
+  EXPECT_FALSE(local->isChecked());
+  p.setMode(ProcessMode::Wrapping);
+  EXPECT_FALSE(local->isChecked());
 }
 
 TEST(ProcessPanel, ParamsRoundTripAndInvertedRangeIsRefused) {

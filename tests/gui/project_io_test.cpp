@@ -1,5 +1,6 @@
 // Project files: round trip, strict parsing with line numbers, atomic save with injected
 // failures (issue 8 item 1).
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -231,6 +232,50 @@ TEST(ProjectParams, BadValuesAreRefusedByName) {
   EXPECT_THROW(gui::paramsFromWords({{"expand", "maybe"}}, DeformParams{}), ValueError);
   const DeformParams p = gui::paramsFromWords(gui::paramsToWords(DeformParams::drapingDefaults()), DeformParams{});
   EXPECT_EQ(p.constraint, DeformationConstraint::TimeOnly);
+}
+
+// Prevent Intersections' radius: "guard-radius basis" (thesis 3.6.3) or "local"
+// (DeformParams::localGuardRadius); projects from before the word load with the thesis radius.
+TEST(ProjectParams, GuardRadiusRoundTripsAndOldProjectsUseTheBasisRadius) {
+  DeformParams on;
+  on.preventIntersections = true;
+  on.localGuardRadius = true;
+  const gui::ParamWords words = gui::paramsToWords(on);
+  const auto it = std::find_if(words.begin(), words.end(), [](const auto& w) { return w.first == "guard-radius"; });
+  ASSERT_NE(it, words.end());
+  EXPECT_EQ(it->second, "local");
+  EXPECT_TRUE(gui::paramsFromWords(words, DeformParams{}).localGuardRadius);
+  const gui::ParamWords off = gui::paramsToWords(DeformParams{});
+  EXPECT_NE(std::find(off.begin(), off.end(), std::make_pair(std::string("guard-radius"), std::string("basis"))), off.end());
+  EXPECT_FALSE(gui::paramsFromWords(off, on).localGuardRadius) << "basis overrides the base";
+  // Through a whole project file, as written and read back.
+  ProjectFile p = sample();
+  p.process = "wrapping";
+  p.parameters = words;
+  const ProjectFile q = parseProject(serializeProject(p));
+  EXPECT_TRUE(gui::paramsFromWords(q.parameters, DeformParams{}).localGuardRadius);
+  // Without the word (an older project): the thesis radius.
+  gui::ParamWords old = words;
+  old.erase(std::remove_if(old.begin(), old.end(), [](const auto& w) { return w.first == "guard-radius"; }), old.end());
+  ASSERT_EQ(old.size() + 1, words.size());
+  const DeformParams d = gui::paramsFromWords(old, DeformParams{});
+  EXPECT_FALSE(d.localGuardRadius);
+  EXPECT_TRUE(d.preventIntersections);
+  // Draping projects carry it too.
+  EXPECT_TRUE(gui::drapingParamsFromWords(gui::drapingParamsToWords(on, false), DeformParams::drapingDefaults()).params.localGuardRadius);
+}
+
+TEST(ProjectParams, UnknownGuardRadiusIsRefusedByName) {
+  for (const char* bad : {"wide", "on", "", "Local"}) {
+    try {
+      gui::paramsFromWords({{"guard-radius", bad}}, DeformParams{});
+      ADD_FAILURE() << "accepted guard-radius '" << bad << "'";
+    } catch (const ValueError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("guard-radius"), std::string::npos) << what;
+      EXPECT_NE(what.find("basis/local"), std::string::npos) << what;
+    }
+  }
 }
 
 TEST(ProjectIo, MutatedProjectsParseOrFailCleanly) {
