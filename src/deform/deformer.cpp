@@ -752,28 +752,33 @@ const glm::vec4* Deformer::relaxTangentially(int substeps) {
   return src;
 }
 
-void Deformer::computeMeanEdges() {
+void Deformer::computeEdgeSpacing() {
   const std::size_t nv = mesh_.positions.size();
-  meanEdge_.resize(nv);
+  edgeSq_.resize(nv);
+  stepCap_.resize(nv);
   const glm::vec4* const P = positions_.data();
   tbb::enumerable_thread_specific<float> smallest(std::numeric_limits<float>::infinity());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     float& m = smallest.local();
     for (std::size_t v = r.begin(); v < r.end(); ++v) {
       const auto row = topo_.vertexNeighbours.row(v);
-      float mean = std::numeric_limits<float>::infinity();  // no edge: no cap, the thesis radius
+      float meanSq = std::numeric_limits<float>::infinity();  // no edge: no cap, the thesis radius
       if (!row.empty()) {
         const glm::vec3 p(P[v]);
         float sum = 0.0f;
-        for (auto u : row) sum += glm::length(glm::vec3(P[u]) - p);
-        mean = sum / float(row.size());
+        for (auto u : row) {
+          const glm::vec3 d = glm::vec3(P[u]) - p;
+          sum += glm::dot(d, d);
+        }
+        meanSq = sum / float(row.size());
       }
-      meanEdge_[v] = mean;
-      if (mean < m) m = mean;  // NaN never
+      edgeSq_[v] = meanSq;
+      stepCap_[v] = meanSq < 1.0f ? std::sqrt(meanSq) : 1.0f;  // the RMS edge, under a voxel
+      if (meanSq < m) m = meanSq;  // NaN never
     }
   });
-  meanEdgeMin_ = std::numeric_limits<float>::infinity();
-  for (float m : smallest) meanEdgeMin_ = std::min(meanEdgeMin_, m);
+  edgeSqMin_ = std::numeric_limits<float>::infinity();
+  for (float m : smallest) edgeSqMin_ = std::min(edgeSqMin_, m);
 }
 
 StepStats Deformer::pass(const PassOptions& opt) {
@@ -800,13 +805,13 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // there from step 530). The motion of the step is still measured from M_i.
   const glm::vec4* const R = relaxTangentially(canFold ? params_.tangentialSubsteps : 0);
   const bool relaxed = R != positions_.data();
-  // Prevent Intersections with the local radius: each vertex's mean edge in M_i, for its radius
+  // Prevent Intersections with the local radius: each vertex's RMS edge in M_i, for its radius
   // and, where it is under a voxel, as its step's cap (eq. 3.5's one voxel): a vertex must not
   // move farther than the radius in one step (thesis 3.6.3), which the one-voxel cap only
   // ensures on meshes at least a voxel apart.
   const bool localGuard = params_.preventIntersections && params_.localGuardRadius;
-  if (localGuard) computeMeanEdges();
-  const float* const stepCap = localGuard && meanEdgeMin_ < 1.0f ? meanEdge_.data() : nullptr;
+  if (localGuard) computeEdgeSpacing();
+  const float* const stepCap = localGuard && edgeSqMin_ < 1.0f ? stepCap_.data() : nullptr;
 
   // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
   // members the compiler would reload every vector's data pointer after each of them.
@@ -898,7 +903,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
     }
     const float rlen = glm::length(r);
     if (stepCap && stepCap[v] < 1.0f && rlen > stepCap[v])
-      r *= stepCap[v] / rlen;  // at most the mean edge (the local radius, see above)
+      r *= stepCap[v] / rlen;  // at most the RMS edge (the local radius, see above)
     else if (rlen > 1.0f)
       r /= rlen;  // eq. 3.5: at most one voxel per iteration
     glm::vec3 q = p0 + r;
@@ -919,7 +924,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // order, so the same bits as vertexStep); the voxel test and the stores per vertex. One vertex
   // (or one group) is a chain of sqrt, divide, sqrt, compare, divide and a voxel load too long
   // for the core to overlap with the next one; in separate loops the iterations overlap.
-  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !stepCap && !detail::scalarStepForced() &&
+  if (forcingLimit == 0.0f && tangential == 0.0f && !relaxed && !detail::scalarStepForced() &&
       targetBricks_.size() < (std::size_t(1) << 32)) {  // 32-bit word indices in the lanes
     const std::uint32_t* const bdOff = topo_.borderNeighbours.offsets.data();
     const std::uint32_t* const bdItem = topo_.borderNeighbours.items.data();
@@ -946,7 +951,7 @@ StepStats Deformer::pass(const PassOptions& opt) {
       const bool lsnapping = snapping;
       // Per vertex of the chunk: inputs (x, y, z, 0), then results.
       alignas(16) glm::vec4 p0s[kChunk], ms[kChunk], sums[kChunk], qs[kChunk];
-      alignas(16) float counts[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
+      alignas(16) float counts[kChunk], caps[kChunk], wx[kChunk], wy[kChunk], wz[kChunk], rzs[kChunk];
       alignas(16) std::uint32_t word[kChunk], bit[kChunk];
       alignas(32) float dist[kChunk];
       static_assert(kChunk <= 64);  // a bit per lane in insideBits and movedBits
@@ -968,6 +973,14 @@ StepStats Deformer::pass(const PassOptions& opt) {
           const glm::vec4* const lanesP = whole ? lP + c0 : p0s;
           const glm::vec4* const lanesM = whole ? lM + c0 : ms;
           const float* const lanesCount = whole ? lCount + c0 : counts;
+          // The local guard radius's step caps (or none); a short chunk's padding lanes get none.
+          const float* lanesCap = nullptr;
+          if (stepCap && whole) {
+            lanesCap = stepCap + c0;
+          } else if (stepCap) {
+            for (std::size_t l = 0; l < padded; ++l) caps[l] = l < n ? stepCap[c0 + l] : 1.0f;
+            lanesCap = caps;
+          }
           glm::vec4* const lanesQ = whole ? lNP + c0 : qs;
           // 1. Loads and neighbour sums (eq. 3.3), in row order from 0 as in vertexStep.
           gatherChunk(gin, c0, n, padded, whole, p0s, ms, counts, sums, act);
@@ -975,17 +988,17 @@ StepStats Deformer::pass(const PassOptions& opt) {
 #if defined(SURFWRAP_LANES_AVX512)
           if (avx512Lanes())
             lanes_avx512::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                    lanesCount, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                    lanesCount, lanesCap, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           else
 #endif
 #if defined(SURFWRAP_LANES_AVX2)
           if (avx2Lanes())
             lanes_avx2::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                  lanesCount, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                  lanesCount, lanesCap, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           else
 #endif
             lanes_sse::stepChunk(projection, c, zScale, hi, brickX, brickY, constraint, solid, padded, lanesP, lanesM, sums,
-                                 lanesCount, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
+                                 lanesCount, lanesCap, act, lanesQ, wx, wy, wz, rzs, word, bit, insideBits, movedBits, dist);
           // 3. The voxel test at the new position (nearest voxel, either target range), snapping,
           // states, flags and stores.
           if (!lsnapping) {

@@ -25,11 +25,11 @@ namespace surfwrap {
 using namespace detail;
 
 namespace {
-// localGuardRadius: a pair's squared radius from its two vertices' (1.1 x mean edge, 1.1 x
-// step) (see localGuardRadii): the mean of the spacings, at least either's step, at most cap.
-inline float pairRadius2(glm::vec2 a, glm::vec2 b, float cap) {
-  const float r = std::min(cap, std::max(0.5f * (a.x + b.x), std::max(a.y, b.y)));
-  return r * r;
+// localGuardRadius: a pair's squared radius from its two vertices' squared (spacing, step)
+// radii (see localGuardRadii): the mean of the two spacings, at least either's step, at most
+// cap2 (the thesis radius, squared).
+inline float pairRadius2(glm::vec2 a, glm::vec2 b, float cap2) {
+  return std::min(cap2, std::max(0.5f * (a.x + b.x), std::max(a.y, b.y)));
 }
 
 constexpr float kCellPerRadius = 1.5f;
@@ -76,8 +76,8 @@ struct CellPass {
   const std::uint32_t *nbOff, *nbItem;
   const glm::vec4* B;  // positions before the step
   float r2;
-  const glm::vec2* local;  // per vertex (1.1 x mean edge, 1.1 x step) with localGuardRadius, or null
-  float cap;            // the basis' radius
+  const glm::vec2* local;  // per vertex (spacing, step) radii squared with localGuardRadius, or null
+  float cap2;           // the basis' radius, squared
   std::uint8_t* guardFlags;
 };
 
@@ -159,7 +159,7 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
         bool edge = false;  // the compares above tested the edges of valence <= 8
         for (std::uint32_t e = 0; !rowInRegs && e < rowLen && !edge; ++e) edge = cp.nbItem[row0 + e] == u;
         if (edge) continue;
-        if (cp.local && dns[k] >= pairRadius2(cp.local[u], cp.local[v], cp.cap)) continue;
+        if (cp.local && dns[k] >= pairRadius2(cp.local[u], cp.local[v], cp.cap2)) continue;
         const glm::vec3 d0 = glm::vec3(cp.B[u]) - glm::vec3(cp.B[v]);
         if (dns[k] >= glm::dot(d0, d0)) continue;
         hit = true;
@@ -214,23 +214,24 @@ std::size_t detail::guardRoundsFromMovedSideForTesting() { return movedSideRound
 const glm::vec2* Deformer::localGuardRadii(const glm::vec4* before, const glm::vec4* after, float basisRadius) {
   const std::size_t nv = mesh_.positions.size();
   guardLocal_.resize(nv);
+  const float cap2 = basisRadius * basisRadius;
   // Per block of vertices its largest pair radius bound; their maximum is the same for any split.
   tbb::enumerable_thread_specific<float> largest(0.0f);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     float& m = largest.local();
     for (std::size_t v = r.begin(); v < r.end(); ++v) {
-      const glm::vec3 p(before[v]);
-      float spacing = std::min(basisRadius, 1.1f * meanEdge_[v]);  // inf (no edge): the basis'
-      if (!(spacing >= 0.0f)) spacing = basisRadius;               // NaN: the basis' radius
-      float step = 1.1f * glm::length(glm::vec3(after[v]) - p);
-      if (!(step >= 0.0f)) step = basisRadius;
+      // (1.1 x the RMS edge)^2 and (1.1 x the step)^2; inf (no edge) or NaN: the thesis radius.
+      float spacing = std::min(cap2, 1.21f * edgeSq_[v]);
+      if (!(spacing >= 0.0f)) spacing = cap2;
+      const glm::vec3 d = glm::vec3(after[v]) - glm::vec3(before[v]);
+      float step = 1.21f * glm::dot(d, d);
+      if (!(step >= 0.0f)) step = cap2;
       guardLocal_[v] = glm::vec2(spacing, step);
-      m = std::max(m, std::min(basisRadius, std::max(spacing, step)));
+      m = std::max(m, std::min(cap2, std::max(spacing, step)));
     }
   });
-  float big = 0.0f;
-  for (float m : largest) big = std::max(big, m);
-  localGuardMaxR2_ = big * big;
+  localGuardMaxR2_ = 0.0f;
+  for (float m : largest) localGuardMaxR2_ = std::max(localGuardMaxR2_, m);
   return guardLocal_.data();
 }
 
@@ -243,7 +244,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
   const float basisRadius = float(guardRadius_);
   if (!(basisRadius > 0.0f)) return 0;
   // The radius of a pair: the basis' (thesis 3.6.3), or with localGuardRadius its own (see
-  // pairRadius2): the mean of its two vertices' spacings (1.1 x the mean edge in M_i), but at
+  // pairRadius2): the RMS of its two vertices' spacings (1.1 x the RMS edge in M_i), but at
   // least 1.1 x the longer of their two steps (what a vertex crossing a sheet between the two
   // tests can have left behind) and at most the basis' radius. r2 is then the largest pair
   // radius of the step (squared): the hash's cells and the distance filters use it, and the
@@ -252,7 +253,8 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
   const float radius = L ? std::sqrt(localGuardMaxR2_) : basisRadius;
   if (!(radius > 0.0f)) return 0;  // nothing moved and no spacing: no pair can have come closer
   const float r2 = L ? localGuardMaxR2_ : radius * radius;
-  auto pairR2 = [L, r2, basisRadius](std::uint32_t v, std::uint32_t u) { return L ? pairRadius2(L[v], L[u], basisRadius) : r2; };
+  const float cap2 = basisRadius * basisRadius;
+  auto pairR2 = [L, r2, cap2](std::uint32_t v, std::uint32_t u) { return L ? pairRadius2(L[v], L[u], cap2) : r2; };
   // The hash and the flags are reused between steps: rebuilding their buffers every step cost
   // more in page faults (tens of MB per step on 1M vertices) than the queries.
   if (!guardHash_) guardHash_ = {new detail::SpatialHash, [](detail::SpatialHash* h) { delete h; }};
@@ -325,7 +327,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
 #if defined(SURFWRAP_GUARD_AVX2)
   static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
   const bool useAvx2 = cpuHasAvx2 && !forceSse2.load(std::memory_order_relaxed);
-  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, B, r2, L, basisRadius, guardFlags_.data()};
+  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, B, r2, L, basisRadius * basisRadius, guardFlags_.data()};
 #endif
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
@@ -400,7 +402,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         auto candidate = [&](std::uint32_t j, float dn) {
           const std::uint32_t u = std::uint32_t(tg[j]) & 0x7fffffffu;
           if (isEdge(u)) return;
-          if (L && dn >= pairRadius2(L[u], L[v], basisRadius)) return;
+          if (L && dn >= pairRadius2(L[u], L[v], cap2)) return;
           const glm::vec3 d0 = glm::vec3(B[u]) - glm::vec3(B[v]);
           if (dn >= glm::dot(d0, d0)) return;
           hit = true;

@@ -58,7 +58,7 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 // step's statistics).
 template <int G>
 inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4* p0s, const glm::vec4* ms,
-                      const glm::vec4* sums, const float* counts, const std::uint32_t* active, glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
+                      const glm::vec4* sums, const float* counts, const float* caps, const std::uint32_t* active, glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
                       std::uint32_t* bit, std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   // G groups of W vertices in three phases, so the groups' chains of square roots and
   // divisions overlap (as in faceNormalsLanes).
@@ -99,9 +99,17 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
     const std::size_t lg = l + std::size_t(g * W);
     // eq. 3.5: at most one voxel per iteration
     const F tooFar = cmpgt(rlen[g], set1(1.0f));
-    const F cx = selectv(tooFar, div(rx[g], rlen[g]), rx[g]);
-    const F cy = selectv(tooFar, div(ry[g], rlen[g]), ry[g]);
-    const F cz = selectv(tooFar, div(rz[g], rlen[g]), rz[g]);
+    F cx = selectv(tooFar, div(rx[g], rlen[g]), rx[g]);
+    F cy = selectv(tooFar, div(ry[g], rlen[g]), ry[g]);
+    F cz = selectv(tooFar, div(rz[g], rlen[g]), rz[g]);
+    if (caps) {  // the local guard radius's cap: r (cap / |r|) where cap < 1 and |r| > cap
+      const F cap = loadv(caps + lg);
+      const F capped = andv(cmplt(cap, set1(1.0f)), cmpgt(rlen[g], cap));
+      const F s = div(cap, rlen[g]);
+      cx = selectv(capped, mul(rx[g], s), cx);
+      cy = selectv(capped, mul(ry[g], s), cy);
+      cz = selectv(capped, mul(rz[g], s), cz);
+    }
     F qx = add(p0x[g], cx), qy = add(p0y[g], cy), qz = add(p0z[g], cz);
     if (!K.solid) {  // glm::clamp(q, 0, hi) = min(max(q, 0), hi), operand order as in glm
       qx = minv(K.hiX, maxv(zero, qx));
@@ -137,7 +145,7 @@ inline std::size_t faceNormals(const glm::uvec3* T, const glm::vec4* P, glm::vec
 // Vertices [0, count) of a chunk (count a multiple of W), as stepLanes.
 inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std::uint32_t brickX, std::uint32_t brickY,
                       DeformationConstraint constraint, bool solid, std::size_t count, const glm::vec4* p0s,
-                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, const std::uint32_t* active,
+                      const glm::vec4* ms, const glm::vec4* sums, const float* counts, const float* caps, const std::uint32_t* active,
                       glm::vec4* qs, float* wx, float* wy, float* wz, float* rzs, std::uint32_t* word,
                       std::uint32_t* bit, std::uint64_t& inside, std::uint64_t& moved, float* dist) {
   const StepLaneConstants K = stepLaneConstants(projection, c, zScale, hi, brickX, brickY, constraint, solid);
@@ -145,7 +153,7 @@ inline void stepChunk(float projection, float c, float zScale, glm::vec3 hi, std
   constexpr int kGroups = 4;
   std::size_t l = 0;
   for (; l + kGroups * W <= count; l += kGroups * W)
-    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, active, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+    stepLanes<kGroups>(K, l, p0s, ms, sums, counts, caps, active, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
   for (; l < count; l += W)
-    stepLanes<1>(K, l, p0s, ms, sums, counts, active, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
+    stepLanes<1>(K, l, p0s, ms, sums, counts, caps, active, qs, wx, wy, wz, rzs, word, bit, inside, moved, dist);
 }

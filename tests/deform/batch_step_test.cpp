@@ -32,6 +32,7 @@ struct Case {
   std::string name;
   DeformParams params;
   bool sheet = false;  // an open sheet (border vertices) instead of a closed box
+  bool fine = false;   // a box with edges under a voxel (the local guard radius caps steps there)
 };
 
 void expectSameStats(const StepStats& a, const StepStats& b, const std::string& where) {
@@ -72,7 +73,8 @@ protected:
     if (c.sheet)  // a horizon sheet above the dome, reaching past the volume's sides
       return test::sheetMesh(-3.0f, -3.0f, 4.0f, 27, 27, float(v.nx() + 6) / 27.0f);
     // A box with vertices on and beyond the volume's faces (the clamp, Solid Volume Boundary).
-    return test::boxMesh(glm::vec3(-1.5f, -1.5f, -1.5f), glm::ivec3(13, 13, 13), float(v.nx() + 2) / 13.0f);
+    const int n = c.fine ? 120 : 13;
+    return test::boxMesh(glm::vec3(-1.5f, -1.5f, -1.5f), glm::ivec3(n, n, n), float(v.nx() + 2) / float(n));
   }
 };
 SynthVolume* BatchStep::dome_ = nullptr;
@@ -117,6 +119,12 @@ std::vector<Case> cases() {
   p.snapUp = SnapMode::Peak;  // and the motion of snapped vertices is measured after the snap
   p.snapDown = SnapMode::Trough;
   out.push_back({"prevent intersections, snap peak / trough", p});
+  p = DeformParams{};
+  p.preventIntersections = true;
+  p.localGuardRadius = true;
+  out.push_back({"prevent intersections, local radius", p});
+  p.elasticity = 1.0;  // steps of 0.5 voxel, longer than the fine box's RMS edges (~0.48): the cap
+  out.push_back({"prevent intersections, local radius, fine box", p, false, true});
   return out;
 }
 
@@ -164,7 +172,7 @@ TEST_F(BatchStep, SameBitsAsThePerVertexPathForEveryParameter) {
     if (c.params.permeability > 0.0 && !c.sheet) {
       EXPECT_GT(releasedSeen, 0u);
     }
-    if (c.params.preventIntersections) {
+    if (c.params.preventIntersections && !c.fine) {
       EXPECT_GT(revertedSeen, 0u);
     }
     // Tighten Mesh takes the batched path too (centring only).

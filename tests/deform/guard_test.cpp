@@ -92,22 +92,24 @@ std::vector<glm::vec3> referenceGuard(const std::vector<glm::vec3>& before, cons
   return referenceGuard(before, proposal, edges, [r2](std::uint32_t, std::uint32_t) { return r2; }, reverted);
 }
 
-// DeformParams::localGuardRadius, written out: per vertex 1.1 x its mean edge in `before` (summed
-// in the topology's row order, as the engine sums) and 1.1 x its step; a pair's radius is the
-// mean of the two spacings, at least the longer step, at most the basis' radius `cap`.
+// DeformParams::localGuardRadius, written out: per vertex 1.1 x its RMS edge in `before` (summed
+// in the topology's row order, as the engine sums) and 1.1 x its step; a pair's squared radius
+// is the mean of the two squared spacings, at least the longer step's, at most the basis'
+// radius `cap` squared.
 std::vector<glm::vec3> referenceLocalGuard(const MeshTopology& topo, const std::vector<glm::vec3>& before,
                                            const std::vector<glm::vec3>& proposal,
                                            const std::set<std::pair<std::uint32_t, std::uint32_t>>& edges, float cap,
                                            std::size_t& reverted) {
+  const float cap2 = cap * cap;
   std::vector<glm::vec2> own(before.size());
   for (std::size_t v = 0; v < before.size(); ++v) {
     float sum = 0.0f;
-    for (auto u : topo.vertexNeighbours.row(v)) sum += glm::length(before[u] - before[v]);
-    own[v] = {std::min(cap, 1.1f * (sum / float(topo.vertexNeighbours.row(v).size()))), 1.1f * glm::length(proposal[v] - before[v])};
+    for (auto u : topo.vertexNeighbours.row(v)) sum += glm::dot(before[u] - before[v], before[u] - before[v]);
+    const glm::vec3 step = proposal[v] - before[v];
+    own[v] = {std::min(cap2, 1.21f * (sum / float(topo.vertexNeighbours.row(v).size()))), 1.21f * glm::dot(step, step)};
   }
   auto pair = [&](std::uint32_t v, std::uint32_t u) {
-    const float r = std::min(cap, std::max(0.5f * (own[v].x + own[u].x), std::max(own[v].y, own[u].y)));
-    return r * r;
+    return std::min(cap2, std::max(0.5f * (own[v].x + own[u].x), std::max(own[v].y, own[u].y)));
   };
   return referenceGuard(before, proposal, edges, pair, reverted);
 }
@@ -240,7 +242,7 @@ TEST(GuardTest, LocalRadiusEqualsBruteForceReference) {
 
 // A mesh finer than the one-voxel step: the contracting torus at 320 x 80 without jitter (edges
 // ~0.27-0.5 voxel, the benchmark torus's spacing). Steps `steps` times; returns the fixed share
-// at the end, and counts the vertex steps longer than their mean edge in M_i (or than a voxel)
+// at the end, and counts the vertex steps longer than their RMS edge in M_i (or than a voxel)
 // and those at that cap.
 struct FineTorusRun {
   double fixedFraction = 0.0;
@@ -262,8 +264,8 @@ FineTorusRun runFineTorus(bool local, double elasticity, int steps) {
     const std::vector<glm::vec3>& after = d.positions();
     for (std::size_t v = 0; v < before.size(); ++v) {
       float sum = 0.0f;
-      for (auto u : topo.vertexNeighbours.row(v)) sum += glm::length(before[u] - before[v]);
-      const float cap = std::min(1.0f, sum / float(topo.vertexNeighbours.row(v).size()));
+      for (auto u : topo.vertexNeighbours.row(v)) sum += glm::dot(before[u] - before[v], before[u] - before[v]);
+      const float cap = std::min(1.0f, std::sqrt(sum / float(topo.vertexNeighbours.row(v).size())));
       const float moved = glm::length(after[v] - before[v]);
       out.tooFar += moved > cap * 1.0001f;
       out.atCap += moved > cap * 0.9999f && cap < 1.0f;
@@ -273,12 +275,12 @@ FineTorusRun runFineTorus(bool local, double elasticity, int steps) {
 }
 
 // A radius from the local spacing is sound only if no vertex moves farther than it in one step
-// (thesis 3.6.3): with the local radius each step is capped at the vertex's mean edge where
+// (thesis 3.6.3): with the local radius each step is capped at the vertex's RMS edge where
 // that is under the one-voxel cap. Elasticity 0.9 pushes ~0.45 voxel per step, more than the
 // edges here.
-TEST(GuardTest, LocalRadiusCapsEachStepAtTheMeanEdgeOnAFineMesh) {
+TEST(GuardTest, LocalRadiusCapsEachStepAtTheRmsEdgeOnAFineMesh) {
   const FineTorusRun thesis = runFineTorus(false, 0.9, 8), local = runFineTorus(true, 0.9, 8);
-  EXPECT_GT(thesis.tooFar, 0u) << "the one-voxel cap alone lets these steps pass the mean edge";
+  EXPECT_GT(thesis.tooFar, 0u) << "the one-voxel cap alone lets these steps pass the RMS edge";
   EXPECT_EQ(local.tooFar, 0u);
   EXPECT_GT(local.atCap, 1000u) << "the cap should have limited steps";
 }

@@ -97,11 +97,11 @@ private:
   const glm::vec4* relaxTangentially(int substeps);
   std::size_t guardIntersections(const glm::vec4* before, glm::vec4* after, std::vector<VertexState>& afterStates,
                                  const std::vector<VertexState>& beforeStates, std::vector<std::uint8_t>& movedFlags);
-  /// localGuardRadius: fills guardLocal_ and localGuardMaxR2_ from the step (and meanEdge_);
+  /// localGuardRadius: fills guardLocal_ and localGuardMaxR2_ from the step (and edgeSq_);
   /// returns guardLocal_.
   const glm::vec2* localGuardRadii(const glm::vec4* before, const glm::vec4* after, float basisRadius);
-  /// localGuardRadius: meanEdge_ and meanEdgeMin_ of positions_ (M_i).
-  void computeMeanEdges();
+  /// localGuardRadius: edgeSq_, stepCap_ and edgeSqMin_ of positions_ (M_i).
+  void computeEdgeSpacing();
   bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
   void buildTargetBricks();
   std::size_t brickWord(std::int64_t i, std::int64_t j, std::int64_t k) const {
@@ -160,10 +160,11 @@ private:
   std::vector<glm::vec4> backPoints_;
   detail::HugeVector<float> stepMotion_;  // Prevent Intersections: the batched step's |q - p| per vertex
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
-  std::vector<glm::vec2> guardLocal_;        // localGuardRadius: per vertex (1.1 x mean edge, 1.1 x step)
+  std::vector<glm::vec2> guardLocal_;     // localGuardRadius: per vertex (spacing, step) radius, squared
   float localGuardMaxR2_ = 0.0f;          // the largest pair radius of the step, squared
-  std::vector<float> meanEdge_;           // localGuardRadius: per vertex its mean edge in M_i (inf: none)
-  float meanEdgeMin_ = 0.0f;              // and the smallest of them
+  std::vector<float> edgeSq_;             // localGuardRadius: per vertex its mean squared edge in M_i (inf: none)
+  std::vector<float> stepCap_;            // and its step cap: the RMS edge if under a voxel, else 1
+  float edgeSqMin_ = 0.0f;                // the smallest edgeSq_
 };
 
 }  // namespace surfwrap

@@ -24,8 +24,9 @@ struct DeformParams {
   /// Prevent Intersections with a local radius (not in the thesis; docs/deformation.md
   /// "Decisions"). The thesis' radius is fixed at 1.1 x the basis' mean edge, so a contracting
   /// mesh soon has non-neighbours that close and stalls. With this on, a pair's radius is the
-  /// mean of its two vertices' 1.1 x mean edge length in M_i, at least 1.1 x the longer of their
-  /// two steps and at most the thesis radius. Default off (the thesis model).
+  /// RMS of its two vertices' 1.1 x RMS edge length in M_i, at least 1.1 x the longer of their
+  /// two steps and at most the thesis radius, and each step is at most the vertex's RMS edge
+  /// where that is under a voxel. Default off (the thesis model).
   bool localGuardRadius = false;
   SnapMode snapUp = SnapMode::None;    ///< for vertices whose normal points up (toward smaller k)
   SnapMode snapDown = SnapMode::None;  ///< for vertices whose normal points down
