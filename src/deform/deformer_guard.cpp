@@ -33,6 +33,8 @@ inline float pairRadius2(glm::vec2 a, glm::vec2 b, float cap2) {
 }
 
 constexpr float kCellPerRadius = 1.5f;
+// The rounds' queries reach one radius (of the cells' 1.5): only the cells within it.
+constexpr float kReach = 1.0f / kCellPerRadius;
 
 // 8 values (32 bytes) from src to dst, which may overlap nothing.
 template <class T> inline void copy8(T* dst, const T* src) {
@@ -58,11 +60,11 @@ inline bool flagOnce(std::uint8_t& f) {
 
 // A cell's candidates, gathered contiguously per coordinate (see round 1 below).
 struct Buffer {
-  std::vector<float> x, y, z;
+  std::vector<float> x, y, z, s, m;  // s, m: the local radius's squared spacing and step radii
   std::vector<std::int32_t> tag;
   void reserve(std::size_t n) {
     if (tag.size() >= n) return;
-    for (auto* a : {&x, &y, &z}) a->resize(n);
+    for (auto* a : {&x, &y, &z, &s, &m}) a->resize(n);
     tag.resize(n);
   }
 };
@@ -76,14 +78,17 @@ struct CellPass {
   const std::uint32_t *nbOff, *nbItem;
   const glm::vec4* B;  // positions before the step
   float r2;
-  const glm::vec2* local;  // per vertex (spacing, step) radii squared with localGuardRadius, or null
-  float cap2;           // the basis' radius, squared
+  const float *S, *M;  // localGuardRadius: per slot of the hash its (spacing, step) radii squared
+  float cap2;          // the basis' radius, squared
   std::uint8_t* guardFlags;
 };
 
 // Round 1 for one cell with 8-wide AVX2 (chosen at run time): the same operations in the same
 // order as the SSE path below, lane for lane (no FMA), so the same flags on any machine.
 // Written without lambdas: they would not inherit the target.
+// Local: localGuardRadius, each pair's own radius (pairRadius2, the same operations lane for
+// lane) instead of the one radius.
+template <bool Local>
 __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& buf, std::vector<std::uint32_t>& mine,
                                                    std::uint32_t nOwn, const SpatialHash::SlotRange* ranges, int count,
                                                    std::uint32_t total) {
@@ -92,6 +97,8 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
   float* const gy = buf.y.data();
   float* const gz = buf.z.data();
   std::int32_t* const tg = buf.tag.data();
+  float* const gs = buf.s.data();
+  float* const gm = buf.m.data();
   std::uint32_t at = 0;
   for (int k = 0; k < count; ++k) {
     const std::uint32_t s0 = ranges[k].begin, len = ranges[k].end - s0;
@@ -101,6 +108,10 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
       _mm256_storeu_ps(gy + at + c, _mm256_loadu_ps(cp.Y + s0 + c));
       _mm256_storeu_ps(gz + at + c, _mm256_loadu_ps(cp.Z + s0 + c));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(tg + at + c), _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cp.T + s0 + c)));
+      if constexpr (Local) {
+        _mm256_storeu_ps(gs + at + c, _mm256_loadu_ps(cp.S + s0 + c));
+        _mm256_storeu_ps(gm + at + c, _mm256_loadu_ps(cp.M + s0 + c));
+      }
       c += 8;
     } while (c < len);
     at += len;
@@ -134,6 +145,8 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
     const __m256 vx = _mm256_set1_ps(gx[i]), vy = _mm256_set1_ps(gy[i]), vz = _mm256_set1_ps(gz[i]);
     const __m256i first = _mm256_set1_epi32(std::int32_t(i)), last = _mm256_set1_epi32(std::int32_t(end)),
                   anyV = _mm256_set1_epi32(vMoved ? -1 : 0);
+    [[maybe_unused]] const __m256 vs = _mm256_set1_ps(gs[i]), vm = _mm256_set1_ps(gm[i]), half = _mm256_set1_ps(0.5f),
+                                  cap2 = _mm256_set1_ps(cp.cap2);
     bool hit = false;
     for (std::uint32_t c = (i + 1) & ~7u; c < end; c += 8) {
       const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(gx + c), vx), dy = _mm256_sub_ps(_mm256_loadu_ps(gy + c), vy),
@@ -148,7 +161,11 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
                                                             _mm256_or_si256(_mm256_cmpeq_epi32(us, e6), _mm256_cmpeq_epi32(us, e7))));
       const __m256i ok = _mm256_andnot_si256(edges, _mm256_and_si256(_mm256_and_si256(_mm256_cmpgt_epi32(j, first), _mm256_cmpgt_epi32(last, j)),
                                                                     _mm256_or_si256(anyV, _mm256_srai_epi32(tagU, 31))));
-      unsigned mask = unsigned(_mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(dn, rr, _CMP_NGE_UQ), _mm256_castsi256_ps(ok))));
+      __m256 limit = rr;
+      if constexpr (Local)  // pairRadius2: min(cap2, max(0.5 (s_v + s_u), max(m_v, m_u)))
+        limit = _mm256_min_ps(cap2, _mm256_max_ps(_mm256_mul_ps(half, _mm256_add_ps(vs, _mm256_loadu_ps(gs + c))),
+                                                  _mm256_max_ps(vm, _mm256_loadu_ps(gm + c))));
+      unsigned mask = unsigned(_mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(dn, limit, _CMP_NGE_UQ), _mm256_castsi256_ps(ok))));
       if (mask == 0) continue;
       alignas(32) float dns[8];
       _mm256_store_ps(dns, dn);
@@ -159,7 +176,6 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
         bool edge = false;  // the compares above tested the edges of valence <= 8
         for (std::uint32_t e = 0; !rowInRegs && e < rowLen && !edge; ++e) edge = cp.nbItem[row0 + e] == u;
         if (edge) continue;
-        if (cp.local && dns[k] >= pairRadius2(cp.local[u], cp.local[v], cp.cap2)) continue;
         const glm::vec3 d0 = glm::vec3(cp.B[u]) - glm::vec3(cp.B[v]);
         if (dns[k] >= glm::dot(d0, d0)) continue;
         hit = true;
@@ -198,6 +214,51 @@ inline void slotsWithin(const SpatialHash& h, std::uint32_t s0, std::uint32_t s1
     if (!(glm::dot(d, d) >= r2)) f(s);
   }
 #endif
+}
+
+// slotsWithin with each slot's own radius (localGuardRadius): slot s passes if
+// !(|q - p|^2 >= pairRadius2((S[s], M[s]), own, cap2)), the same operations as the rounds'
+// scalar test, so again no slot that test would accept is skipped.
+template <class F>
+inline void slotsWithinLocal(const SpatialHash& h, const float* S, const float* M, std::uint32_t s0, std::uint32_t s1,
+                             const glm::vec3& p, glm::vec2 own, float cap2, F&& f) {
+  const float* const X = h.xs();
+  const float* const Y = h.ys();
+  const float* const Z = h.zs();
+#if defined(__SSE2__)
+  const __m128 px = _mm_set1_ps(p.x), py = _mm_set1_ps(p.y), pz = _mm_set1_ps(p.z), vs = _mm_set1_ps(own.x),
+               vm = _mm_set1_ps(own.y), half = _mm_set1_ps(0.5f), cap2v = _mm_set1_ps(cap2);
+  for (std::uint32_t s = s0; s < s1; s += 4) {
+    const __m128 dx = _mm_sub_ps(_mm_loadu_ps(X + s), px), dy = _mm_sub_ps(_mm_loadu_ps(Y + s), py),
+                 dz = _mm_sub_ps(_mm_loadu_ps(Z + s), pz);
+    const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    const __m128 limit = _mm_min_ps(cap2v, _mm_max_ps(_mm_mul_ps(half, _mm_add_ps(vs, _mm_loadu_ps(S + s))),
+                                                      _mm_max_ps(vm, _mm_loadu_ps(M + s))));
+    unsigned mask = unsigned(_mm_movemask_ps(_mm_cmpnge_ps(dn, limit)));
+    if (s1 - s < 4) mask &= (1u << (s1 - s)) - 1u;
+    for (; mask != 0; mask &= mask - 1) f(s + unsigned(std::countr_zero(mask)));
+  }
+#else
+  for (std::uint32_t s = s0; s < s1; ++s) {
+    const glm::vec3 d = glm::vec3(X[s], Y[s], Z[s]) - p;
+    if (!(glm::dot(d, d) >= pairRadius2(glm::vec2(S[s], M[s]), own, cap2))) f(s);
+  }
+#endif
+}
+
+// The local radii of a hash's slots: S[s], M[s] = radii(s) for s < n, 0 in the kPad slots after.
+template <class R>
+void slotRadii(std::size_t n, R&& radii, std::vector<float>& S, std::vector<float>& M) {
+  S.resize(n + SpatialHash::kPad);
+  M.resize(n + SpatialHash::kPad);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      const glm::vec2 l = radii(std::uint32_t(s));
+      S[s] = l.x;
+      M[s] = l.y;
+    }
+  });
+  for (std::size_t s = n; s < n + SpatialHash::kPad; ++s) S[s] = M[s] = 0.0f;
 }
 
 // See forceGuardSse2ForTesting and forceGuardRoundsFromSentBackForTesting (spatial_hash.h).
@@ -247,8 +308,8 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
   // pairRadius2): the RMS of its two vertices' spacings (1.1 x the RMS edge in M_i), but at
   // least 1.1 x the longer of their two steps (what a vertex crossing a sheet between the two
   // tests can have left behind) and at most the basis' radius. r2 is then the largest pair
-  // radius of the step (squared): the hash's cells and the distance filters use it, and the
-  // few pairs within it the pair's own.
+  // radius of the step (squared), which sizes the hash's cells; the distance filters test each
+  // pair against its own, from per-slot copies of the vertices' radii.
   const glm::vec2* const L = params_.localGuardRadius ? localGuardRadii(before, after, basisRadius) : nullptr;
   const float radius = L ? std::sqrt(localGuardMaxR2_) : basisRadius;
   if (!(radius > 0.0f)) return 0;  // nothing moved and no spacing: no pair can have come closer
@@ -264,6 +325,15 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
   // gather) is shared by ~2.2x the points; 1.5 took the fewest instructions (-12% vs 1.0;
   // 1.25, 1.35 and 1.75 in between) with the same flagged set.
   hash.build(std::span<const glm::vec4>(after, nv), kCellPerRadius * radius, flags, kMoved);
+  // The local radii per slot, so the distance filters test each pair against its own radius
+  // (the hash indexes every vertex; the pad slots read 0).
+  const float* SS = nullptr;
+  const float* SM = nullptr;
+  if (L) {
+    slotRadii(nv, [&](std::uint32_t s) { return L[hash.pointAt(s)]; }, guardSlotS_, guardSlotM_);
+    SS = guardSlotS_.data();
+    SM = guardSlotM_.data();
+  }
   guardFlags_.assign(nv, 0);
   auto flag = [&](std::size_t v) { return std::atomic_ref<std::uint8_t>(guardFlags_[v]); };
   auto adjacent = [&](std::uint32_t v, std::uint32_t u) {
@@ -327,7 +397,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
 #if defined(SURFWRAP_GUARD_AVX2)
   static const bool cpuHasAvx2 = __builtin_cpu_supports("avx2");
   const bool useAvx2 = cpuHasAvx2 && !forceSse2.load(std::memory_order_relaxed);
-  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, B, r2, L, basisRadius * basisRadius, guardFlags_.data()};
+  const CellPass cellPass{X, Y, Z, T, nbOff, nbItem, B, r2, SS, SM, cap2, guardFlags_.data()};
 #endif
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, hash.blockCount(), 16), [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t>& mine = found.local();
@@ -336,7 +406,10 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
                                                      std::uint32_t total) {
 #if defined(SURFWRAP_GUARD_AVX2)
       if (useAvx2) {
-        cellPairsAvx2(cellPass, buf, mine, nOwn, ranges, count, total);
+        if (L)
+          cellPairsAvx2<true>(cellPass, buf, mine, nOwn, ranges, count, total);
+        else
+          cellPairsAvx2<false>(cellPass, buf, mine, nOwn, ranges, count, total);
         return;
       }
 #endif
@@ -356,6 +429,10 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
           copy8(gy + at + c, Y + s0 + c);
           copy8(gz + at + c, Z + s0 + c);
           copy8(tg + at + c, T + s0 + c);
+          if (L) {
+            copy8(buf.s.data() + at + c, SS + s0 + c);
+            copy8(buf.m.data() + at + c, SM + s0 + c);
+          }
           c += 8;
         } while (c < len);
         at += len;
@@ -412,6 +489,10 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         // dn = (dx dx + dy dy) + dz dz, as glm::dot evaluates it.
         const __m128 vx = _mm_set1_ps(gx[i]), vy = _mm_set1_ps(gy[i]), vz = _mm_set1_ps(gz[i]);
         const __m128 rr = _mm_set1_ps(r2);
+        const float* const gs = buf.s.data();
+        const float* const gm = buf.m.data();
+        const __m128 vs = _mm_set1_ps(L ? gs[i] : 0.0f), vm = _mm_set1_ps(L ? gm[i] : 0.0f), half = _mm_set1_ps(0.5f),
+                     cap2v = _mm_set1_ps(cap2);
         const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), first = _mm_set1_epi32(std::int32_t(i)),
                       last = _mm_set1_epi32(std::int32_t(end)), anyV = _mm_set1_epi32(vMoved ? -1 : 0);
         for (std::uint32_t c = (i + 1) & ~3u; c < end; c += 4) {
@@ -422,7 +503,11 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
           const __m128i tagU = _mm_loadu_si128(reinterpret_cast<const __m128i*>(tg + c));
           const __m128i ok = _mm_and_si128(_mm_and_si128(_mm_cmpgt_epi32(j, first), _mm_cmpgt_epi32(last, j)),
                                            _mm_or_si128(anyV, _mm_srai_epi32(tagU, 31)));
-          unsigned mask = unsigned(_mm_movemask_ps(_mm_and_ps(_mm_cmpnge_ps(dn, rr), _mm_castsi128_ps(ok))));
+          // localGuardRadius: pairRadius2 lane for lane (min(cap2, max(0.5 (s_v + s_u), max(m_v, m_u)))).
+          const __m128 limit = !L ? rr
+                                  : _mm_min_ps(cap2v, _mm_max_ps(_mm_mul_ps(half, _mm_add_ps(vs, _mm_loadu_ps(gs + c))),
+                                                                 _mm_max_ps(vm, _mm_loadu_ps(gm + c))));
+          unsigned mask = unsigned(_mm_movemask_ps(_mm_and_ps(_mm_cmpnge_ps(dn, limit), _mm_castsi128_ps(ok))));
           if (mask == 0) continue;
           alignas(16) float dns[4];
           _mm_store_ps(dns, dn);
@@ -502,6 +587,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
       });
       backHash_->build(std::span<const glm::vec4>(backPoints_), kCellPerRadius * radius);
       const detail::SpatialHash& back = *backHash_;
+      if (L) slotRadii(reverted.size(), [&](std::uint32_t s) { return L[reverted[back.pointAt(s)]]; }, backSlotS_, backSlotM_);
       movedSideRounds.fetch_add(1, std::memory_order_relaxed);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, open.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
         std::vector<std::uint32_t>& mine = found.local();
@@ -512,12 +598,19 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
           bool hit = false;
           // Slot s holds before[v] bit for bit (a copy), v = reverted[pointAt(s)]; the filter's
           // d = before[v] - after[u] is the test's d negated, the same squares.
-          back.forEachRunNear(cur, a, [&](std::uint32_t s0, std::uint32_t s1) {
-            if (hit) return;
-            slotsWithin(back, s0, s1, a, r2, [&](std::uint32_t s) {
-              if (!hit) hit = closerThanBefore(reverted[back.pointAt(s)], glm::vec3(back.xs()[s], back.ys()[s], back.zs()[s]), u);
-            });
-          });
+          auto test = [&](std::uint32_t s) {
+            if (!hit) hit = closerThanBefore(reverted[back.pointAt(s)], glm::vec3(back.xs()[s], back.ys()[s], back.zs()[s]), u);
+          };
+          back.forEachRunNear(
+              cur, a,
+              [&](std::uint32_t s0, std::uint32_t s1) {
+                if (hit) return;
+                if (L)
+                  slotsWithinLocal(back, backSlotS_.data(), backSlotM_.data(), s0, s1, a, L[u], cap2, test);
+                else
+                  slotsWithin(back, s0, s1, a, r2, test);
+              },
+              kReach);
           if (hit) {
             flag(u).store(1, std::memory_order_relaxed);  // only this task looks at u
             mine.push_back(u);
@@ -537,14 +630,21 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         const glm::vec3 b(before[v]);
         // The hash holds each still-moved u at after[u] (a copy): the filter on its positions
         // passes every u the test accepts (sent-back or unmoved ones, stale there, are skipped).
-        hash.forEachRunNear(cur, b, [&](std::uint32_t s0, std::uint32_t s1) {
-          slotsWithin(hash, s0, s1, b, r2, [&](std::uint32_t s) {
-            const std::uint32_t u = hash.pointAt(s);
-            if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
-            if (!closerThanBefore(v, b, u)) return;
-            if (flagOnce(guardFlags_[u])) mine.push_back(u);
-          });
-        });
+        auto test = [&](std::uint32_t s) {
+          const std::uint32_t u = hash.pointAt(s);
+          if (u == v || flag(u).load(std::memory_order_relaxed) != 0 || !(flags[u] & kMoved)) return;
+          if (!closerThanBefore(v, b, u)) return;
+          if (flagOnce(guardFlags_[u])) mine.push_back(u);
+        };
+        hash.forEachRunNear(
+            cur, b,
+            [&](std::uint32_t s0, std::uint32_t s1) {
+              if (L)
+                slotsWithinLocal(hash, SS, SM, s0, s1, b, L[v], cap2, test);
+              else
+                slotsWithin(hash, s0, s1, b, r2, test);
+            },
+            kReach);
       }
     });
     take(reverted);

@@ -162,8 +162,9 @@ public:
 
 
   /// The same candidates as runs of slots [s0, s1) (see xs(), ys(), zs(), pointAt()), so a
-  /// caller can test several at a time.
-  template <class F> void forEachRunNear(Cursor& cur, const glm::vec3& p, F&& fn) const {
+  /// caller can test several at a time. `reach` (0 < reach <= 1): only the cells that come
+  /// within (1.005 x) reach x `cell` of p, a superset of the points within that distance.
+  template <class F> void forEachRunNear(Cursor& cur, const glm::vec3& p, F&& fn, float reach = 1.0f) const {
     const glm::ivec3 c = cellOf(p);
     // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
     const glm::ivec3 b0((c.x - 1) >> 2, (c.y - 1) >> 2, (c.z - 1) >> 2);
@@ -181,7 +182,7 @@ public:
     const float gap[3][3] = {{f.x * f.x, 0.0f, (1.0f - f.x) * (1.0f - f.x)},
                              {f.y * f.y, 0.0f, (1.0f - f.y) * (1.0f - f.y)},
                              {f.z * f.z, 0.0f, (1.0f - f.z) * (1.0f - f.z)}};
-    constexpr float kLimit = 1.01f;
+    const float kLimit = 1.01f * reach * reach;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy) {
         const float gyz = gap[2][dz + 1] + gap[1][dy + 1];

@@ -205,7 +205,9 @@ TEST(BoxBasis, LocalGuardRadiusWrapsTheContractingBoxesWithPreventIntersections)
     p.preventIntersections = true;
     const BoxWrap thesis = wrapVolumeBox(*c.sv, c.cell, p);
     EXPECT_LT(thesis.metrics.dice, 0.8) << "cell " << c.cell;
-    if (c.thesisStalls) EXPECT_GT(thesis.summary.guardStalledAt, 0u) << "cell " << c.cell;
+    if (c.thesisStalls) {
+      EXPECT_GT(thesis.summary.guardStalledAt, 0u) << "cell " << c.cell;
+    }
     p.localGuardRadius = true;
     const BoxWrap w = wrapVolumeBox(*c.sv, c.cell, p);
     EXPECT_TRUE(w.summary.converged) << "cell " << c.cell;

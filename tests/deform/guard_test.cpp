@@ -332,9 +332,13 @@ TEST(GuardTest, RoundsFromTheMovedSideFlagTheSameVertices) {
   const TriMesh& torus = t.basis;
   const Volume& volume = t.volume;
   const Volume labels = classify(volume, Classifier(TargetRange{128, 255}));
-  DeformParams on;
-  on.preventIntersections = true;
+  // The jittered torus (0.12 voxel at a spacing of ~0.3-0.5) stalls with the local radius too.
+  for (const bool local : {false, true})
   for (int threads : {1, 2}) {
+    SCOPED_TRACE(local ? "local radius" : "thesis radius");
+    DeformParams on;
+    on.preventIntersections = true;
+    on.localGuardRadius = local;
     tbb::global_control gc(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
     Deformer automatic(torus, volume, labels, on), sentBackSide(torus, volume, labels, on);
     const std::size_t movedSideBefore = detail::guardRoundsFromMovedSideForTesting();

@@ -161,6 +161,7 @@ private:
   detail::HugeVector<float> stepMotion_;  // Prevent Intersections: the batched step's |q - p| per vertex
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
   std::vector<glm::vec2> guardLocal_;     // localGuardRadius: per vertex (spacing, step) radius, squared
+  std::vector<float> guardSlotS_, guardSlotM_, backSlotS_, backSlotM_;  // the same per slot of the two hashes
   float localGuardMaxR2_ = 0.0f;          // the largest pair radius of the step, squared
   std::vector<float> edgeSq_;             // localGuardRadius: per vertex its mean squared edge in M_i (inf: none)
   std::vector<float> stepCap_;            // and its step cap: the RMS edge if under a voxel, else 1
