@@ -755,7 +755,6 @@ const glm::vec4* Deformer::relaxTangentially(int substeps) {
 void Deformer::computeEdgeSpacing() {
   const std::size_t nv = mesh_.positions.size();
   edgeSq_.resize(nv);
-  stepCap_.resize(nv);
   const glm::vec4* const P = positions_.data();
   tbb::enumerable_thread_specific<float> smallest(std::numeric_limits<float>::infinity());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -773,7 +772,6 @@ void Deformer::computeEdgeSpacing() {
         meanSq = sum / float(row.size());
       }
       edgeSq_[v] = meanSq;
-      stepCap_[v] = meanSq < 1.0f ? std::sqrt(meanSq) : 1.0f;  // the RMS edge, under a voxel
       if (meanSq < m) m = meanSq;  // NaN never
     }
   });
@@ -811,7 +809,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
   // ensures on meshes at least a voxel apart.
   const bool localGuard = params_.preventIntersections && params_.localGuardRadius;
   if (localGuard) computeEdgeSpacing();
-  const float* const stepCap = localGuard && edgeSqMin_ < 1.0f ? stepCap_.data() : nullptr;
+  // The cap is sqrt(edgeSq_[v]) (the RMS edge) where that is under 1, taken in the step (in the
+  // lanes, four to sixteen square roots at a time).
+  const float* const stepCap = localGuard && edgeSqMin_ < 1.0f ? edgeSq_.data() : nullptr;
 
   // Raw pointers: the byte stores below (states, flags) may alias anything, so through the
   // members the compiler would reload every vector's data pointer after each of them.
@@ -902,8 +902,9 @@ StepStats Deformer::pass(const PassOptions& opt) {
       case DeformationConstraint::TimeOnly: r.x = r.y = 0.0f; break;
     }
     const float rlen = glm::length(r);
-    if (stepCap && stepCap[v] < 1.0f && rlen > stepCap[v])
-      r *= stepCap[v] / rlen;  // at most the RMS edge (the local radius, see above)
+    const float cap = stepCap ? std::sqrt(stepCap[v]) : 1.0f;  // the RMS edge (local radius, see above)
+    if (cap < 1.0f && rlen > cap)
+      r *= cap / rlen;  // at most the RMS edge
     else if (rlen > 1.0f)
       r /= rlen;  // eq. 3.5: at most one voxel per iteration
     glm::vec3 q = p0 + r;

@@ -102,8 +102,8 @@ inline void stepLanes(const StepLaneConstants& K, std::size_t l, const glm::vec4
     F cx = selectv(tooFar, div(rx[g], rlen[g]), rx[g]);
     F cy = selectv(tooFar, div(ry[g], rlen[g]), ry[g]);
     F cz = selectv(tooFar, div(rz[g], rlen[g]), rz[g]);
-    if (caps) {  // the local guard radius's cap: r (cap / |r|) where cap < 1 and |r| > cap
-      const F cap = loadv(caps + lg);
+    if (caps) {  // the local guard radius's cap: r (cap / |r|) where cap = sqrt(caps) < 1 and |r| > cap
+      const F cap = sqrtv(loadv(caps + lg));
       const F capped = andv(cmplt(cap, set1(1.0f)), cmpgt(rlen[g], cap));
       const F s = div(cap, rlen[g]);
       cx = selectv(capped, mul(rx[g], s), cx);

@@ -100,7 +100,7 @@ private:
   /// localGuardRadius: fills guardLocal_ and localGuardMaxR2_ from the step (and edgeSq_);
   /// returns guardLocal_.
   const glm::vec2* localGuardRadii(const glm::vec4* before, const glm::vec4* after, float basisRadius);
-  /// localGuardRadius: edgeSq_, stepCap_ and edgeSqMin_ of positions_ (M_i).
+  /// localGuardRadius: edgeSq_ and edgeSqMin_ of positions_ (M_i).
   void computeEdgeSpacing();
   bool snap(glm::vec3& q, const glm::vec3& normal, float motionZ) const;
   void buildTargetBricks();
@@ -164,7 +164,6 @@ private:
   std::vector<float> guardSlotS_, guardSlotM_, backSlotS_, backSlotM_;  // the same per slot of the two hashes
   float localGuardMaxR2_ = 0.0f;          // the largest pair radius of the step, squared
   std::vector<float> edgeSq_;             // localGuardRadius: per vertex its mean squared edge in M_i (inf: none)
-  std::vector<float> stepCap_;            // and its step cap: the RMS edge if under a voxel, else 1
   float edgeSqMin_ = 0.0f;                // the smallest edgeSq_
 };
 
