@@ -6,8 +6,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include <vtkCellArray.h>
 #include <vtkNew.h>
@@ -200,6 +202,29 @@ void BM_DeformIteration_1M_vs_VtkWindowedSinc(benchmark::State& state) {
 }
 BENCHMARK(BM_DeformIteration_1M_vs_VtkWindowedSinc)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// Plain and guarded runs alternating (best of kRuns each), from the warm state (fromStep 0) or
+// from the state after `fromStep` guarded steps, both sides from the same state: the counters
+// reverted<suffix>, ns_per_vertex_guard<suffix> and guard_cost_ratio<suffix>.
+void guardRatioFrom(benchmark::State& state, const TorusCase& t, const DeformParams& off, const DeformParams& on,
+                    int fromStep, const std::string& suffix) {
+  std::unique_ptr<Runner> plain, guarded;
+  if (fromStep == 0) {
+    plain = std::make_unique<Runner>(t, off);
+    guarded = std::make_unique<Runner>(t, on);
+  } else {
+    Deformer warm(t.basis, t.volume, t.labels, on);
+    for (int k = 0; k < fromStep; ++k) warm.step();
+    plain = std::make_unique<Runner>(t, off, warm.positions(), warm.states());
+    guarded = std::make_unique<Runner>(t, on, warm.positions(), warm.states());
+  }
+  RunTimes p, g;
+  for (int r = 0; r < kRuns; ++r) plain->run(p), guarded->run(g);
+  const double nv = double(t.basis.positions.size());
+  state.counters["reverted" + suffix] = double(g.last.reverted);
+  state.counters["ns_per_vertex_guard" + suffix] = g.total * 1e9 / nv;
+  state.counters["guard_cost_ratio" + suffix] = g.total / p.total;
+}
+
 void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   TorusCase& t = bigTorus();
   DeformParams off, on;
@@ -221,40 +246,15 @@ void BM_PreventIntersectionsCost_1M(benchmark::State& state) {
   // The same from the state after 30 guarded steps. The tube has shrunk, so the free diagonals
   // of its quads are shorter than the guard radius, and the guard stalls the contraction:
   // ~90% of the vertices go back in every step (as documented for contracting bases). The
-  // figures above are the first steps of a wrap, these its stalled tail; the plain runs start
-  // from the same state.
-  {
-    Deformer warm(t.basis, t.volume, t.labels, on);
-    for (int k = 0; k < 30; ++k) warm.step();
-    Runner plainStalled(t, off, warm.positions(), warm.states()), guardedStalled(t, on, warm.positions(), warm.states());
-    RunTimes p, g;
-    for (int r = 0; r < kRuns; ++r) plainStalled.run(p), guardedStalled.run(g);
-    state.counters["reverted_stalled"] = double(g.last.reverted);
-    state.counters["ns_per_vertex_guard_stalled"] = g.total * 1e9 / nv;
-    state.counters["guard_cost_ratio_stalled"] = g.total / p.total;
-  }
+  // figures above are the first steps of a wrap, these its stalled tail.
+  guardRatioFrom(state, t, off, on, 30, "_stalled");
   // The local radius (DeformParams::localGuardRadius, docs/deformation.md Decisions), which
   // does not stall this torus: its first steps, and from the state after 30 of its own steps
-  // (where the thesis radius has stalled). Its steps take the per-vertex path (the cap at the
-  // mean edge, under a voxel here); the plain runs are the thesis model's batched step.
-  {
-    DeformParams local = on;
-    local.localGuardRadius = true;
-    Runner plainRunner(t, off), localRunner(t, local);
-    RunTimes p, g;
-    for (int r = 0; r < kRuns; ++r) plainRunner.run(p), localRunner.run(g);
-    state.counters["reverted_local"] = double(g.last.reverted);
-    state.counters["ns_per_vertex_guard_local"] = g.total * 1e9 / nv;
-    state.counters["guard_cost_ratio_local"] = g.total / p.total;
-    Deformer warm(t.basis, t.volume, t.labels, local);
-    for (int k = 0; k < 30; ++k) warm.step();
-    Runner plainTail(t, off, warm.positions(), warm.states()), localTail(t, local, warm.positions(), warm.states());
-    RunTimes pt, gt;
-    for (int r = 0; r < kRuns; ++r) plainTail.run(pt), localTail.run(gt);
-    state.counters["reverted_local_tail"] = double(gt.last.reverted);
-    state.counters["ns_per_vertex_guard_local_tail"] = gt.total * 1e9 / nv;
-    state.counters["guard_cost_ratio_local_tail"] = gt.total / pt.total;
-  }
+  // (where the thesis radius has stalled). The plain runs are the thesis model's step.
+  DeformParams local = on;
+  local.localGuardRadius = true;
+  guardRatioFrom(state, t, off, local, 0, "_local");
+  guardRatioFrom(state, t, off, local, 30, "_local_tail");
 }
 BENCHMARK(BM_PreventIntersectionsCost_1M)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(1);
 
