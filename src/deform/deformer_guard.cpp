@@ -62,9 +62,10 @@ inline bool flagOnce(std::uint8_t& f) {
 struct Buffer {
   std::vector<float> x, y, z, s, m;  // s, m: the local radius's squared spacing and step radii
   std::vector<std::int32_t> tag;
-  void reserve(std::size_t n) {
+  void reserve(std::size_t n, bool local) {
+    if (local && s.size() < n) s.resize(n), m.resize(n);
     if (tag.size() >= n) return;
-    for (auto* a : {&x, &y, &z, &s, &m}) a->resize(n);
+    for (auto* a : {&x, &y, &z}) a->resize(n);
     tag.resize(n);
   }
 };
@@ -92,7 +93,7 @@ template <bool Local>
 __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& buf, std::vector<std::uint32_t>& mine,
                                                    std::uint32_t nOwn, const SpatialHash::SlotRange* ranges, int count,
                                                    std::uint32_t total) {
-  buf.reserve(total + 8);
+  buf.reserve(total + 8, Local);
   float* const gx = buf.x.data();
   float* const gy = buf.y.data();
   float* const gz = buf.z.data();
@@ -162,7 +163,10 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
       const __m256i ok = _mm256_andnot_si256(edges, _mm256_and_si256(_mm256_and_si256(_mm256_cmpgt_epi32(j, first), _mm256_cmpgt_epi32(last, j)),
                                                                     _mm256_or_si256(anyV, _mm256_srai_epi32(tagU, 31))));
       __m256 limit = rr;
-      if constexpr (Local)  // pairRadius2: min(cap2, max(0.5 (s_v + s_u), max(m_v, m_u)))
+      // pairRadius2: min(cap2, max(0.5 (s_v + s_u), max(m_v, m_u))). _mm256_min/max_ps equal
+      // std::min/max there because localGuardRadii never gives NaN radii; the pairs that pass
+      // get no scalar re-test of the radius (the SSE path's candidate() has one).
+      if constexpr (Local)
         limit = _mm256_min_ps(cap2, _mm256_max_ps(_mm256_mul_ps(half, _mm256_add_ps(vs, _mm256_loadu_ps(gs + c))),
                                                   _mm256_max_ps(vm, _mm256_loadu_ps(gm + c))));
       unsigned mask = unsigned(_mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(dn, limit, _CMP_NGE_UQ), _mm256_castsi256_ps(ok))));
@@ -413,7 +417,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         return;
       }
 #endif
-      buf.reserve(total + 8);
+      buf.reserve(total + 8, L != nullptr);
       float* const gx = buf.x.data();
       float* const gy = buf.y.data();
       float* const gz = buf.z.data();
@@ -474,8 +478,9 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
             if (nbItem[row0 + k] == u) return true;
           return false;
         };
-        // Buffer entry j (i < j < end, v or u moved) with squared distance dn, not >= r2: the
-        // rest of the test (the same comparisons as ever, so NaN behaves as before), then flags.
+        // Buffer entry j (i < j < end, v or u moved) with squared distance dn, not >= the limit
+        // (r2, or the pair's own with the local radius): the rest of the test (the same
+        // comparisons as ever, so NaN behaves as before), then flags.
         auto candidate = [&](std::uint32_t j, float dn) {
           const std::uint32_t u = std::uint32_t(tg[j]) & 0x7fffffffu;
           if (isEdge(u)) return;

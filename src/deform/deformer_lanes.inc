@@ -52,7 +52,9 @@ inline StepLaneConstants stepLaneConstants(float projection, float c, float zSca
 
 // Vertices [l, l + W) of a chunk: from position p0, normal m, neighbour sum and count (eq. 3.3
 // applies where the count is > 0 and c > 0; elsewhere the sum is 0), the new position q (x, y, z,
-// 0) into qs; where `active` is 0 (a fixed vertex) q is p0. Also the unit normal w, the capped motion rz, the nearest voxel's word and bit in the target
+// 0) into qs; where `active` is 0 (a fixed vertex) q is p0. `caps` (or null): per vertex the mean
+// squared edge, whose square root caps the step where it is under 1 (the local guard radius).
+// Also the unit normal w, the capped motion rz, the nearest voxel's word and bit in the target
 // bit mask (valid where inside; the caller guarantees the mask has fewer than 2^32 words), inside
 // and moved (bits l.. of the chunk's masks) and the motion |q - p0| (as vertexMotion, for the
 // step's statistics).

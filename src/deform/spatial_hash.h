@@ -163,7 +163,8 @@ public:
 
   /// The same candidates as runs of slots [s0, s1) (see xs(), ys(), zs(), pointAt()), so a
   /// caller can test several at a time. `reach` (0 < reach <= 1): only the cells that come
-  /// within (1.005 x) reach x `cell` of p, a superset of the points within that distance.
+  /// within (reach + 0.01) x `cell` of p, a superset of the points within reach x `cell` (beyond
+  /// 2^14 cells from the origin, where float rounding grows, reach 1: within 1.005 cells).
   template <class F> void forEachRunNear(Cursor& cur, const glm::vec3& p, F&& fn, float reach = 1.0f) const {
     const glm::ivec3 c = cellOf(p);
     // The 3x3x3 cells span at most 2 blocks per axis: look the 2x2x2 blocks up once.
@@ -175,14 +176,19 @@ public:
           for (int x = 0; x < 2; ++x) cur.blocks[z][y][x] = findBlock(b0 + glm::ivec3(x, y, z));
     }
     // Squared gap (in cell units) from p to the neighbour cells on each side, per axis: a cell
-    // whose box is farther than one cell (the query radius) holds no candidate within it. The
-    // 1% margin dwarfs float rounding of p * inv_ (~1e-4 cell at 1000 cells), so no point that
-    // the caller's own distance test would accept is skipped.
+    // whose box is farther than the query radius (reach cells) holds no candidate within it.
+    // The margin must cover the float rounding of p * inv_ and of the indexed points' cells (up
+    // to an ulp of |p| / cell each). Reach 1 keeps its 1% (the guard's rounds, whose radius is
+    // 1 / 1.5 cell, then have ~0.3 cell to spare, enough up to the clamp at 2^22 cells). A
+    // smaller reach gets 0.01 cell, only below 2^14 cells (rounding there < 0.002 cell);
+    // farther out it falls back to reach 1.
     const glm::vec3 f = p * inv_ - glm::vec3(c);
     const float gap[3][3] = {{f.x * f.x, 0.0f, (1.0f - f.x) * (1.0f - f.x)},
                              {f.y * f.y, 0.0f, (1.0f - f.y) * (1.0f - f.y)},
                              {f.z * f.z, 0.0f, (1.0f - f.z) * (1.0f - f.z)}};
-    const float kLimit = 1.01f * reach * reach;
+    constexpr int kNear = 1 << 14;
+    const bool nearOrigin = c.x > -kNear && c.x < kNear && c.y > -kNear && c.y < kNear && c.z > -kNear && c.z < kNear;
+    const float kLimit = reach < 1.0f && nearOrigin ? (reach + 0.01f) * (reach + 0.01f) : 1.01f;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy) {
         const float gyz = gap[2][dz + 1] + gap[1][dy + 1];

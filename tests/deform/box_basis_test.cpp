@@ -184,14 +184,12 @@ TEST(BoxBasis, FoldGuardSubstepsObeyTheConstraintAndTheOneVoxelCap) {
   for (std::size_t v = 0; v < cur.size(); ++v) ASSERT_NEAR(cur[v].z, first[v].z, 1e-6) << "vertex " << v;
 }
 
-// A basis in the wrong units (e.g. world millimetres of a far-away origin read as voxels):
-// one clear error instead of an overflow in the guard's hash.
 // Prevent Intersections on top of the fold guard. The thesis radius (1.1 x the basis' edge)
 // stalls these contracting boxes far from the target; the local radius
 // (DeformParams::localGuardRadius) wraps them as well as the fold guard alone, with no
 // intersecting triangle. Measured (thesis radius -> local): sphere cell 2 Dice 0.507 -> 0.992
 // (stalled from step 222 -> never), cell 4 0.415 -> 0.988 (step 40 -> never), salt dome cell 4
-// 0.524 -> 0.985.
+// 0.524 -> 0.984.
 TEST(BoxBasis, LocalGuardRadiusWrapsTheContractingBoxesWithPreventIntersections) {
   const SynthVolume salt = makeSynthetic("salt-dome");
   struct Case {
@@ -219,6 +217,8 @@ TEST(BoxBasis, LocalGuardRadiusWrapsTheContractingBoxesWithPreventIntersections)
   }
 }
 
+// A basis in the wrong units (e.g. world millimetres of a far-away origin read as voxels):
+// one clear error instead of an overflow in the guard's hash.
 TEST(BoxBasis, BasisFarOutsideTheVolumeIsRefused) {
   TriMesh m = volumeBoxBasis(sphere().volume, 4);
   m.positions[3].y = 1e12f;
@@ -272,4 +272,3 @@ TEST(BoxBasis, FoldGuardParametersAreValidated) {
 
 }  // namespace
 }  // namespace surfwrap
-

@@ -547,6 +547,52 @@ TEST(SpatialHashTest, DenseGridCellsOfNegativeAndFractionalCoordinates) {
   checkHash(p, 0.73f, true);
 }
 
+// forEachRunNear with a reach under one cell (the guard's later rounds: 1 / 1.5) must still
+// return every point within reach x cell: pairs at 0.9999 of that distance straddling cell
+// boundaries (half of them along an axis, where the cell gap is the distance), near the origin
+// and beyond 2^14 cells (where it falls back to a full cell).
+TEST(SpatialHashTest, RunsNearWithAReachMissNoPointWithinIt) {
+  const float cell = 0.75f, reach = 1.0f / 1.5f, radius = reach * cell, r2 = radius * radius;
+  for (const float offset : {0.0f, 5000.0f, 30000.0f, 100000.0f}) {
+    SCOPED_TRACE("offset " + std::to_string(offset));
+    std::mt19937 rng(41);
+    std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+    std::uniform_int_distribution<int> whole(-40, 40);
+    std::vector<glm::vec3> queries, points;
+    for (int k = 0; k < 4000; ++k) {
+      // A query just off a cell boundary on each axis, and a partner at 0.9999 radius from it.
+      const glm::vec3 q = (glm::vec3(float(whole(rng)), float(whole(rng)), float(whole(rng))) +
+                           1e-4f * glm::vec3(unit(rng), unit(rng), unit(rng))) * cell + glm::vec3(offset);
+      glm::vec3 dir(unit(rng), unit(rng), unit(rng));
+      if (k % 2) dir = glm::vec3(0.0f), dir[k / 2 % 3] = k / 6 % 2 ? 1.0f : -1.0f;  // along an axis: the gap is the distance
+      if (glm::dot(dir, dir) < 1e-6f) dir = glm::vec3(1.0f, 0.0f, 0.0f);
+      queries.push_back(q);
+      points.push_back(q + glm::normalize(dir) * (0.9999f * radius));
+    }
+    SpatialHash h;
+    h.build(std::span<const glm::vec3>(points), cell);
+    std::size_t within = 0;
+    SpatialHash::Cursor cur;
+    for (std::size_t k = 0; k < queries.size(); ++k) {
+      const glm::vec3& q = queries[k];
+      std::set<std::uint32_t> found;
+      h.forEachRunNear(
+          cur, q,
+          [&](std::uint32_t s0, std::uint32_t s1) {
+            for (std::uint32_t s = s0; s < s1; ++s) found.insert(h.pointAt(s));
+          },
+          reach);
+      for (std::uint32_t u = 0; u < points.size(); ++u) {
+        const glm::vec3 d = points[u] - q;
+        if (glm::dot(d, d) >= r2) continue;
+        ++within;
+        ASSERT_TRUE(found.count(u)) << "query " << k << " missed point " << u;
+      }
+    }
+    EXPECT_GT(within, queries.size() / 4);  // far out, rounding puts some partners outside
+  }
+}
+
 TEST(SpatialHashTest, Vec4PointsIndexLikeTheirVec3) {
   // The guard indexes the deformer's (x, y, z, 0) positions as they are: the same slots, order,
   // coordinates and tags as from vec3 points, whatever w holds (here NaN, which would pull the

@@ -162,7 +162,7 @@ private:
   std::vector<std::uint8_t> guardFlags_;  // Prevent Intersections: 0 / 1 = to send back / 2 = sent back
   std::vector<glm::vec2> guardLocal_;     // localGuardRadius: per vertex (spacing, step) radius, squared
   std::vector<float> guardSlotS_, guardSlotM_, backSlotS_, backSlotM_;  // the same per slot of the two hashes
-  float localGuardMaxR2_ = 0.0f;          // the largest pair radius of the step, squared
+  float localGuardMaxR2_ = 0.0f;          // a bound of the step's pair radii, squared (the largest vertex radius)
   std::vector<float> edgeSq_;             // localGuardRadius: per vertex its mean squared edge in M_i (inf: none)
   float edgeSqMin_ = 0.0f;                // the smallest edgeSq_
 };
