@@ -34,6 +34,8 @@ void applyDeformFlags(const Args& args, DeformParams& p) {
       p.localGuardRadius = true;
     else
       throw ValueError("--guard-radius must be basis or local (got \"" + *r + "\")");
+    if (!p.preventIntersections)
+      throw ValueError("--guard-radius is the radius of --prevent-intersections; give both, or neither");
   }
   if (auto m = args.get("--snap-up")) p.snapUp = parseSnapMode(*m);
   if (auto m = args.get("--snap-down")) p.snapDown = parseSnapMode(*m);

@@ -315,7 +315,8 @@ TEST_F(WrapEvalCli, BadInputFailsWithOneClearLine) {
   expectError(with({"--permeability", "1.5"}), "permeability");
   expectError(with({"--constraint", "sideways"}), "constraint");
   expectError(with({"--snap-up", "ridge"}), "snap mode");
-  expectError(with({"--guard-radius", "wide"}), "--guard-radius must be basis or local");
+  expectError(with({"--guard-radius", "wide", "--prevent-intersections"}), "--guard-radius must be basis or local");
+  expectError(with({"--guard-radius", "local"}), "--guard-radius is the radius of --prevent-intersections");
   expectError(with({"--fold-guard", "--tangential-substeps", "65"}), "--tangential-substeps must be in 0..64 (got 65)");
   expectError(with({"--tangential-substeps", "two"}), "--tangential-substeps expects a whole number");
   expectError(with({"--basis", path("x.ply")}), "exactly one of --paint");
