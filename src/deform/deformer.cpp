@@ -1,11 +1,11 @@
 #include "surfwrap/deform/deformer.h"
 
 #include <algorithm>
-#include <limits>
 #include <bit>
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 
 #if defined(__SSE2__)

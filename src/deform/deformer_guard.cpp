@@ -26,8 +26,8 @@ using namespace detail;
 
 namespace {
 // localGuardRadius: a pair's squared radius from its two vertices' squared (spacing, step)
-// radii (see localGuardRadii): the mean of the two spacings, at least either's step, at most
-// cap2 (the thesis radius, squared).
+// radii (see localGuardRadii): the mean of the two squared spacings, at least either squared
+// step, at most cap2 (the thesis radius, squared).
 inline float pairRadius2(glm::vec2 a, glm::vec2 b, float cap2) {
   return std::min(cap2, std::max(0.5f * (a.x + b.x), std::max(a.y, b.y)));
 }
