@@ -146,7 +146,9 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
     const __m256 vx = _mm256_set1_ps(gx[i]), vy = _mm256_set1_ps(gy[i]), vz = _mm256_set1_ps(gz[i]);
     const __m256i first = _mm256_set1_epi32(std::int32_t(i)), last = _mm256_set1_epi32(std::int32_t(end)),
                   anyV = _mm256_set1_epi32(vMoved ? -1 : 0);
-    [[maybe_unused]] const __m256 vs = _mm256_set1_ps(gs[i]), vm = _mm256_set1_ps(gm[i]), half = _mm256_set1_ps(0.5f),
+    // (the local arrays exist only with Local: not read otherwise)
+    [[maybe_unused]] const __m256 vs = _mm256_set1_ps(Local ? gs[i] : 0.0f), vm = _mm256_set1_ps(Local ? gm[i] : 0.0f),
+                                  half = _mm256_set1_ps(0.5f),
                                   cap2 = _mm256_set1_ps(cp.cap2);
     bool hit = false;
     for (std::uint32_t c = (i + 1) & ~7u; c < end; c += 8) {
