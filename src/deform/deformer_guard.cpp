@@ -195,59 +195,60 @@ __attribute__((target("avx2"))) void cellPairsAvx2(const CellPass& cp, Buffer& b
 }
 #endif
 
-// f(s) for the slots s in [s0, s1) of h whose indexed position q has !(|q - p|^2 >= r2), the
-// same float operations as the rounds' scalar test (d = q - p, (dx dx + dy dy) + dz dz), so
-// no slot that test would accept is skipped: four slots per SSE step (the hash's arrays are
-// readable past their end), the few that pass one by one.
-template <class F>
-inline void slotsWithin(const SpatialHash& h, std::uint32_t s0, std::uint32_t s1, const glm::vec3& p, float r2, F&& f) {
-  const float* const X = h.xs();
-  const float* const Y = h.ys();
-  const float* const Z = h.zs();
 #if defined(__SSE2__)
-  const __m128 px = _mm_set1_ps(p.x), py = _mm_set1_ps(p.y), pz = _mm_set1_ps(p.z), rr = _mm_set1_ps(r2);
-  for (std::uint32_t s = s0; s < s1; s += 4) {
-    const __m128 dx = _mm_sub_ps(_mm_loadu_ps(X + s), px), dy = _mm_sub_ps(_mm_loadu_ps(Y + s), py),
-                 dz = _mm_sub_ps(_mm_loadu_ps(Z + s), pz);
-    const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-    unsigned mask = unsigned(_mm_movemask_ps(_mm_cmpnge_ps(dn, rr)));
-    if (s1 - s < 4) mask &= (1u << (s1 - s)) - 1u;
-    for (; mask != 0; mask &= mask - 1) f(s + unsigned(std::countr_zero(mask)));
-  }
-#else
-  for (std::uint32_t s = s0; s < s1; ++s) {
-    const glm::vec3 d = glm::vec3(X[s], Y[s], Z[s]) - p;
-    if (!(glm::dot(d, d) >= r2)) f(s);
+// pairRadius2 four pairs at a time: a vertex's own radii (vs, vm) broadcast against four others'
+// (S, M), the same operations lane for lane (min/max equal std::min/max: the radii are never NaN).
+inline __m128 pairRadius2x4(__m128 vs, __m128 vm, const float* S, const float* M, __m128 cap2) {
+  return _mm_min_ps(cap2, _mm_max_ps(_mm_mul_ps(_mm_set1_ps(0.5f), _mm_add_ps(vs, _mm_loadu_ps(S))),
+                                     _mm_max_ps(vm, _mm_loadu_ps(M))));
+}
+#endif
+
+// The squared radius slotsWithin tests a slot against: one for all (the thesis radius, or the
+// step's largest), or each slot's pair radius with the querying vertex (localGuardRadius).
+struct OneRadius {
+  float r2;
+  float at(std::uint32_t) const { return r2; }
+#if defined(__SSE2__)
+  __m128 four(std::uint32_t) const { return _mm_set1_ps(r2); }
+#endif
+};
+struct PairRadii {
+  const float *S, *M;  // the slots' squared (spacing, step) radii
+  glm::vec2 own;       // the querying vertex's
+  float cap2;
+  float at(std::uint32_t s) const { return pairRadius2(glm::vec2(S[s], M[s]), own, cap2); }
+#if defined(__SSE2__)
+  __m128 four(std::uint32_t s) const {
+    return pairRadius2x4(_mm_set1_ps(own.x), _mm_set1_ps(own.y), S + s, M + s, _mm_set1_ps(cap2));
   }
 #endif
-}
+};
 
-// slotsWithin with each slot's own radius (localGuardRadius): slot s passes if
-// !(|q - p|^2 >= pairRadius2((S[s], M[s]), own, cap2)), the same operations as the rounds'
-// scalar test, so again no slot that test would accept is skipped.
-template <class F>
-inline void slotsWithinLocal(const SpatialHash& h, const float* S, const float* M, std::uint32_t s0, std::uint32_t s1,
-                             const glm::vec3& p, glm::vec2 own, float cap2, F&& f) {
+// f(s) for the slots s in [s0, s1) of h whose indexed position q has !(|q - p|^2 >= limit.at(s)),
+// the same float operations as the rounds' scalar test (d = q - p, (dx dx + dy dy) + dz dz), so
+// no slot that test would accept is skipped: four slots per SSE step (the hash's arrays, and
+// the slot radii, are readable past their end), the few that pass one by one.
+template <class Limit, class F>
+inline void slotsWithin(const SpatialHash& h, std::uint32_t s0, std::uint32_t s1, const glm::vec3& p, const Limit& limit,
+                        F&& f) {
   const float* const X = h.xs();
   const float* const Y = h.ys();
   const float* const Z = h.zs();
 #if defined(__SSE2__)
-  const __m128 px = _mm_set1_ps(p.x), py = _mm_set1_ps(p.y), pz = _mm_set1_ps(p.z), vs = _mm_set1_ps(own.x),
-               vm = _mm_set1_ps(own.y), half = _mm_set1_ps(0.5f), cap2v = _mm_set1_ps(cap2);
+  const __m128 px = _mm_set1_ps(p.x), py = _mm_set1_ps(p.y), pz = _mm_set1_ps(p.z);
   for (std::uint32_t s = s0; s < s1; s += 4) {
     const __m128 dx = _mm_sub_ps(_mm_loadu_ps(X + s), px), dy = _mm_sub_ps(_mm_loadu_ps(Y + s), py),
                  dz = _mm_sub_ps(_mm_loadu_ps(Z + s), pz);
     const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-    const __m128 limit = _mm_min_ps(cap2v, _mm_max_ps(_mm_mul_ps(half, _mm_add_ps(vs, _mm_loadu_ps(S + s))),
-                                                      _mm_max_ps(vm, _mm_loadu_ps(M + s))));
-    unsigned mask = unsigned(_mm_movemask_ps(_mm_cmpnge_ps(dn, limit)));
+    unsigned mask = unsigned(_mm_movemask_ps(_mm_cmpnge_ps(dn, limit.four(s))));
     if (s1 - s < 4) mask &= (1u << (s1 - s)) - 1u;
     for (; mask != 0; mask &= mask - 1) f(s + unsigned(std::countr_zero(mask)));
   }
 #else
   for (std::uint32_t s = s0; s < s1; ++s) {
     const glm::vec3 d = glm::vec3(X[s], Y[s], Z[s]) - p;
-    if (!(glm::dot(d, d) >= pairRadius2(glm::vec2(S[s], M[s]), own, cap2))) f(s);
+    if (!(glm::dot(d, d) >= limit.at(s))) f(s);
   }
 #endif
 }
@@ -498,7 +499,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
         const __m128 rr = _mm_set1_ps(r2);
         const float* const gs = buf.s.data();
         const float* const gm = buf.m.data();
-        const __m128 vs = _mm_set1_ps(L ? gs[i] : 0.0f), vm = _mm_set1_ps(L ? gm[i] : 0.0f), half = _mm_set1_ps(0.5f),
+        const __m128 vs = _mm_set1_ps(L ? gs[i] : 0.0f), vm = _mm_set1_ps(L ? gm[i] : 0.0f),
                      cap2v = _mm_set1_ps(cap2);
         const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), first = _mm_set1_epi32(std::int32_t(i)),
                       last = _mm_set1_epi32(std::int32_t(end)), anyV = _mm_set1_epi32(vMoved ? -1 : 0);
@@ -511,9 +512,7 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
           const __m128i ok = _mm_and_si128(_mm_and_si128(_mm_cmpgt_epi32(j, first), _mm_cmpgt_epi32(last, j)),
                                            _mm_or_si128(anyV, _mm_srai_epi32(tagU, 31)));
           // localGuardRadius: pairRadius2 lane for lane (min(cap2, max(0.5 (s_v + s_u), max(m_v, m_u)))).
-          const __m128 limit = !L ? rr
-                                  : _mm_min_ps(cap2v, _mm_max_ps(_mm_mul_ps(half, _mm_add_ps(vs, _mm_loadu_ps(gs + c))),
-                                                                 _mm_max_ps(vm, _mm_loadu_ps(gm + c))));
+          const __m128 limit = !L ? rr : pairRadius2x4(vs, vm, gs + c, gm + c, cap2v);
           unsigned mask = unsigned(_mm_movemask_ps(_mm_and_ps(_mm_cmpnge_ps(dn, limit), _mm_castsi128_ps(ok))));
           if (mask == 0) continue;
           alignas(16) float dns[4];
@@ -613,9 +612,9 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
               [&](std::uint32_t s0, std::uint32_t s1) {
                 if (hit) return;
                 if (L)
-                  slotsWithinLocal(back, backSlotS_.data(), backSlotM_.data(), s0, s1, a, L[u], cap2, test);
+                  slotsWithin(back, s0, s1, a, PairRadii{backSlotS_.data(), backSlotM_.data(), L[u], cap2}, test);
                 else
-                  slotsWithin(back, s0, s1, a, r2, test);
+                  slotsWithin(back, s0, s1, a, OneRadius{r2}, test);
               },
               kReach);
           if (hit) {
@@ -647,9 +646,9 @@ std::size_t Deformer::guardIntersections(const glm::vec4* before, glm::vec4* aft
             cur, b,
             [&](std::uint32_t s0, std::uint32_t s1) {
               if (L)
-                slotsWithinLocal(hash, SS, SM, s0, s1, b, L[v], cap2, test);
+                slotsWithin(hash, s0, s1, b, PairRadii{SS, SM, L[v], cap2}, test);
               else
-                slotsWithin(hash, s0, s1, b, r2, test);
+                slotsWithin(hash, s0, s1, b, OneRadius{r2}, test);
             },
             kReach);
       }
